@@ -48,9 +48,11 @@ impl PartialEq for Transitions {
 /// `start[s'] .. start[s' + 1]` indexes `row` (the row index `s * A + a`) and `prob`.
 #[derive(Clone, Debug)]
 pub struct Incoming {
-    pub start: Vec<usize>,
-    pub row: Vec<u32>,
-    pub prob: Vec<f64>,
+    pub(crate) start: Vec<usize>,
+    pub(crate) row: Vec<u32>,
+    pub(crate) prob: Vec<f64>,
+    /// S·A: every entry of `row` is below it.
+    pub(crate) n_rows: usize,
 }
 
 fn check_sizes(n_states: usize, n_actions: usize) -> Result<()> {
@@ -308,8 +310,9 @@ impl Transitions {
                 if let Some((&j, &p)) = next
                     .iter()
                     .zip(prob)
-                    .find(|&(_, &p)| !(p.is_finite() && (0.0..=1.0).contains(&p)))
+                    .find(|&(_, &p)| !(p.is_finite() && (0.0..=1.0 + ROW_SUM_TOL).contains(&p)))
                 {
+                    // (duplicates added up may exceed 1 by rounding)
                     return Err(Error::invalid(format!(
                         "P({j} | s = {s}, a = {a}) = {p}: expected a probability in [0, 1]"
                     )));
@@ -375,7 +378,12 @@ impl Transitions {
                     fill[j] += 1;
                 }
             }
-            Incoming { start, row, prob }
+            Incoming {
+                start,
+                row,
+                prob,
+                n_rows: self.n_states * self.n_actions,
+            }
         })
     }
 

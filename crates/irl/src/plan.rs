@@ -22,23 +22,22 @@
 //! forward pass recomputes Q_t and π_t from the kept V_t instead of storing them: memory is
 //! O(nnz + H·S).
 
+mod fast_math;
 mod hard;
+pub(crate) mod kernel;
 
+pub use fast_math::{exp_fast, ln_fast};
 pub use hard::{HardPlan, Policy, evaluate_policy, hard_value_iteration};
 
+use kernel::{
+    Backup, Next, backward_step, gather, occupancy_weights, softmax_rows, weight_by_state,
+};
+
 use ndarray::{Array1, Array2, Array3, ArrayView2, ArrayView3};
-use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::mdp::{Incoming, Mdp, ROW_SUM_TOL, Transitions, check_distribution, check_reward};
+use crate::mdp::{Mdp, ROW_SUM_TOL, Transitions, check_distribution, check_reward};
 use crate::progress::{NoProgress, Progress};
-
-/// Below this much work (non-zeros touched, or S·A entries for the per-action passes) a
-/// step runs on one thread: waking rayon's workers each step costs more than it saves, and
-/// on a loaded machine a descheduled worker stalls the whole step.
-const PAR_MIN_WORK: usize = 1 << 18;
-/// States per rayon task.
-const CHUNK_STATES: usize = 2048;
 
 /// Which soft recursion to run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -248,154 +247,6 @@ pub fn log_weights(
     Ok(lw)
 }
 
-/// Run `f(first_state, a_chunk, b_chunk)` over chunks of states, where `a` has `wa` numbers
-/// per state and `b` has `wb` (both ≥ 1); in parallel when the problem is large enough.
-fn for_chunks<F>(work: usize, a: &mut [f64], wa: usize, b: &mut [f64], wb: usize, f: F)
-where
-    F: Fn(usize, &mut [f64], &mut [f64]) + Sync + Send,
-{
-    if work < PAR_MIN_WORK {
-        f(0, a, b);
-    } else {
-        a.par_chunks_mut(CHUNK_STATES * wa)
-            .zip(b.par_chunks_mut(CHUNK_STATES * wb))
-            .enumerate()
-            .for_each(|(i, (ca, cb))| f(i * CHUNK_STATES, ca, cb));
-    }
-}
-
-/// [`for_chunks`] with one output of `wa` numbers per state.
-fn for_chunks1<F>(work: usize, a: &mut [f64], wa: usize, f: F)
-where
-    F: Fn(usize, &mut [f64]) + Sync + Send,
-{
-    if work < PAR_MIN_WORK {
-        f(0, a);
-    } else {
-        a.par_chunks_mut(CHUNK_STATES * wa)
-            .enumerate()
-            .for_each(|(i, ca)| f(i * CHUNK_STATES, ca));
-    }
-}
-
-/// w(s, a) = d(s) π(a | s) for all states.
-fn weight_by_state(d: &[f64], pi: &[f64], na: usize, w: &mut [f64]) {
-    for_chunks1(w.len(), w, na, |s0, wc| {
-        for (i, ws) in wc.chunks_exact_mut(na).enumerate() {
-            let s = s0 + i;
-            for (x, &pa) in ws.iter_mut().zip(&pi[s * na..(s + 1) * na]) {
-                *x = d[s] * pa;
-            }
-        }
-    });
-}
-
-/// The backed-up value of one row: causal Σ P V, or maxent log Σ P exp V.
-#[inline(always)]
-fn row_backup(method: Method, next: &[u32], prob: &[f64], vn: &[f64]) -> f64 {
-    match method {
-        Method::Causal => next
-            .iter()
-            .zip(prob)
-            .map(|(&j, &p)| p * vn[j as usize])
-            .sum(),
-        Method::MaxEnt => {
-            let m = next
-                .iter()
-                .map(|&j| vn[j as usize])
-                .fold(f64::NEG_INFINITY, f64::max);
-            let acc: f64 = next
-                .iter()
-                .zip(prob)
-                .map(|(&j, &p)| p * (vn[j as usize] - m).exp())
-                .sum();
-            m + acc.ln()
-        }
-    }
-}
-
-/// Q(s, ·) for one state into `qs` (length A).
-#[inline(always)]
-fn q_row(
-    p: &Transitions,
-    method: Method,
-    r: f64,
-    v_next: Option<&[f64]>,
-    gamma: f64,
-    s: usize,
-    qs: &mut [f64],
-) {
-    let Some(vn) = v_next else {
-        qs.fill(r);
-        return;
-    };
-    let (rs, next, prob) = p.csr();
-    let base = s * qs.len();
-    for (a, qa) in qs.iter_mut().enumerate() {
-        let (lo, hi) = (rs[base + a], rs[base + a + 1]);
-        let b = row_backup(method, &next[lo..hi], &prob[lo..hi], vn);
-        *qa = match method {
-            Method::Causal => r + gamma * b,
-            Method::MaxEnt => r + b,
-        };
-    }
-}
-
-/// The backup of every state, and when `pi` is given the policy too, from the same
-/// exponentials as the log-sum-exp (one exp per (s, a), one log per s).
-#[allow(clippy::too_many_arguments)]
-fn soft_backup(
-    method: Method,
-    p: &Transitions,
-    reward: &[f64],
-    v_next: Option<&[f64]>,
-    gamma: f64,
-    log_w: Option<&[f64]>,
-    q: &mut [f64],
-    v: &mut [f64],
-    pi: Option<&mut [f64]>,
-) {
-    let na = p.n_actions();
-    let body = |s0: usize, qc: &mut [f64], vc: &mut [f64], pc: Option<&mut [f64]>| {
-        let lw_of = |s: usize| log_w.map(|w| &w[s * na..(s + 1) * na]);
-        match pc {
-            None => {
-                for (i, (qs, vs)) in qc.chunks_exact_mut(na).zip(vc.iter_mut()).enumerate() {
-                    let s = s0 + i;
-                    q_row(p, method, reward[s], v_next, gamma, s, qs);
-                    *vs = log_sum_exp_weighted(qs, lw_of(s));
-                }
-            }
-            Some(pc) => {
-                let rows = qc.chunks_exact_mut(na).zip(vc.iter_mut());
-                for (i, ((qs, vs), ps)) in rows.zip(pc.chunks_exact_mut(na)).enumerate() {
-                    let s = s0 + i;
-                    q_row(p, method, reward[s], v_next, gamma, s, qs);
-                    ps.copy_from_slice(qs);
-                    *vs = softmax_in_place(ps, lw_of(s), 1.0);
-                }
-            }
-        }
-    };
-    let work = p.nnz() + 4 * q.len();
-    if work < PAR_MIN_WORK {
-        body(0, q, v, pi);
-        return;
-    }
-    let chunks = q
-        .par_chunks_mut(CHUNK_STATES * na)
-        .zip(v.par_chunks_mut(CHUNK_STATES));
-    match pi {
-        None => chunks
-            .enumerate()
-            .for_each(|(i, (qc, vc))| body(i * CHUNK_STATES, qc, vc, None)),
-        Some(pi) => chunks
-            .zip(pi.par_chunks_mut(CHUNK_STATES * na))
-            .enumerate()
-            .for_each(|(i, ((qc, vc), pc))| body(i * CHUNK_STATES, qc, vc, Some(pc))),
-    }
-}
-
 /// One causal soft backup over all states (one step of the backward pass):
 /// Q(s, a) = r(s) + γ Σ_{s'} P(s' | s, a) v_next(s') (just r(s) when `v_next` is `None`, the
 /// last step), V(s) = log Σ_a w(s, a) exp Q(s, a). `q` is S·A (row-major [s, a]), `v` is S.
@@ -408,7 +259,16 @@ pub fn soft_backup_causal(
     q: &mut [f64],
     v: &mut [f64],
 ) {
-    soft_backup(Method::Causal, p, reward, v_next, gamma, log_w, q, v, None);
+    let b = Backup {
+        p,
+        method: Method::Causal,
+        reward,
+        gamma,
+        log_w,
+    };
+    let mut z = Vec::new();
+    let next = v_next.map(|vn| Next::new(Method::Causal, vn, &mut z));
+    backward_step(&b, next, Some(q), v, None);
 }
 
 /// One MaxEnt soft backup (the lecture's Z recursion in log space):
@@ -421,40 +281,24 @@ pub fn soft_backup_maxent(
     q: &mut [f64],
     v: &mut [f64],
 ) {
-    soft_backup(Method::MaxEnt, p, reward, v_next, 1.0, log_w, q, v, None);
+    let b = Backup {
+        p,
+        method: Method::MaxEnt,
+        reward,
+        gamma: 1.0,
+        log_w,
+    };
+    let mut z = Vec::new();
+    let next = v_next.map(|vn| Next::new(Method::MaxEnt, vn, &mut z));
+    backward_step(&b, next, Some(q), v, None);
 }
 
 /// π(a | s) = w(s, a) exp(Q(s, a) − V(s)) for all states; `q`, `pi` S·A, `v` S (only its
-/// length is used: the row is normalised directly, see `softmax_in_place`).
+/// length is used: each row is normalised directly, so that it sums to 1 to rounding).
 pub fn soft_policy(q: &[f64], v: &[f64], log_w: Option<&[f64]>, pi: &mut [f64]) {
     let na = q.len() / v.len().max(1);
-    for_chunks1(4 * pi.len(), pi, na, |s0, pc| {
-        for (i, ps) in pc.chunks_exact_mut(na).enumerate() {
-            let s = s0 + i;
-            ps.copy_from_slice(&q[s * na..(s + 1) * na]);
-            softmax_in_place(ps, log_w.map(|w| &w[s * na..(s + 1) * na]), 1.0);
-        }
-    });
-}
-
-/// x ← scale · w exp(x − m) / Σ w exp(x − m), m the maximum: the policy of one state,
-/// normalised directly rather than as exp(Q − V), so that its sum is 1 to rounding even
-/// when |Q| is huge (long horizons, large rewards), and D keeps its mass over 10^4 steps.
-/// Returns log Σ w exp x (the soft value V).
-#[inline]
-fn softmax_in_place(x: &mut [f64], log_w: Option<&[f64]>, scale: f64) -> f64 {
-    if let Some(lw) = log_w {
-        x.iter_mut().zip(lw).for_each(|(v, &l)| *v += l);
-    }
-    let m = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let mut z = 0.0;
-    for v in x.iter_mut() {
-        *v = (*v - m).exp();
-        z += *v;
-    }
-    let k = scale / z;
-    x.iter_mut().for_each(|v| *v *= k);
-    m + z.ln()
+    pi.copy_from_slice(q);
+    softmax_rows(pi, log_w, na);
 }
 
 /// D_{t+1}(s') = Σ_{s, a} D_t(s) π_t(a | s) P(s' | s, a); the product D_t π_t goes to `w_buf`.
@@ -466,68 +310,7 @@ pub fn forward_step(
     d_next: &mut [f64],
 ) {
     weight_by_state(d_t, pi_t, p.n_actions(), w_buf);
-    gather(p.incoming(), w_buf, d_next, None, 0.0, p.nnz());
-}
-
-/// d_next(s') = Σ_{incoming (row, P)} P · w[row]; and `dcum += coef · d_next` when given.
-fn gather(
-    inc: &Incoming,
-    w: &[f64],
-    d_next: &mut [f64],
-    dcum: Option<&mut [f64]>,
-    coef: f64,
-    nnz: usize,
-) {
-    let fill = |s0: usize, dc: &mut [f64]| {
-        for (i, x) in dc.iter_mut().enumerate() {
-            let j = s0 + i;
-            let (lo, hi) = (inc.start[j], inc.start[j + 1]);
-            *x = inc.row[lo..hi]
-                .iter()
-                .zip(&inc.prob[lo..hi])
-                .map(|(&r, &p)| p * w[r as usize])
-                .sum();
-        }
-    };
-    match dcum {
-        Some(c) => for_chunks(nnz, d_next, 1, c, 1, |s0, dc, cc| {
-            fill(s0, dc);
-            for (c, &x) in cc.iter_mut().zip(dc.iter()) {
-                *c += coef * x;
-            }
-        }),
-        None => for_chunks1(nnz, d_next, 1, fill),
-    }
-}
-
-/// w(s, a) = D_t(s) π_t(a | s), with Q_t recomputed from V_{t+1} (none kept): the lean
-/// forward pass. States with D_t(s) = 0 cost nothing. (π_t is normalised directly, so V_t
-/// itself is not needed.)
-#[allow(clippy::too_many_arguments)]
-fn occupancy_weights(
-    p: &Transitions,
-    method: Method,
-    reward: &[f64],
-    v_next: Option<&[f64]>,
-    gamma: f64,
-    log_w: Option<&[f64]>,
-    d_t: &[f64],
-    w: &mut [f64],
-) {
-    let na = p.n_actions();
-    let work = p.nnz() + 4 * w.len();
-    for_chunks1(work, w, na, |s0, wc| {
-        for (i, ws) in wc.chunks_exact_mut(na).enumerate() {
-            let s = s0 + i;
-            let d = d_t[s];
-            if d == 0.0 {
-                ws.fill(0.0);
-                continue;
-            }
-            q_row(p, method, reward[s], v_next, gamma, s, ws);
-            softmax_in_place(ws, log_w.map(|w| &w[s * na..(s + 1) * na]), d);
-        }
-    });
+    gather(p.incoming(), w_buf, d_next, None, 0.0);
 }
 
 /// State occupancy of a given policy: D (H + 1, S) and Dcum = Σ_{t=0}^{H} γ^t D_t.
@@ -630,41 +413,41 @@ fn finite(
     initial: &[f64],
     cfg: &PlanConfig,
     h: usize,
-    lw: Option<&[f64]>,
+    log_w: Option<&[f64]>,
     progress: &dyn Progress,
 ) -> SoftPlan {
     let (n, na) = (p.n_states(), p.n_actions());
-    let (keys, gamma, method) = (cfg.keys, cfg.discount, cfg.method);
+    let (keys, method) = (cfg.keys, cfg.method);
+    let b = Backup {
+        p,
+        method,
+        reward,
+        gamma: cfg.discount,
+        log_w,
+    };
     let forward = keys.d || keys.dcum;
     progress.set_len((h * if forward { 2 } else { 1 }) as u64);
-    // V for every step: the forward pass needs V_t and V_{t+1} (O(H·S), never H·S·A).
+    // V for every step: the forward pass needs V_{t+1} (O(H·S), never H·S·A).
     let mut v_all = Array2::<f64>::zeros((h, n));
     let mut q_all = keys.q.then(|| Array3::<f64>::zeros((h, n, na)));
     // π for every step when asked, or when small enough to keep for the forward pass (which
     // then needs no exponentials); otherwise the forward pass recomputes π_t from V_{t+1}.
     let keep_pi = keys.pi || (forward && h * n * na <= cfg.pi_cache_max);
     let mut pi_all = keep_pi.then(|| Array3::<f64>::zeros((h, n, na)));
-    let mut q_buf = if keys.q {
-        Vec::new()
-    } else {
-        vec![0.0; n * na]
-    };
+    let mut z = Vec::new();
     {
+        fn step(x: &mut Option<Array3<f64>>, t: usize) -> Option<&mut [f64]> {
+            x.as_mut().map(|x| {
+                let m = x.shape()[1] * x.shape()[2];
+                &mut x.as_slice_mut().expect("fresh array")[t * m..(t + 1) * m]
+            })
+        }
         let v_flat = v_all.as_slice_mut().expect("fresh array");
         for t in (0..h).rev() {
             let (lo, hi) = v_flat.split_at_mut((t + 1) * n);
-            let v_t = &mut lo[t * n..];
-            let v_next = (t + 1 < h).then(|| &hi[..n]);
-            let q_t: &mut [f64] = match q_all.as_mut() {
-                Some(q) => {
-                    &mut q.as_slice_mut().expect("fresh array")[t * n * na..(t + 1) * n * na]
-                }
-                None => &mut q_buf,
-            };
-            let pi_t = pi_all.as_mut().map(|pi| {
-                &mut pi.as_slice_mut().expect("fresh array")[t * n * na..(t + 1) * n * na]
-            });
-            soft_backup(method, p, reward, v_next, gamma, lw, q_t, v_t, pi_t);
+            let next = (t + 1 < h).then(|| Next::new(method, &hi[..n], &mut z));
+            let (q_t, pi_t) = (step(&mut q_all, t), step(&mut pi_all, t));
+            backward_step(&b, next, q_t, &mut lo[t * n..], pi_t);
             progress.inc(1);
         }
     }
@@ -680,7 +463,6 @@ fn finite(
         if let Some(d) = d_all.as_mut() {
             d.row_mut(0).assign(&ndarray::ArrayView1::from(initial));
         }
-        drop(q_buf);
         let mut w = vec![0.0; n * na];
         let v_flat = v_all.as_slice().expect("fresh array");
         let inc = p.incoming();
@@ -692,12 +474,13 @@ fn finite(
                     weight_by_state(&d_cur, pi_t, na, &mut w);
                 }
                 None => {
-                    let v_next = (t + 1 < h).then(|| &v_flat[(t + 1) * n..(t + 2) * n]);
-                    occupancy_weights(p, method, reward, v_next, gamma, lw, &d_cur, &mut w);
+                    let v_next = &v_flat[(t + 1).min(h - 1) * n..][..n];
+                    let next = (t + 1 < h).then(|| Next::new(method, v_next, &mut z));
+                    occupancy_weights(&b, next, &d_cur, &mut w);
                 }
             }
-            coef *= gamma;
-            gather(inc, &w, &mut d_nxt, Some(&mut dcum), coef, p.nnz());
+            coef *= cfg.discount;
+            gather(inc, &w, &mut d_nxt, Some(&mut dcum), coef);
             if let Some(d) = d_all.as_mut() {
                 d.row_mut(t + 1)
                     .assign(&ndarray::ArrayView1::from(&d_nxt[..]));
@@ -719,15 +502,22 @@ fn stationary(
     reward: &[f64],
     initial: &[f64],
     cfg: &PlanConfig,
-    lw: Option<&[f64]>,
+    log_w: Option<&[f64]>,
     progress: &dyn Progress,
 ) -> Result<SoftPlan> {
     let (n, na) = (p.n_states(), p.n_actions());
     let gamma = cfg.discount;
     let keys = cfg.keys;
+    let b = Backup {
+        p,
+        method: Method::Causal,
+        reward,
+        gamma,
+        log_w,
+    };
     let mut v = vec![0.0; n];
     let mut v_new = vec![0.0; n];
-    let mut q = vec![0.0; n * na];
+    let mut z = Vec::new();
     // ‖V_k − V*‖∞ ≤ γ/(1 − γ) ‖V_k − V_{k−1}‖∞ (a γ-contraction).
     let bound = if gamma > 0.0 {
         gamma / (1.0 - gamma)
@@ -735,30 +525,11 @@ fn stationary(
         0.0
     };
     let mut iterations = 0;
-    soft_backup(
-        Method::Causal,
-        p,
-        reward,
-        None,
-        gamma,
-        lw,
-        &mut q,
-        &mut v,
-        None,
-    );
+    backward_step(&b, None, None, &mut v, None);
     loop {
         iterations += 1;
-        soft_backup(
-            Method::Causal,
-            p,
-            reward,
-            Some(&v),
-            gamma,
-            lw,
-            &mut q,
-            &mut v_new,
-            None,
-        );
+        let next = Next::new(Method::Causal, &v, &mut z);
+        backward_step(&b, Some(next), None, &mut v_new, None);
         let diff = v
             .iter()
             .zip(&v_new)
@@ -781,17 +552,9 @@ fn stationary(
     }
     // One more backup so that Q, V and π are exactly consistent (V = log Σ w exp Q).
     let mut pi = vec![0.0; n * na];
-    soft_backup(
-        Method::Causal,
-        p,
-        reward,
-        Some(&v),
-        gamma,
-        lw,
-        &mut q,
-        &mut v_new,
-        Some(&mut pi),
-    );
+    let mut q = keys.q.then(|| vec![0.0; n * na]);
+    let next = Next::new(Method::Causal, &v, &mut z);
+    backward_step(&b, Some(next), q.as_deref_mut(), &mut v_new, Some(&mut pi));
     let v = v_new;
     let mut out = SoftPlan {
         horizon: None,
@@ -810,7 +573,7 @@ fn stationary(
         while coef > cfg.tol {
             weight_by_state(&d_cur, &pi, na, &mut w);
             coef *= gamma;
-            gather(inc, &w, &mut d_nxt, Some(&mut dcum), coef, p.nnz());
+            gather(inc, &w, &mut d_nxt, Some(&mut dcum), coef);
             std::mem::swap(&mut d_cur, &mut d_nxt);
         }
         out.dcum = Some(Array1::from(dcum));
@@ -819,7 +582,7 @@ fn stationary(
     out.v = keys
         .v
         .then(|| Array2::from_shape_vec((1, n), v).expect("S numbers"));
-    out.q = keys.q.then(|| to3(q));
+    out.q = q.map(to3);
     out.pi = keys.pi.then(|| to3(pi));
     Ok(out)
 }

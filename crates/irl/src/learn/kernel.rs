@@ -1,54 +1,13 @@
-//! The likelihood learners' inner loop, fused: one finite-horizon soft backward pass that keeps
-//! π_t (one exponential per (s, a) and step), then one forward pass that accumulates the
-//! acting-state occupancy Σ_{t<H} γ^t D_t. It computes what `plan::soft_plan` computes (the
-//! tests compare the two), specialised to what a gradient needs, because the gradient is
-//! evaluated hundreds of times per fit:
-//! - the exponentials of a step run as one branch-free, vectorisable loop ([`exp_fast`],
-//!   accurate to a few ulp) over all S·A entries;
-//! - the maxent backup Q = r + log Σ P exp V' uses Z' = exp(V' − max V') once per state, one
-//!   logarithm per row (falling back to an exact log-sum-exp where Z' underflows);
-//! - π is kept (H·S·A numbers), so the forward pass is a gather, no recomputation;
-//! - rayon over state chunks for large S (one thread below ~32k rows).
-
-use rayon::prelude::*;
+//! The likelihood learners' inner loop: one finite-horizon soft backward pass that keeps π_t,
+//! then one forward pass that accumulates the acting-state occupancy Σ_{t<H} γ^t D_t. It is
+//! `plan::soft_plan` specialised to what a gradient needs (the tests compare the two),
+//! because the gradient is evaluated hundreds of times per fit: the same fused kernels
+//! (`plan::kernel`), buffers reused across calls, π kept so that the forward pass is a
+//! gather.
 
 use crate::mdp::Transitions;
-use crate::plan::{Method, log_sum_exp};
-
-/// Below this many (s, a) rows a step runs on one thread.
-const PAR_MIN_ROWS: usize = 1 << 15;
-/// States per rayon task.
-const CHUNK: usize = 4096;
-
-/// e^x for x ≤ 0 (used on Q − max Q and V − max V), relative error below 1e-15 for
-/// x ≥ −708; 0 below. Branch-free so loops over it vectorise.
-#[inline(always)]
-pub fn exp_fast(x: f64) -> f64 {
-    const LN2_HI: f64 = 0.693_147_180_369_123_8;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    const INV_LN2: f64 = std::f64::consts::LOG2_E;
-    let xc = x.max(-708.0);
-    let k = (xc * INV_LN2).round();
-    let r = (xc - k * LN2_HI) - k * LN2_LO;
-    // Taylor to degree 13 on |r| ≤ ln2 / 2: truncation < 4e-18 relative.
-    let mut p = 1.0 / 6_227_020_800.0;
-    p = p * r + 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
-    let scale = f64::from_bits(((k as i64 + 1023) as u64) << 52);
-    let y = p * scale;
-    if x < -708.0 { 0.0 } else { y }
-}
+use crate::plan::Method;
+use crate::plan::kernel::{Backup, Next, backward_step, gather, weight_by_state};
 
 /// Reusable buffers of [`soft_gradient`].
 #[derive(Default)]
@@ -60,87 +19,6 @@ pub struct Workspace {
     w: Vec<f64>,
     d: Vec<f64>,
     d_next: Vec<f64>,
-}
-
-fn par_states<F>(n: usize, na: usize, pi: &mut [f64], v: &mut [f64], f: F)
-where
-    F: Fn(usize, &mut [f64], &mut [f64]) + Sync,
-{
-    if n * na < PAR_MIN_ROWS {
-        f(0, pi, v);
-    } else {
-        pi.par_chunks_mut(CHUNK * na)
-            .zip(v.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (p, vv))| f(c * CHUNK, p, vv));
-    }
-}
-
-/// One backward step over states `s0 ..`: `pi` gets π_t (rows of A), `v` gets V_t.
-#[allow(clippy::too_many_arguments)]
-fn backward_chunk(
-    p: &Transitions,
-    method: Method,
-    reward: &[f64],
-    next: Option<(&[f64], &[f64], f64)>,
-    gamma: f64,
-    s0: usize,
-    pi: &mut [f64],
-    v: &mut [f64],
-) {
-    let na = p.n_actions();
-    let (row_start, succ, prob) = p.csr();
-    // 1. Q into `pi`
-    for (i, qs) in pi.chunks_exact_mut(na).enumerate() {
-        let s = s0 + i;
-        for (a, q) in qs.iter_mut().enumerate() {
-            let r = s * na + a;
-            let (lo, hi) = (row_start[r], row_start[r + 1]);
-            *q = reward[s]
-                + match (next, method) {
-                    (None, _) => 0.0,
-                    (Some((vn, _, _)), Method::Causal) => {
-                        gamma
-                            * succ[lo..hi]
-                                .iter()
-                                .zip(&prob[lo..hi])
-                                .map(|(&j, &pr)| pr * vn[j as usize])
-                                .sum::<f64>()
-                    }
-                    (Some((vn, z, c)), Method::MaxEnt) => {
-                        let e: f64 = succ[lo..hi]
-                            .iter()
-                            .zip(&prob[lo..hi])
-                            .map(|(&j, &pr)| pr * z[j as usize])
-                            .sum();
-                        if e > 1e-280 {
-                            c + e.ln()
-                        } else {
-                            // Z' underflowed on every successor: exact log Σ P exp V'
-                            let xs: Vec<f64> = succ[lo..hi]
-                                .iter()
-                                .zip(&prob[lo..hi])
-                                .map(|(&j, &pr)| pr.ln() + vn[j as usize])
-                                .collect();
-                            log_sum_exp(&xs)
-                        }
-                    }
-                };
-        }
-    }
-    // 2. shift by the per-state max, exponentiate (vectorised), normalise
-    for (qs, vs) in pi.chunks_exact_mut(na).zip(v.iter_mut()) {
-        let m = qs.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
-        *vs = m;
-        qs.iter_mut().for_each(|q| *q -= m);
-    }
-    pi.iter_mut().for_each(|x| *x = exp_fast(*x));
-    for (qs, vs) in pi.chunks_exact_mut(na).zip(v.iter_mut()) {
-        let sum: f64 = qs.iter().sum();
-        *vs += sum.ln();
-        let inv = 1.0 / sum;
-        qs.iter_mut().for_each(|x| *x *= inv);
-    }
 }
 
 /// The causal or maxent soft policy of `reward` over horizon `h` (counting-measure weights,
@@ -158,26 +36,20 @@ pub fn soft_gradient(
     occ: &mut [f64],
 ) -> f64 {
     let (n, na) = (p.n_states(), p.n_actions());
+    let b = Backup {
+        p,
+        method,
+        reward,
+        gamma,
+        log_w: None,
+    };
     ws.pi.resize(h * n * na, 0.0);
     ws.v.resize(n, 0.0);
     ws.v_next.resize(n, 0.0);
-    ws.z.resize(n, 0.0);
     for t in (0..h).rev() {
         let pi_t = &mut ws.pi[t * n * na..(t + 1) * n * na];
-        let last = t + 1 == h;
-        let c = if !last && method == Method::MaxEnt {
-            let c = ws.v_next.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
-            ws.z.iter_mut()
-                .zip(&ws.v_next)
-                .for_each(|(z, &v)| *z = exp_fast(v - c));
-            c
-        } else {
-            0.0
-        };
-        let next = (!last).then_some((&ws.v_next[..], &ws.z[..], c));
-        par_states(n, na, pi_t, &mut ws.v, |s0, pc, vc| {
-            backward_chunk(p, method, reward, next, gamma, s0, pc, vc)
-        });
+        let next = (t + 1 < h).then(|| Next::new(method, &ws.v_next, &mut ws.z));
+        backward_step(&b, next, None, &mut ws.v, Some(pi_t));
         std::mem::swap(&mut ws.v, &mut ws.v_next);
     }
     // ws.v_next now holds V_0
@@ -191,36 +63,9 @@ pub fn soft_gradient(
     let inc = p.incoming();
     let mut coef = 1.0;
     for t in 0..h.saturating_sub(1) {
-        let pi_t = &ws.pi[t * n * na..(t + 1) * n * na];
-        let d = &ws.d;
-        ws.w.iter_mut()
-            .zip(pi_t)
-            .enumerate()
-            .for_each(|(r, (w, &x))| *w = d[r / na] * x);
-        let w = &ws.w;
-        let fill = |j0: usize, dc: &mut [f64]| {
-            for (i, x) in dc.iter_mut().enumerate() {
-                let j = j0 + i;
-                let (lo, hi) = (inc.start[j], inc.start[j + 1]);
-                *x = inc.row[lo..hi]
-                    .iter()
-                    .zip(&inc.prob[lo..hi])
-                    .map(|(&r, &pr)| pr * w[r as usize])
-                    .sum();
-            }
-        };
-        if n * na < PAR_MIN_ROWS {
-            fill(0, &mut ws.d_next);
-        } else {
-            ws.d_next
-                .par_chunks_mut(CHUNK)
-                .enumerate()
-                .for_each(|(c, dc)| fill(c * CHUNK, dc));
-        }
+        weight_by_state(&ws.d, &ws.pi[t * n * na..(t + 1) * n * na], na, &mut ws.w);
         coef *= gamma;
-        occ.iter_mut()
-            .zip(&ws.d_next)
-            .for_each(|(o, &x)| *o += coef * x);
+        gather(inc, &ws.w, &mut ws.d_next, Some(occ), coef);
         std::mem::swap(&mut ws.d, &mut ws.d_next);
     }
     value
@@ -232,20 +77,6 @@ mod tests {
     use crate::plan::{Keys, PlanConfig, soft_plan};
     use crate::progress::NoProgress;
     use rand::{RngExt, SeedableRng};
-
-    #[test]
-    fn exp_fast_is_accurate() {
-        let mut worst = 0.0f64;
-        for i in 0..200_000 {
-            let x = -700.0 * (i as f64 / 200_000.0);
-            let (a, b) = (exp_fast(x), x.exp());
-            worst = worst.max(((a - b) / b).abs());
-        }
-        assert!(worst < 1e-14, "{worst}");
-        assert_eq!(exp_fast(0.0), 1.0);
-        assert_eq!(exp_fast(-800.0), 0.0);
-        assert_eq!(exp_fast(f64::NEG_INFINITY), 0.0);
-    }
 
     #[test]
     fn matches_the_planner() {
