@@ -235,7 +235,10 @@ pub fn read_vector(path: &Path, key: &str) -> Result<ndarray::Array1<f64>> {
 }
 
 /// Write `path` atomically: `fill` writes into a temporary file in the same directory, which
-/// is renamed onto `path` only when `fill` succeeds (and removed otherwise).
+/// is renamed onto `path` only when `fill` succeeds (and removed otherwise). A failure or a
+/// kill leaves the old file or none, never a partial one. Atomic but not forced to disk: no
+/// fsync (numpy's `savez` has none either), which on this project's machines costs 0.6 to
+/// 6 ms per file, more than a whole `irl plan` of a 2304-state gridworld.
 pub fn atomic_write<T>(
     path: &Path,
     fill: impl FnOnce(&mut BufWriter<File>) -> Result<T>,
@@ -259,7 +262,7 @@ pub fn atomic_write<T>(
         let file = w
             .into_inner()
             .map_err(|e| Error::io(&tmp, e.into_error()))?;
-        file.sync_all().map_err(|e| Error::io(&tmp, e))?;
+        drop(file);
         std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
         Ok(out)
     })();

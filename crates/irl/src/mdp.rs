@@ -51,8 +51,18 @@ pub struct Incoming {
     pub(crate) start: Vec<usize>,
     pub(crate) row: Vec<u32>,
     pub(crate) prob: Vec<f64>,
-    /// S·A: every entry of `row` is below it.
-    pub(crate) n_rows: usize,
+}
+
+/// Row r = s·A + a of the COO triples must sum to 1.
+fn check_row_sum(r: usize, n_actions: usize, sum: f64) -> Result<()> {
+    if (sum - 1.0).abs() > ROW_SUM_TOL {
+        return Err(Error::invalid(format!(
+            "key `transition_prob`: row (s = {}, a = {}) sums to {sum}, expected 1 (within {ROW_SUM_TOL:e})",
+            r / n_actions,
+            r % n_actions
+        )));
+    }
+    Ok(())
 }
 
 fn check_sizes(n_states: usize, n_actions: usize) -> Result<()> {
@@ -201,10 +211,12 @@ impl Transitions {
             }
         }
         let n_rows = n_states * n_actions;
-        // Validate entries and compute row keys; note whether rows already come in order.
-        let mut keys: Vec<u32> = Vec::with_capacity(nnz);
+        // Validate every entry, and note whether the triples are already canonical: grouped
+        // by row in order, successors strictly increasing within a row, no zeros (what
+        // `write_npz` writes). Canonical input becomes CSR in one more linear pass.
         let mut sorted = true;
-        let mut last = 0u32;
+        let mut canonical = true;
+        let mut last = (0usize, -1i64);
         for k in 0..nnz {
             let (s, a, j, p) = (from[k], action[k], to[k], prob[k]);
             if s < 0 || s as u64 >= n_states as u64 {
@@ -227,11 +239,41 @@ impl Transitions {
                     "key `transition_prob`: entry {k} is {p}, expected a probability in [0, 1]"
                 )));
             }
-            let r = (s as usize * n_actions + a as usize) as u32;
-            sorted &= r >= last;
-            last = r;
-            keys.push(r);
+            let r = s as usize * n_actions + a as usize;
+            sorted &= r >= last.0;
+            canonical &= (r > last.0 || (r == last.0 && j > last.1)) && p != 0.0;
+            last = (r, j);
         }
+        if canonical {
+            let mut row_start = Vec::with_capacity(n_rows + 1);
+            row_start.push(0);
+            let mut sum = 0.0;
+            for k in 0..nnz {
+                let r = from[k] as usize * n_actions + action[k] as usize;
+                while row_start.len() <= r {
+                    check_row_sum(row_start.len() - 1, n_actions, sum)?;
+                    row_start.push(k);
+                    sum = 0.0;
+                }
+                sum += prob[k];
+            }
+            while row_start.len() <= n_rows {
+                check_row_sum(row_start.len() - 1, n_actions, sum)?;
+                row_start.push(nnz);
+                sum = 0.0;
+            }
+            let next = to.iter().map(|&j| j as u32).collect();
+            return Ok(Transitions::from_csr_unchecked(
+                n_states,
+                n_actions,
+                row_start,
+                next,
+                prob.to_vec(),
+            ));
+        }
+        let keys: Vec<u32> = (0..nnz)
+            .map(|k| (from[k] as usize * n_actions + action[k] as usize) as u32)
+            .collect();
         // Order of the entries, grouped by row (stable counting sort unless already grouped).
         let mut counts = vec![0usize; n_rows + 1];
         for &r in &keys {
@@ -288,13 +330,7 @@ impl Transitions {
                     sum += p;
                 }
             }
-            if (sum - 1.0).abs() > ROW_SUM_TOL {
-                return Err(Error::invalid(format!(
-                    "key `transition_prob`: row (s = {}, a = {}) sums to {sum}, expected 1 (within {ROW_SUM_TOL:e})",
-                    r / n_actions,
-                    r % n_actions
-                )));
-            }
+            check_row_sum(r, n_actions, sum)?;
             row_start.push(next.len());
         }
         Ok(Transitions::from_csr_unchecked(
@@ -378,12 +414,7 @@ impl Transitions {
                     fill[j] += 1;
                 }
             }
-            Incoming {
-                start,
-                row,
-                prob,
-                n_rows: self.n_states * self.n_actions,
-            }
+            Incoming { start, row, prob }
         })
     }
 
@@ -775,6 +806,18 @@ mod tests {
         assert_eq!(t.to_dense(), dense.to_dense());
         let t2 = Transitions::from_dense(dense.to_dense().view()).unwrap();
         assert_eq!(t2, dense);
+        // canonical order (the linear path): rows in order, successors increasing, no zeros
+        let (rs, next, probs) = dense.csr();
+        let (mut from, mut act) = (vec![], vec![]);
+        for r in 0..4 {
+            for _ in rs[r]..rs[r + 1] {
+                from.push(r as i64 / 2);
+                act.push(r as i64 % 2);
+            }
+        }
+        let to: Vec<i64> = next.iter().map(|&j| j as i64).collect();
+        let t3 = Transitions::from_coo(2, 2, &from, &act, &to, probs).unwrap();
+        assert_eq!(t3, dense);
     }
 
     #[test]
@@ -794,6 +837,21 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("s = 1, a = 0") && e.contains("sums to 0"), "{e}");
+        // canonical input (no duplicates, in order) is checked as strictly
+        let e = Transitions::from_coo(2, 1, &[0, 0, 1], &[0, 0, 0], &[0, 1, 1], &[1.0, 0.5, 1.0])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s = 0, a = 0") && e.contains("sums to 1.5"),
+            "{e}"
+        );
+        let e = Transitions::from_coo(2, 1, &[0, 1], &[0, 0], &[0, 1], &[1.0, 0.75])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s = 1, a = 0") && e.contains("sums to 0.75"),
+            "{e}"
+        );
     }
 
     #[test]

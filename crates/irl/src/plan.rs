@@ -30,7 +30,7 @@ pub use fast_math::{exp_fast, ln_fast};
 pub use hard::{HardPlan, Policy, evaluate_policy, hard_value_iteration};
 
 use kernel::{
-    Backup, Next, backward_step, gather, occupancy_weights, softmax_rows, weight_by_state,
+    Backup, Next, backward_step, occupancy_weights, propagate, softmax_rows, weight_by_state,
 };
 
 use ndarray::{Array1, Array2, Array3, ArrayView2, ArrayView3};
@@ -310,7 +310,7 @@ pub fn forward_step(
     d_next: &mut [f64],
 ) {
     weight_by_state(d_t, pi_t, p.n_actions(), w_buf);
-    gather(p.incoming(), w_buf, d_next, None, 0.0);
+    propagate(p, w_buf, d_next, None, 0.0);
 }
 
 /// State occupancy of a given policy: D (H + 1, S) and Dcum = Σ_{t=0}^{H} γ^t D_t.
@@ -427,13 +427,15 @@ fn finite(
     };
     let forward = keys.d || keys.dcum;
     progress.set_len((h * if forward { 2 } else { 1 }) as u64);
-    // V for every step: the forward pass needs V_{t+1} (O(H·S), never H·S·A).
-    let mut v_all = Array2::<f64>::zeros((h, n));
     let mut q_all = keys.q.then(|| Array3::<f64>::zeros((h, n, na)));
     // π for every step when asked, or when small enough to keep for the forward pass (which
     // then needs no exponentials); otherwise the forward pass recomputes π_t from V_{t+1}.
     let keep_pi = keys.pi || (forward && h * n * na <= cfg.pi_cache_max);
     let mut pi_all = keep_pi.then(|| Array3::<f64>::zeros((h, n, na)));
+    // V for every step when asked or when the forward pass recomputes π_t (O(H·S), never
+    // H·S·A); otherwise two rows suffice.
+    let keep_v = keys.v || (forward && !keep_pi);
+    let mut v_all = Array2::<f64>::zeros((if keep_v { h } else { 2 }, n));
     let mut z = Vec::new();
     {
         fn step(x: &mut Option<Array3<f64>>, t: usize) -> Option<&mut [f64]> {
@@ -444,10 +446,18 @@ fn finite(
         }
         let v_flat = v_all.as_slice_mut().expect("fresh array");
         for t in (0..h).rev() {
-            let (lo, hi) = v_flat.split_at_mut((t + 1) * n);
-            let next = (t + 1 < h).then(|| Next::new(method, &hi[..n], &mut z));
+            // V_t goes to row t (or t mod 2), V_{t+1} is read from the row after it.
+            let row = if keep_v { t } else { t % 2 };
+            let (v_t, v_next) = if keep_v || row == 0 {
+                let (lo, hi) = v_flat.split_at_mut((row + 1) * n);
+                (&mut lo[row * n..], &hi[..hi.len().min(n)])
+            } else {
+                let (lo, hi) = v_flat.split_at_mut(n);
+                (&mut hi[..n], &lo[..])
+            };
+            let next = (t + 1 < h).then(|| Next::new(method, v_next, &mut z));
             let (q_t, pi_t) = (step(&mut q_all, t), step(&mut pi_all, t));
-            backward_step(&b, next, q_t, &mut lo[t * n..], pi_t);
+            backward_step(&b, next, q_t, v_t, pi_t);
             progress.inc(1);
         }
     }
@@ -465,7 +475,6 @@ fn finite(
         }
         let mut w = vec![0.0; n * na];
         let v_flat = v_all.as_slice().expect("fresh array");
-        let inc = p.incoming();
         let mut coef = 1.0;
         for t in 0..h {
             match pi_all.as_ref() {
@@ -480,7 +489,7 @@ fn finite(
                 }
             }
             coef *= cfg.discount;
-            gather(inc, &w, &mut d_nxt, Some(&mut dcum), coef);
+            propagate(p, &w, &mut d_nxt, Some(&mut dcum), coef);
             if let Some(d) = d_all.as_mut() {
                 d.row_mut(t + 1)
                     .assign(&ndarray::ArrayView1::from(&d_nxt[..]));
@@ -492,6 +501,7 @@ fn finite(
         out.dcum = keys.dcum.then(|| Array1::from(dcum));
     }
     out.v = keys.v.then_some(v_all);
+    debug_assert!(!keys.v || keep_v);
     out.q = q_all;
     out.pi = if keys.pi { pi_all } else { None };
     out
@@ -569,11 +579,10 @@ fn stationary(
         let mut dcum = initial.to_vec();
         let mut w = vec![0.0; n * na];
         let mut coef = 1.0;
-        let inc = p.incoming();
         while coef > cfg.tol {
             weight_by_state(&d_cur, &pi, na, &mut w);
             coef *= gamma;
-            gather(inc, &w, &mut d_nxt, Some(&mut dcum), coef);
+            propagate(p, &w, &mut d_nxt, Some(&mut dcum), coef);
             std::mem::swap(&mut d_cur, &mut d_nxt);
         }
         out.dcum = Some(Array1::from(dcum));

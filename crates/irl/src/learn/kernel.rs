@@ -7,7 +7,7 @@
 
 use crate::mdp::Transitions;
 use crate::plan::Method;
-use crate::plan::kernel::{Backup, Next, backward_step, gather, weight_by_state};
+use crate::plan::kernel::{Backup, Next, backward_step, propagate, weight_by_state};
 
 /// Reusable buffers of [`soft_gradient`].
 #[derive(Default)]
@@ -54,18 +54,17 @@ pub fn soft_gradient(
     }
     // ws.v_next now holds V_0
     let value: f64 = ws.v_next.iter().zip(initial).map(|(v, d)| v * d).sum();
-    // forward: D_{t+1}(s') = Σ_{incoming (row, P)} P · D_t(s) π_t(a | s)
+    // forward: D_{t+1}(s') = Σ_{s, a} D_t(s) π_t(a | s) P(s' | s, a)
     ws.w.resize(n * na, 0.0);
     ws.d.clear();
     ws.d.extend_from_slice(initial);
     ws.d_next.resize(n, 0.0);
     occ.copy_from_slice(initial);
-    let inc = p.incoming();
     let mut coef = 1.0;
     for t in 0..h.saturating_sub(1) {
         weight_by_state(&ws.d, &ws.pi[t * n * na..(t + 1) * n * na], na, &mut ws.w);
         coef *= gamma;
-        gather(inc, &ws.w, &mut ws.d_next, Some(occ), coef);
+        propagate(p, &ws.w, &mut ws.d_next, Some(occ), coef);
         std::mem::swap(&mut ws.d, &mut ws.d_next);
     }
     value

@@ -15,7 +15,40 @@ use rayon::prelude::*;
 
 use super::Method;
 use super::fast_math::{exp_fast, ln_fast};
-use crate::mdp::{Incoming, Transitions};
+use crate::mdp::Transitions;
+
+/// Defines `fn $name` that runs `$any` (an `#[inline(always)]` function with the same
+/// arguments) compiled for the widest vector extension the CPU has: AVX-512, AVX2, or the
+/// baseline. The numbers are the same bit for bit, because the kernels have no fused
+/// multiply-adds: only the vector width changes (the exponentials run 2.4× faster with
+/// AVX-512 than with AVX2, and AVX2 twice as fast as SSE2, on this project's machines).
+macro_rules! multiversion {
+    ($(#[$m:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) => $any:ident) => {
+        $(#[$m])*
+        fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f")]
+                fn avx512($($arg: $ty),*) {
+                    $any($($arg),*)
+                }
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) {
+                    $any($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the CPU has AVX-512F, checked just above.
+                    return unsafe { avx512($($arg),*) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2, checked just above.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $any($($arg),*)
+        }
+    };
+}
 
 /// Below this much work (non-zeros plus (s, a) entries touched) a step runs on one thread.
 pub(crate) const PAR_MIN_WORK: usize = 1 << 18;
@@ -95,39 +128,16 @@ pub(crate) fn backward_step(
         .for_each(|(i, ((vc, qc), pc))| backward_chunk(b, next, i * CHUNK_STATES, qc, vc, pc));
 }
 
-/// [`backward_step`] for the states `s0 .. s0 + v.len()`; with AVX2 when the CPU has it
-/// (the same numbers bit for bit: the code has no fused multiply-adds, so only the vector
-/// width changes, and the exponentials run twice as fast).
-fn backward_chunk(
-    b: &Backup,
-    next: Option<Next>,
-    s0: usize,
-    q: Option<&mut [f64]>,
-    v: &mut [f64],
-    pi: Option<&mut [f64]>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { backward_chunk_avx2(b, next, s0, q, v, pi) };
-            return;
-        }
-    }
-    backward_chunk_any(b, next, s0, q, v, pi);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn backward_chunk_avx2(
-    b: &Backup,
-    next: Option<Next>,
-    s0: usize,
-    q: Option<&mut [f64]>,
-    v: &mut [f64],
-    pi: Option<&mut [f64]>,
-) {
-    backward_chunk_any(b, next, s0, q, v, pi);
+multiversion! {
+    /// [`backward_step`] for the states `s0 .. s0 + v.len()`.
+    fn backward_chunk(
+        b: &Backup,
+        next: Option<Next>,
+        s0: usize,
+        q: Option<&mut [f64]>,
+        v: &mut [f64],
+        pi: Option<&mut [f64]>,
+    ) => backward_chunk_any
 }
 
 #[inline(always)]
@@ -268,31 +278,39 @@ fn softmax_block(x: &mut [f64], v: &mut [f64], log_w: Option<&[f64]>, na: usize)
 /// forward pass of the lean planner. Blocks where D_t is zero cost nothing.
 pub(crate) fn occupancy_weights(b: &Backup, next: Option<Next>, d_t: &[f64], w: &mut [f64]) {
     let na = b.p.n_actions();
-    let body = |s0: usize, wc: &mut [f64]| {
-        let per = (BLOCK / na).max(1);
-        let mut v_tmp = [0.0; BLOCK];
-        for (i, wb) in wc.chunks_mut(per * na).enumerate() {
-            let sb = s0 + i * per;
-            let d = &d_t[sb..sb + wb.len() / na];
-            if d.iter().all(|&x| x == 0.0) {
-                wb.fill(0.0);
-                continue;
-            }
-            let vb = &mut v_tmp[..d.len()];
-            q_block(b, next, sb, wb);
-            let lw = b.log_w.map(|l| &l[sb * na..sb * na + wb.len()]);
-            softmax_block(wb, vb, lw, na);
-            for (ws, &ds) in wb.chunks_exact_mut(na).zip(d) {
-                ws.iter_mut().for_each(|x| *x *= ds);
-            }
-        }
-    };
     if b.p.nnz() + 4 * w.len() < PAR_MIN_WORK {
-        body(0, w);
+        occupancy_chunk(b, next, d_t, 0, w);
     } else {
         w.par_chunks_mut(CHUNK_STATES * na)
             .enumerate()
-            .for_each(|(i, wc)| body(i * CHUNK_STATES, wc));
+            .for_each(|(i, wc)| occupancy_chunk(b, next, d_t, i * CHUNK_STATES, wc));
+    }
+}
+
+multiversion! {
+    /// [`occupancy_weights`] for the states from `s0`.
+    fn occupancy_chunk(b: &Backup, next: Option<Next>, d_t: &[f64], s0: usize, w: &mut [f64])
+        => occupancy_chunk_any
+}
+
+#[inline(always)]
+fn occupancy_chunk_any(b: &Backup, next: Option<Next>, d_t: &[f64], s0: usize, w: &mut [f64]) {
+    let na = b.p.n_actions();
+    let per = (BLOCK / na).max(1);
+    let mut v_tmp = [0.0; BLOCK];
+    for (i, wb) in w.chunks_mut(per * na).enumerate() {
+        let sb = s0 + i * per;
+        let d = &d_t[sb..sb + wb.len() / na];
+        if d.iter().all(|&x| x == 0.0) {
+            wb.fill(0.0);
+            continue;
+        }
+        q_block(b, next, sb, wb);
+        let lw = b.log_w.map(|l| &l[sb * na..sb * na + wb.len()]);
+        softmax_block(wb, &mut v_tmp[..d.len()], lw, na);
+        for (ws, &ds) in wb.chunks_exact_mut(na).zip(d) {
+            ws.iter_mut().for_each(|x| *x *= ds);
+        }
     }
 }
 
@@ -313,17 +331,54 @@ pub(crate) fn weight_by_state(d: &[f64], pi: &[f64], na: usize, w: &mut [f64]) {
     }
 }
 
-/// d_next(s') = Σ_{incoming (row, P)} P · w[row], and `acc += coef · d_next` when given.
-pub(crate) fn gather(
-    inc: &Incoming,
+/// One forward step from the weights w(s, a) = D_t(s) π_t(a | s):
+/// d_next(s') = Σ_{s, a} w(s, a) P(s' | s, a), and `acc += coef · d_next` when given.
+/// Small problems push along the CSR rows (no transpose to build); large ones gather over
+/// the transpose ([`Transitions::incoming`], built once) in parallel. Which one runs depends
+/// on the problem's size only, so the numbers do not depend on the thread count.
+pub(crate) fn propagate(
+    p: &Transitions,
     w: &[f64],
     d_next: &mut [f64],
     acc: Option<&mut [f64]>,
     coef: f64,
 ) {
+    assert_eq!(w.len(), p.n_states() * p.n_actions(), "w has S·A entries");
+    assert_eq!(d_next.len(), p.n_states(), "d_next has S entries");
+    if p.nnz() + d_next.len() < PAR_MIN_WORK {
+        push(p, w, d_next);
+        if let Some(acc) = acc {
+            acc.iter_mut()
+                .zip(d_next.iter())
+                .for_each(|(c, &x)| *c += coef * x);
+        }
+    } else {
+        gather(p, w, d_next, acc, coef);
+    }
+}
+
+/// d_next(s') = Σ_{s, a} w(s, a) P(s' | s, a), pushed along the rows, on one thread.
+fn push(p: &Transitions, w: &[f64], d_next: &mut [f64]) {
+    d_next.fill(0.0);
+    let (rs, succ, prob) = p.csr();
+    for (r, &wr) in w.iter().enumerate() {
+        if wr == 0.0 {
+            continue;
+        }
+        let (lo, hi) = (rs[r], rs[r + 1]);
+        for (&j, &pr) in succ[lo..hi].iter().zip(&prob[lo..hi]) {
+            d_next[j as usize] += wr * pr;
+        }
+    }
+}
+
+/// The same, gathered over the transpose, in parallel chunks; `acc += coef · d_next`.
+fn gather(p: &Transitions, w: &[f64], d_next: &mut [f64], acc: Option<&mut [f64]>, coef: f64) {
+    let inc = p.incoming();
     let fill = |s0: usize, dc: &mut [f64], ac: Option<&mut [f64]>| {
         let starts = &inc.start[s0..=s0 + dc.len()];
         for (x, se) in dc.iter_mut().zip(starts.windows(2)) {
+            // (inc.row < S·A = w.len(), asserted by the caller)
             *x = row_dot(&inc.row[se[0]..se[1]], &inc.prob[se[0]..se[1]], w);
         }
         if let Some(ac) = ac {
@@ -332,12 +387,6 @@ pub(crate) fn gather(
                 .for_each(|(c, &x)| *c += coef * x);
         }
     };
-    // The incoming rows index (s, a) pairs: w has one entry per pair.
-    assert_eq!(w.len(), inc.n_rows, "w has S·A entries");
-    if inc.row.len() + d_next.len() < PAR_MIN_WORK {
-        fill(0, d_next, acc);
-        return;
-    }
     let n_chunks = d_next.len().div_ceil(CHUNK_STATES);
     d_next
         .par_chunks_mut(CHUNK_STATES)
@@ -458,7 +507,7 @@ mod tests {
             let next = vn.map(|x| Next::new(method, x, &mut z));
             backward_step(&b, next, None, &mut v2, None);
             assert_eq!(v, v2);
-            // The AVX2 and the portable code give the same bits.
+            // The vectorised (AVX-512 or AVX2) and the portable code give the same bits.
             let (mut v3, mut pi3) = (vec![0.0; n], vec![0.0; n * na]);
             let next = vn.map(|x| Next::new(method, x, &mut z));
             backward_chunk_any(&b, next, 0, None, &mut v3, Some(&mut pi3));
@@ -485,6 +534,38 @@ mod tests {
         // exact fallback runs on those rows.
         check(200, 3, Method::MaxEnt, false, 2000.0);
         check(200, 3, Method::MaxEnt, true, 2000.0);
+    }
+
+    #[test]
+    fn push_and_gather_agree() {
+        let (n, na) = (3000, 3);
+        let p = random(n, na, 4, 11);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let w: Vec<f64> = (0..n * na)
+            .map(|i| {
+                if i % 7 == 0 {
+                    0.0
+                } else {
+                    rng.random_range(0.0..1.0)
+                }
+            })
+            .collect();
+        let (mut a, mut b) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+        let (mut acc_a, mut acc_b) = (vec![1.0; n], vec![1.0; n]);
+        push(&p, &w, &mut a);
+        acc_a.iter_mut().zip(&a).for_each(|(c, &x)| *c += 0.5 * x);
+        gather(&p, &w, &mut b, Some(&mut acc_b), 0.5);
+        for s in 0..n {
+            assert!(
+                (a[s] - b[s]).abs() <= 1e-14 * a[s].max(1.0),
+                "{s}: {} vs {}",
+                a[s],
+                b[s]
+            );
+            assert!((acc_a[s] - acc_b[s]).abs() <= 1e-14 * acc_a[s], "{s}");
+        }
+        let mass: f64 = w.iter().sum();
+        assert!((a.iter().sum::<f64>() - mass).abs() < 1e-9 * mass);
     }
 
     #[test]
