@@ -10,6 +10,7 @@
 //! COO form (`n_states`, `n_actions`, `transition_from/action/to/prob`, duplicates add up).
 //! Every check names the file, the key and the first offending index.
 
+use std::borrow::Cow;
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -197,6 +198,18 @@ impl Transitions {
         to: &[i64],
         prob: &[f64],
     ) -> Result<Self> {
+        Self::from_coo_cow(n_states, n_actions, from, action, to, Cow::Borrowed(prob))
+    }
+
+    /// [`Transitions::from_coo`]; canonical input keeps an owned `prob` as it is.
+    fn from_coo_cow(
+        n_states: usize,
+        n_actions: usize,
+        from: &[i64],
+        action: &[i64],
+        to: &[i64],
+        prob: Cow<[f64]>,
+    ) -> Result<Self> {
         check_sizes(n_states, n_actions)?;
         let nnz = prob.len();
         for (key, len) in [
@@ -268,7 +281,7 @@ impl Transitions {
                 n_actions,
                 row_start,
                 next,
-                prob.to_vec(),
+                prob.into_owned(),
             ));
         }
         let keys: Vec<u32> = (0..nnz)
@@ -617,7 +630,8 @@ impl Mdp {
                 let to = f.i64_array::<Ix1>("transition_to")?;
                 let prob = f.f64_array::<Ix1>("transition_prob")?;
                 let (from, action, to, prob) = (vec1(from), vec1(action), vec1(to), vec1(prob));
-                Transitions::from_coo(n, na, &from, &action, &to, &prob).map_err(named)?
+                Transitions::from_coo_cow(n, na, &from, &action, &to, Cow::Owned(prob))
+                    .map_err(named)?
             }
         };
         let n = transitions.n_states();

@@ -437,7 +437,7 @@ fn finite(
     let keep_v = keys.v || (forward && !keep_pi);
     let mut v_all = Array2::<f64>::zeros((if keep_v { h } else { 2 }, n));
     let mut z = Vec::new();
-    {
+    let backward = || {
         fn step(x: &mut Option<Array3<f64>>, t: usize) -> Option<&mut [f64]> {
             x.as_mut().map(|x| {
                 let m = x.shape()[1] * x.shape()[2];
@@ -460,7 +460,13 @@ fn finite(
             backward_step(&b, next, q_t, v_t, pi_t);
             progress.inc(1);
         }
-    }
+    };
+    // The forward pass gathers over the transpose of P: build it on another thread meanwhile.
+    rayon::join(backward, || {
+        if forward {
+            p.incoming();
+        }
+    });
     let mut out = SoftPlan {
         horizon: Some(h),
         iterations: h,

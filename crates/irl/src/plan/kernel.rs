@@ -50,10 +50,17 @@ macro_rules! multiversion {
     };
 }
 
-/// Below this much work (non-zeros plus (s, a) entries touched) a step runs on one thread.
-pub(crate) const PAR_MIN_WORK: usize = 1 << 18;
-/// States per rayon task.
-const CHUNK_STATES: usize = 2048;
+/// Below this much work (non-zeros plus 4 per (s, a) entry) a step runs on one thread: a
+/// 48×48 gridworld (about 7·10^4) gains 1 ms of 13 from two threads, smaller ones lose.
+const PAR_MIN_WORK: usize = 1 << 16;
+
+/// States per rayon task: about four tasks per thread, within [256, 4096]. Each state's
+/// numbers are computed alone, so the chunking never changes them.
+fn chunk_states(n_states: usize) -> usize {
+    n_states
+        .div_ceil(4 * rayon::current_num_threads())
+        .clamp(256, 4096)
+}
 /// (s, a) entries per block of the backward step.
 const BLOCK: usize = 512;
 /// Below this, Σ P exp(V' − max V') is recomputed exactly instead of taking its logarithm.
@@ -120,12 +127,13 @@ pub(crate) fn backward_step(
         backward_chunk(b, next, 0, q, v, pi);
         return;
     }
-    let n_chunks = v.len().div_ceil(CHUNK_STATES);
-    v.par_chunks_mut(CHUNK_STATES)
-        .zip(opt_chunks(q, CHUNK_STATES * na, n_chunks))
-        .zip(opt_chunks(pi, CHUNK_STATES * na, n_chunks))
+    let c = chunk_states(v.len());
+    let n_chunks = v.len().div_ceil(c);
+    v.par_chunks_mut(c)
+        .zip(opt_chunks(q, c * na, n_chunks))
+        .zip(opt_chunks(pi, c * na, n_chunks))
         .enumerate()
-        .for_each(|(i, ((vc, qc), pc))| backward_chunk(b, next, i * CHUNK_STATES, qc, vc, pc));
+        .for_each(|(i, ((vc, qc), pc))| backward_chunk(b, next, i * c, qc, vc, pc));
 }
 
 multiversion! {
@@ -281,9 +289,10 @@ pub(crate) fn occupancy_weights(b: &Backup, next: Option<Next>, d_t: &[f64], w: 
     if b.p.nnz() + 4 * w.len() < PAR_MIN_WORK {
         occupancy_chunk(b, next, d_t, 0, w);
     } else {
-        w.par_chunks_mut(CHUNK_STATES * na)
+        let c = chunk_states(d_t.len());
+        w.par_chunks_mut(c * na)
             .enumerate()
-            .for_each(|(i, wc)| occupancy_chunk(b, next, d_t, i * CHUNK_STATES, wc));
+            .for_each(|(i, wc)| occupancy_chunk(b, next, d_t, i * c, wc));
     }
 }
 
@@ -325,17 +334,17 @@ pub(crate) fn weight_by_state(d: &[f64], pi: &[f64], na: usize, w: &mut [f64]) {
     if w.len() < PAR_MIN_WORK {
         body(0, w);
     } else {
-        w.par_chunks_mut(CHUNK_STATES * na)
+        let c = chunk_states(d.len());
+        w.par_chunks_mut(c * na)
             .enumerate()
-            .for_each(|(i, wc)| body(i * CHUNK_STATES, wc));
+            .for_each(|(i, wc)| body(i * c, wc));
     }
 }
 
 /// One forward step from the weights w(s, a) = D_t(s) π_t(a | s):
-/// d_next(s') = Σ_{s, a} w(s, a) P(s' | s, a), and `acc += coef · d_next` when given.
-/// Small problems push along the CSR rows (no transpose to build); large ones gather over
-/// the transpose ([`Transitions::incoming`], built once) in parallel. Which one runs depends
-/// on the problem's size only, so the numbers do not depend on the thread count.
+/// d_next(s') = Σ_{s, a} w(s, a) P(s' | s, a), and `acc += coef · d_next` when given. It
+/// gathers over the transpose ([`Transitions::incoming`], built once): measured faster than
+/// pushing along the rows, whose adds to a shared successor wait on each other.
 pub(crate) fn propagate(
     p: &Transitions,
     w: &[f64],
@@ -345,40 +354,11 @@ pub(crate) fn propagate(
 ) {
     assert_eq!(w.len(), p.n_states() * p.n_actions(), "w has S·A entries");
     assert_eq!(d_next.len(), p.n_states(), "d_next has S entries");
-    if p.nnz() + d_next.len() < PAR_MIN_WORK {
-        push(p, w, d_next);
-        if let Some(acc) = acc {
-            acc.iter_mut()
-                .zip(d_next.iter())
-                .for_each(|(c, &x)| *c += coef * x);
-        }
-    } else {
-        gather(p, w, d_next, acc, coef);
-    }
-}
-
-/// d_next(s') = Σ_{s, a} w(s, a) P(s' | s, a), pushed along the rows, on one thread.
-fn push(p: &Transitions, w: &[f64], d_next: &mut [f64]) {
-    d_next.fill(0.0);
-    let (rs, succ, prob) = p.csr();
-    for (r, &wr) in w.iter().enumerate() {
-        if wr == 0.0 {
-            continue;
-        }
-        let (lo, hi) = (rs[r], rs[r + 1]);
-        for (&j, &pr) in succ[lo..hi].iter().zip(&prob[lo..hi]) {
-            d_next[j as usize] += wr * pr;
-        }
-    }
-}
-
-/// The same, gathered over the transpose, in parallel chunks; `acc += coef · d_next`.
-fn gather(p: &Transitions, w: &[f64], d_next: &mut [f64], acc: Option<&mut [f64]>, coef: f64) {
     let inc = p.incoming();
     let fill = |s0: usize, dc: &mut [f64], ac: Option<&mut [f64]>| {
         let starts = &inc.start[s0..=s0 + dc.len()];
         for (x, se) in dc.iter_mut().zip(starts.windows(2)) {
-            // (inc.row < S·A = w.len(), asserted by the caller)
+            // (inc.row < S·A = w.len(), asserted above)
             *x = row_dot(&inc.row[se[0]..se[1]], &inc.prob[se[0]..se[1]], w);
         }
         if let Some(ac) = ac {
@@ -387,12 +367,17 @@ fn gather(p: &Transitions, w: &[f64], d_next: &mut [f64], acc: Option<&mut [f64]
                 .for_each(|(c, &x)| *c += coef * x);
         }
     };
-    let n_chunks = d_next.len().div_ceil(CHUNK_STATES);
+    if p.nnz() + d_next.len() < PAR_MIN_WORK {
+        fill(0, d_next, acc);
+        return;
+    }
+    let c = chunk_states(d_next.len());
+    let n_chunks = d_next.len().div_ceil(c);
     d_next
-        .par_chunks_mut(CHUNK_STATES)
-        .zip(opt_chunks(acc, CHUNK_STATES, n_chunks))
+        .par_chunks_mut(c)
+        .zip(opt_chunks(acc, c, n_chunks))
         .enumerate()
-        .for_each(|(i, (dc, ac))| fill(i * CHUNK_STATES, dc, ac));
+        .for_each(|(i, (dc, ac))| fill(i * c, dc, ac));
 }
 
 /// [`softmax_block`] over all states of `x` (rows of A), the values discarded.
@@ -537,8 +522,9 @@ mod tests {
     }
 
     #[test]
-    fn push_and_gather_agree() {
-        let (n, na) = (3000, 3);
+    fn propagate_pushes_the_mass_along_the_rows() {
+        // large enough for the parallel chunks
+        let (n, na) = (30_000, 3);
         let p = random(n, na, 4, 11);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let w: Vec<f64> = (0..n * na)
@@ -550,22 +536,25 @@ mod tests {
                 }
             })
             .collect();
-        let (mut a, mut b) = (vec![f64::NAN; n], vec![f64::NAN; n]);
-        let (mut acc_a, mut acc_b) = (vec![1.0; n], vec![1.0; n]);
-        push(&p, &w, &mut a);
-        acc_a.iter_mut().zip(&a).for_each(|(c, &x)| *c += 0.5 * x);
-        gather(&p, &w, &mut b, Some(&mut acc_b), 0.5);
+        let mut want = vec![0.0; n];
         for s in 0..n {
-            assert!(
-                (a[s] - b[s]).abs() <= 1e-14 * a[s].max(1.0),
-                "{s}: {} vs {}",
-                a[s],
-                b[s]
-            );
-            assert!((acc_a[s] - acc_b[s]).abs() <= 1e-14 * acc_a[s], "{s}");
+            for a in 0..na {
+                let (succ, prob) = p.row(s, a);
+                for (&j, &pr) in succ.iter().zip(prob) {
+                    want[j as usize] += w[s * na + a] * pr;
+                }
+            }
         }
-        let mass: f64 = w.iter().sum();
-        assert!((a.iter().sum::<f64>() - mass).abs() < 1e-9 * mass);
+        let mut got = vec![f64::NAN; n];
+        let mut acc = vec![1.0; n];
+        propagate(&p, &w, &mut got, Some(&mut acc), 0.5);
+        for s in 0..n {
+            assert!((got[s] - want[s]).abs() <= 1e-14 * want[s].max(1.0), "{s}");
+            assert!(
+                (acc[s] - 1.0 - 0.5 * want[s]).abs() <= 1e-14 * acc[s],
+                "{s}"
+            );
+        }
     }
 
     #[test]
