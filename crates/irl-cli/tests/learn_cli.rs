@@ -220,3 +220,106 @@ fn deep_maxent_writes_reward_and_network() {
         .unwrap();
     assert_eq!(r, r2);
 }
+
+/// The fitted convention travels with the reward: `irl learn mce` on a random stochastic MDP
+/// (tabular features, 1000 soft demonstrations) writes `final_state = rewarded`, and
+/// `irl plan --final-state rewarded` of that reward gives the demonstrations' empirical
+/// occupancy over all H + 1 states; `irl eval` reads the key.
+#[test]
+fn mce_reward_reproduces_the_whole_empirical_occupancy() {
+    let dir = tempfile::tempdir().unwrap();
+    let (m, d, r, pl) = (
+        dir.path().join("m.npz"),
+        dir.path().join("d.npz"),
+        dir.path().join("r.npz"),
+        dir.path().join("p.npz"),
+    );
+    let ok = |o: Output| assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    ok(irl(&[
+        "env",
+        "random",
+        "--size",
+        "30",
+        "--actions",
+        "4",
+        "--branching",
+        "3",
+        "--features",
+        "onehot",
+        "--horizon",
+        "10",
+        "--seed",
+        "5",
+        "--out",
+        p(&m),
+    ]));
+    ok(irl(&[
+        "demos",
+        "--mdp",
+        p(&m),
+        "--episodes",
+        "1000",
+        "--seed",
+        "6",
+        "--out",
+        p(&d),
+    ]));
+    ok(irl(&[
+        "--quiet",
+        "learn",
+        "mce",
+        "--mdp",
+        p(&m),
+        "--demos",
+        p(&d),
+        "--out",
+        p(&r),
+    ]));
+    assert_eq!(
+        irl::io::read_text(&r, "final_state").unwrap().as_deref(),
+        Some("rewarded")
+    );
+    ok(irl(&[
+        "plan",
+        "--mdp",
+        p(&m),
+        "--reward",
+        p(&r),
+        "--final-state",
+        "rewarded",
+        "--keys",
+        "Dcum",
+        "--out",
+        p(&pl),
+    ]));
+    let dcum = irl::io::NpzIn::open(&pl)
+        .unwrap()
+        .f64_array::<Ix1>("Dcum")
+        .unwrap();
+    let demos = irl::demos::Trajectories::read(&d).unwrap();
+    let emp = demos.occupancy(30, 1.0, false).unwrap();
+    let err = dcum
+        .iter()
+        .zip(&emp)
+        .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    assert!((dcum.sum() - 11.0).abs() < 1e-9);
+    assert!(err <= 1e-3, "L∞ {err}");
+    // irl eval plans with the file's convention: the features (here the states) match
+    let o = irl(&["eval", "--mdp", p(&m), "--reward", p(&r), "--demos", p(&d)]);
+    ok(o.clone());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["feature_gap"].as_f64().unwrap() < 1e-3, "{v}");
+    let o = irl(&[
+        "eval",
+        "--mdp",
+        p(&m),
+        "--reward",
+        p(&r),
+        "--demos",
+        p(&d),
+        "--final-state",
+        "unrewarded",
+    ]);
+    let u: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(u["feature_gap"].as_f64().unwrap() > 1e-2, "{u}");
+}

@@ -11,7 +11,7 @@
 
 use irl::demos::Trajectories;
 use irl::learn::{FitLog, Fitted, InitDist, Learner, Record, Stop};
-use irl::plan::{Keys, Method, PlanConfig, soft_plan};
+use irl::plan::{FinalState, Keys, Method, PlanConfig, soft_plan};
 use irl::{Error, Features, Mdp, NoProgress, Progress, Result};
 use ndarray::{Array1, Array2, ArrayView2};
 use rand::SeedableRng;
@@ -38,6 +38,8 @@ pub struct DeepMaxEntConfig {
     pub init: InitDist,
     /// Seed of the network's initialisation.
     pub seed: u64,
+    /// Whether the final state's features count (default: yes, as the tabular learners).
+    pub final_state: FinalState,
 }
 
 impl Default for DeepMaxEntConfig {
@@ -51,6 +53,7 @@ impl Default for DeepMaxEntConfig {
             method: Method::Causal,
             init: InitDist::Mdp,
             seed: 0,
+            final_state: FinalState::Rewarded,
         }
     }
 }
@@ -85,12 +88,14 @@ pub fn soft_visitation(
     r: &[f64],
     initial: &[f64],
     method: Method,
+    final_state: FinalState,
 ) -> Result<(f64, Array1<f64>)> {
     let cfg = PlanConfig {
         method,
+        final_state,
         keys: Keys {
             v: true,
-            d: mdp.horizon.is_some(),
+            d: mdp.horizon.is_some() && final_state == FinalState::Unrewarded,
             dcum: true,
             ..Keys::NONE
         },
@@ -101,8 +106,9 @@ pub fn soft_visitation(
     let v = plan.v.as_ref().ok_or_else(missing)?;
     let log_z = v.row(0).iter().zip(initial).map(|(v, d)| v * d).sum();
     let mut occ = plan.dcum.ok_or_else(missing)?;
-    if let (Some(h), Some(d)) = (mdp.horizon, plan.d.as_ref()) {
-        // Dcum counts s_0 .. s_H; the likelihood counts the states acted in, s_0 .. s_{H-1}.
+    if let (Some(h), Some(d), FinalState::Unrewarded) = (mdp.horizon, plan.d.as_ref(), final_state)
+    {
+        // Dcum counts s_0 .. s_H; this likelihood counts the states acted in, s_0 .. s_{H-1}.
         let w = mdp.discount.powi(h as i32);
         occ.zip_mut_with(&d.row(h), |o, &x| *o -= w * x);
     }
@@ -135,8 +141,13 @@ impl DeepMaxEnt {
         }
         demos.validate_tabular(mdp, mdp.horizon)?;
         let not_tabular = || Error::invalid(format!("{}: expected tabular states", demos.source()));
+        let final_state = if mdp.horizon.is_some() {
+            c.final_state
+        } else {
+            FinalState::Unrewarded
+        };
         let mu_d = demos
-            .occupancy(n, mdp.discount, true)
+            .occupancy(n, mdp.discount, final_state == FinalState::Unrewarded)
             .ok_or_else(not_tabular)?;
         let initial = match c.init {
             InitDist::Mdp => mdp.initial.clone(),
@@ -174,6 +185,7 @@ impl DeepMaxEnt {
                 reward.as_slice().expect("contiguous"),
                 &initial,
                 c.method,
+                final_state,
             )?;
             // ascent direction on r: μ_D − E[μ]; Adam descends, so pull back its negative
             let mut residual = 0.0f64;
@@ -211,6 +223,7 @@ impl DeepMaxEnt {
             reward.as_slice().expect("contiguous"),
             &initial,
             c.method,
+            final_state,
         )?;
         let residual = (&mu_d - &occ).iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale;
         let matched = residual <= c.tol;
@@ -237,6 +250,7 @@ impl DeepMaxEnt {
                     evaluations: c.iterations,
                     mixture: None,
                     warnings,
+                    final_state,
                 },
             },
             net,
@@ -292,13 +306,26 @@ mod tests {
         let init = mdp.initial.to_vec();
         let objective = |net: &Mlp| {
             let r = reward_of_net(net, x.view());
-            let (log_z, _) =
-                soft_visitation(&mdp, r.as_slice().unwrap(), &init, Method::Causal).unwrap();
+            let (log_z, _) = soft_visitation(
+                &mdp,
+                r.as_slice().unwrap(),
+                &init,
+                Method::Causal,
+                FinalState::Unrewarded,
+            )
+            .unwrap();
             mu_d.dot(&r) - log_z
         };
         let mut ws = net.workspace();
         let r = net.forward(x.view(), &mut ws).column(0).to_owned();
-        let (_, occ) = soft_visitation(&mdp, r.as_slice().unwrap(), &init, Method::Causal).unwrap();
+        let (_, occ) = soft_visitation(
+            &mdp,
+            r.as_slice().unwrap(),
+            &init,
+            Method::Causal,
+            FinalState::Unrewarded,
+        )
+        .unwrap();
         let dout = (&mu_d - &occ).insert_axis(ndarray::Axis(1));
         let mut grad = vec![0.0; net.n_params()];
         net.vjp(&mut ws, dout.view(), &mut grad, None);

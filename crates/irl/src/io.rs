@@ -234,6 +234,30 @@ pub fn read_vector(path: &Path, key: &str) -> Result<ndarray::Array1<f64>> {
     }
 }
 
+/// The UTF-8 text stored as bytes (uint8) under `key` of the `.npz` at `path` (as `irl learn`
+/// writes `stop` and `final_state`); `None` when the file is not an `.npz` or has no `key`.
+pub fn read_text(path: &Path, key: &str) -> Result<Option<String>> {
+    use std::io::Read;
+    let mut magic = [0u8; 2];
+    let is_zip = File::open(path)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .is_ok()
+        && &magic == b"PK";
+    if !is_zip {
+        return Ok(None);
+    }
+    let mut f = NpzIn::open(path)?;
+    if !f.has(key) {
+        return Ok(None);
+    }
+    let bytes = f.i64_array::<ndarray::Ix1>(key)?;
+    let bytes: Option<Vec<u8>> = bytes.iter().map(|&b| u8::try_from(b).ok()).collect();
+    bytes
+        .and_then(|b| String::from_utf8(b).ok())
+        .map(Some)
+        .ok_or_else(|| f.err(key, "expected UTF-8 text stored as uint8 bytes"))
+}
+
 /// Write `path` atomically: `fill` writes into a temporary file in the same directory, which
 /// is renamed onto `path` only when `fill` succeeds (and removed otherwise). A failure or a
 /// kill leaves the old file or none, never a partial one. Atomic but not forced to disk: no

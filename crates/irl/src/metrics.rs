@@ -7,7 +7,9 @@
 //!   is constant, where it is undefined).
 //! - [`feature_gap`]: ‖μ_D − Fᵀ Dcum(π_soft(r̂))‖₂ with μ_D the demonstrations' mean
 //!   discounted feature counts over all their observations (s_0 .. s_T, as Dcum counts
-//!   D_0 .. D_H) and π_soft the causal soft-optimal policy.
+//!   D_0 .. D_H) and π_soft the causal soft-optimal policy, planned with the learner's
+//!   convention for the final state (`FinalState`; a reward file says which in its
+//!   `final_state` key).
 //! - [`demo_nll`]: the mean −log π_soft(r̂)_t(a_t | s_t) per demonstrated action.
 //!
 //! All use the MDP's initial distribution, horizon and discount.
@@ -19,7 +21,8 @@ use crate::error::{Error, Result};
 use crate::learn::feature_counts;
 use crate::mdp::Mdp;
 use crate::plan::{
-    Keys, Method, PlanConfig, Policy, evaluate_policy, hard_value_iteration, soft_plan_mdp,
+    FinalState, Keys, Method, PlanConfig, Policy, evaluate_policy, hard_value_iteration,
+    soft_plan_mdp,
 };
 
 /// The four scores (`feature_gap`, `demo_nll` need demonstrations).
@@ -108,18 +111,24 @@ pub fn reward_pearson(a: &Array1<f64>, b: &Array1<f64>) -> Option<f64> {
     Some((sab / (saa.sqrt() * sbb.sqrt())).clamp(-1.0, 1.0))
 }
 
-fn soft_cfg(mdp: &Mdp, keys: Keys) -> PlanConfig<'static> {
+fn soft_cfg(mdp: &Mdp, keys: Keys, final_state: FinalState) -> PlanConfig<'static> {
     PlanConfig {
         method: Method::Causal,
         horizon: mdp.horizon,
         discount: mdp.discount,
+        final_state,
         keys,
         ..PlanConfig::default()
     }
 }
 
-/// ‖μ_D − Fᵀ Dcum(π_soft(r̂))‖₂.
-pub fn feature_gap(mdp: &Mdp, learned: &Array1<f64>, demos: &Trajectories) -> Result<f64> {
+/// ‖μ_D − Fᵀ Dcum(π_soft(r̂))‖₂, π_soft planned with the learner's `final_state` convention.
+pub fn feature_gap(
+    mdp: &Mdp,
+    learned: &Array1<f64>,
+    demos: &Trajectories,
+    final_state: FinalState,
+) -> Result<f64> {
     check_problem(mdp)?;
     check_len("learned reward", learned, mdp.n_states())?;
     demos.validate_tabular(mdp, mdp.horizon)?;
@@ -132,6 +141,7 @@ pub fn feature_gap(mdp: &Mdp, learned: &Array1<f64>, demos: &Trajectories) -> Re
                 dcum: true,
                 ..Keys::NONE
             },
+            final_state,
         ),
     )?;
     let dcum = plan
@@ -146,7 +156,12 @@ pub fn feature_gap(mdp: &Mdp, learned: &Array1<f64>, demos: &Trajectories) -> Re
 }
 
 /// Mean −log π_soft(r̂)_t(a_t | s_t) per demonstrated action.
-pub fn demo_nll(mdp: &Mdp, learned: &Array1<f64>, demos: &Trajectories) -> Result<f64> {
+pub fn demo_nll(
+    mdp: &Mdp,
+    learned: &Array1<f64>,
+    demos: &Trajectories,
+    final_state: FinalState,
+) -> Result<f64> {
     check_problem(mdp)?;
     check_len("learned reward", learned, mdp.n_states())?;
     demos.validate_tabular(mdp, mdp.horizon)?;
@@ -160,6 +175,7 @@ pub fn demo_nll(mdp: &Mdp, learned: &Array1<f64>, demos: &Trajectories) -> Resul
                 v: true,
                 ..Keys::NONE
             },
+            final_state,
         ),
     )?;
     let (q, v) = (
@@ -190,7 +206,14 @@ pub fn demo_nll(mdp: &Mdp, learned: &Array1<f64>, demos: &Trajectories) -> Resul
 }
 
 /// All four scores; the demonstration-based ones when `demos` is given.
-pub fn score(mdp: &Mdp, learned: &Array1<f64>, demos: Option<&Trajectories>) -> Result<Scores> {
+/// `final_state`: the learner's convention for s_H (the reward file's `final_state`), used
+/// by the soft policy of `feature_gap` and `demo_nll`.
+pub fn score(
+    mdp: &Mdp,
+    learned: &Array1<f64>,
+    demos: Option<&Trajectories>,
+    final_state: FinalState,
+) -> Result<Scores> {
     let truth = mdp.reward.as_ref().ok_or_else(|| {
         Error::invalid(
             "the MDP file has no `reward_matrix`: EVD and correlation need the true reward",
@@ -199,7 +222,11 @@ pub fn score(mdp: &Mdp, learned: &Array1<f64>, demos: Option<&Trajectories>) -> 
     Ok(Scores {
         evd: evd(mdp, truth, learned)?,
         reward_pearson: reward_pearson(truth, learned),
-        feature_gap: demos.map(|d| feature_gap(mdp, learned, d)).transpose()?,
-        demo_nll: demos.map(|d| demo_nll(mdp, learned, d)).transpose()?,
+        feature_gap: demos
+            .map(|d| feature_gap(mdp, learned, d, final_state))
+            .transpose()?,
+        demo_nll: demos
+            .map(|d| demo_nll(mdp, learned, d, final_state))
+            .transpose()?,
     })
 }

@@ -5,7 +5,8 @@
 //! s_0 .. s_H. With a weight w(s, a) (1, or a reference policy π0(a | s)):
 //!
 //! ```text
-//! Q_{H-1}(s, a) = r(s)
+//! Q_{H-1}(s, a) = r(s)                       (FinalState::Unrewarded, the default; with
+//!                                             FinalState::Rewarded V_H = r and the rule below)
 //! causal:  Q_t(s, a) = r(s) + γ Σ_{s'} P(s' | s, a) V_{t+1}(s')
 //! maxent:  Q_t(s, a) = r(s) + log Σ_{s'} P(s' | s, a) exp V_{t+1}(s')        (γ = 1)
 //! V_t(s) = log Σ_a w(s, a) exp Q_t(s, a),   π_t(a | s) = w(s, a) exp(Q_t(s, a) − V_t(s))
@@ -16,11 +17,11 @@
 //! Dcum = Σ_t γ^t D_t. Stationary results keep a leading time axis of length 1, so row
 //! `min(t, len − 1)` is always the one for step t.
 //!
-//! Why it is fast: one fused pass per step over the CSR rows computes the backup and the
-//! log-sum-exp over actions (no S×A×S array, no temporary per step), rayon splits the
-//! states into chunks (one thread for small problems), and when only Dcum is asked the
-//! forward pass recomputes Q_t and π_t from the kept V_t instead of storing them: memory is
-//! O(nnz + H·S).
+//! Why it is fast: one fused pass per step over the CSR rows computes the backup, the
+//! log-sum-exp over actions and π ([`kernel`]: blocks in L1, vectorised exp and ln, no
+//! S×A×S array, nothing allocated per step), rayon splits the states into chunks (one thread
+//! for small problems), and when H·S·A is too large to keep π_t the forward pass recomputes
+//! it from the kept V_{t+1}: memory is O(nnz + H·S).
 
 mod fast_math;
 mod hard;
@@ -59,6 +60,43 @@ impl std::str::FromStr for Method {
                 "unknown planning method `{s}`, expected `causal` or `maxent`"
             ))),
         }
+    }
+}
+
+/// Whether the final state s_H of a finite horizon carries its reward.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FinalState {
+    /// Q_{H−1}(s, a) = r(s): the reward is collected at s_0 .. s_{H−1}, where actions are
+    /// taken, and the last action is uniform (imitation's `mce_partition_fh`; `irl plan`'s
+    /// default, interfaces §2).
+    #[default]
+    Unrewarded,
+    /// V_H(s) = r(s): every state of the trajectory counts, f_ξ = Σ_{t=0}^{H} f(s_t), as in
+    /// the lecture's Z recursion; so Q_{H−1}(s, a) = r(s) + γ Σ P r (causal) or
+    /// r(s) + log Σ P exp r (maxent). The likelihood learners' default: only then is the
+    /// final state's count D_H fitted.
+    Rewarded,
+}
+
+impl std::str::FromStr for FinalState {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "rewarded" => Ok(FinalState::Rewarded),
+            "unrewarded" => Ok(FinalState::Unrewarded),
+            _ => Err(Error::invalid(format!(
+                "unknown final-state convention `{s}`, expected `rewarded` or `unrewarded`"
+            ))),
+        }
+    }
+}
+
+impl std::fmt::Display for FinalState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            FinalState::Rewarded => "rewarded",
+            FinalState::Unrewarded => "unrewarded",
+        })
     }
 }
 
@@ -138,6 +176,8 @@ pub struct PlanConfig<'a> {
     /// H·S·A is at most this (saves one backup and the exponentials per step); above it, π_t
     /// is recomputed from V_{t+1} and memory stays O(nnz + H·S). 0: always recompute.
     pub pi_cache_max: usize,
+    /// Finite horizon: whether s_H carries its reward (default: no, as interfaces §2).
+    pub final_state: FinalState,
 }
 
 impl Default for PlanConfig<'_> {
@@ -151,6 +191,7 @@ impl Default for PlanConfig<'_> {
             tol: 1e-10,
             max_iter: 1_000_000,
             pi_cache_max: 1 << 23,
+            final_state: FinalState::Unrewarded,
         }
     }
 }
@@ -455,7 +496,11 @@ fn finite(
                 let (lo, hi) = v_flat.split_at_mut(n);
                 (&mut hi[..n], &lo[..])
             };
-            let next = (t + 1 < h).then(|| Next::new(method, v_next, &mut z));
+            let next = match (t + 1 < h, cfg.final_state) {
+                (true, _) => Some(Next::new(method, v_next, &mut z)),
+                (false, FinalState::Rewarded) => Some(Next::new(method, reward, &mut z)),
+                (false, FinalState::Unrewarded) => None,
+            };
             let (q_t, pi_t) = (step(&mut q_all, t), step(&mut pi_all, t));
             backward_step(&b, next, q_t, v_t, pi_t);
             progress.inc(1);
@@ -490,7 +535,11 @@ fn finite(
                 }
                 None => {
                     let v_next = &v_flat[(t + 1).min(h - 1) * n..][..n];
-                    let next = (t + 1 < h).then(|| Next::new(method, v_next, &mut z));
+                    let next = match (t + 1 < h, cfg.final_state) {
+                        (true, _) => Some(Next::new(method, v_next, &mut z)),
+                        (false, FinalState::Rewarded) => Some(Next::new(method, reward, &mut z)),
+                        (false, FinalState::Unrewarded) => None,
+                    };
                     occupancy_weights(&b, next, &d_cur, &mut w);
                 }
             }
@@ -605,6 +654,76 @@ fn stationary(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A rewarded final state over H steps is the unrewarded problem over H + 1 steps, whose
+    /// last value V_H = r + log Σ_a w only shifts every Q_{H−1}(s, ·) by the same constant:
+    /// the same π_0 .. π_{H−1} and D_0 .. D_H.
+    #[test]
+    fn a_rewarded_final_state_is_one_more_unrewarded_step() {
+        use crate::mdp::Transitions;
+        let (n, na, h) = (7, 3, 5);
+        let p = Transitions::from_rows(n, na, |s, a, out| {
+            out.push((((s + a) % n) as u32, 0.6));
+            out.push((((3 * s + 2 * a + 1) % n) as u32, 0.4));
+        })
+        .unwrap();
+        let r: Vec<f64> = (0..n).map(|s| (s as f64 * 1.7).sin()).collect();
+        let init = vec![1.0 / n as f64; n];
+        for method in [Method::Causal, Method::MaxEnt] {
+            let cfg = |horizon, final_state| PlanConfig {
+                method,
+                horizon: Some(horizon),
+                final_state,
+                keys: Keys::ALL,
+                ..PlanConfig::default()
+            };
+            let a = soft_plan(&p, &r, &init, &cfg(h, FinalState::Rewarded), &NoProgress).unwrap();
+            let b = soft_plan(
+                &p,
+                &r,
+                &init,
+                &cfg(h + 1, FinalState::Unrewarded),
+                &NoProgress,
+            )
+            .unwrap();
+            let (pa, pb) = (a.pi.unwrap(), b.pi.unwrap());
+            let (da, db) = (a.d.unwrap(), b.d.unwrap());
+            for t in 0..h {
+                for i in 0..n * na {
+                    let (x, y) = (pa[[t, i / na, i % na]], pb[[t, i / na, i % na]]);
+                    assert!((x - y).abs() < 1e-12, "{method:?} π_{t}: {x} vs {y}");
+                }
+            }
+            for t in 0..=h {
+                for s in 0..n {
+                    assert!((da[[t, s]] - db[[t, s]]).abs() < 1e-12, "{method:?} D_{t}");
+                }
+            }
+            // V_{H−1} with a rewarded s_H: r + log Σ_a exp(γ P r) (causal) by hand
+            let v = a.v.unwrap();
+            for s in 0..n {
+                let qs: Vec<f64> = (0..na)
+                    .map(|act| {
+                        let (succ, prob) = p.row(s, act);
+                        let back: Vec<f64> = succ.iter().map(|&j| r[j as usize]).collect();
+                        r[s] + match method {
+                            Method::Causal => {
+                                back.iter().zip(prob).map(|(x, q)| q * x).sum::<f64>()
+                            }
+                            Method::MaxEnt => log_sum_exp(
+                                &back
+                                    .iter()
+                                    .zip(prob)
+                                    .map(|(x, q)| x + q.ln())
+                                    .collect::<Vec<_>>(),
+                            ),
+                        }
+                    })
+                    .collect();
+                assert!((v[[h - 1, s]] - log_sum_exp(&qs)).abs() < 1e-12);
+            }
+        }
+    }
 
     #[test]
     fn log_sum_exp_edge_cases() {

@@ -12,7 +12,7 @@ use irl::demos::{Teacher, Trajectories, sample, teacher_policy};
 use irl::learn::maxent::MaxEnt;
 use irl::learn::mce::Mce;
 use irl::learn::{InitDist, Learner, Stop};
-use irl::plan::{Keys, Method, PlanConfig, soft_plan_mdp};
+use irl::plan::{FinalState, Keys, Method, PlanConfig, soft_plan_mdp};
 use irl::{Features, Mdp, NoProgress, Progress, Transitions};
 
 /// Records warnings.
@@ -113,20 +113,33 @@ fn hard_demos(m: &Mdp, n: usize, seed: u64) -> Trajectories {
     .unwrap()
 }
 
-/// Dcum (H + 1 states) of the causal soft-optimal policy of `reward`.
+/// Dcum (H + 1 states) of the soft-optimal policy of `reward` with the learners' default
+/// convention, the final state rewarded.
 fn dcum(m: &Mdp, reward: &Array1<f64>, method: Method) -> Array1<f64> {
+    plan(m, reward, method, FinalState::Rewarded).0
+}
+
+/// Dcum (H + 1 states) and Σ_{t<H} D_t (the acting states).
+fn plan(
+    m: &Mdp,
+    reward: &Array1<f64>,
+    method: Method,
+    final_state: FinalState,
+) -> (Array1<f64>, Array1<f64>) {
     let cfg = PlanConfig {
         method,
+        final_state,
         keys: Keys {
+            d: true,
             dcum: true,
             ..Keys::NONE
         },
         ..PlanConfig::for_mdp(m)
     };
-    soft_plan_mdp(m, reward.as_slice().unwrap(), &cfg)
-        .unwrap()
-        .dcum
-        .unwrap()
+    let p = soft_plan_mdp(m, reward.as_slice().unwrap(), &cfg).unwrap();
+    let (dcum, d) = (p.dcum.unwrap(), p.d.unwrap());
+    let acting = &dcum - &d.row(d.nrows() - 1);
+    (dcum, acting)
 }
 
 fn linf(a: &Array1<f64>, b: &Array1<f64>) -> f64 {
@@ -138,40 +151,35 @@ fn mce_matches_the_empirical_occupancy_on_random_stochastic_mdps() {
     for seed in [1, 2, 3] {
         let m = random_mdp(30, 4, 3, 10, seed);
         let demos = soft_demos(&m, 1000, seed + 100);
+        let emp = demos.occupancy(30, 1.0, false).unwrap();
+        let emp_act = demos.occupancy(30, 1.0, true).unwrap();
+        // The default model rewards the final state too: the whole Dcum (s_0 .. s_H) is fitted.
         let fit = Mce::default().fit(&m, &demos, &NoProgress).unwrap();
         assert!(
             fit.log.matched,
             "seed {seed}: {:?} residual {}",
             fit.log.stop, fit.log.residual
         );
+        assert_eq!(fit.log.final_state, FinalState::Rewarded);
         let d = dcum(&m, &fit.reward, Method::Causal);
         assert!((d.sum() - 11.0).abs() < 1e-9);
-        let emp = demos.occupancy(30, 1.0, false).unwrap();
         let err = linf(&d, &emp);
-        // acting states s_0..s_{H-1}: matched to the optimiser's tolerance
-        let emp_act = demos.occupancy(30, 1.0, true).unwrap();
-        let err_act = {
-            let cfg = PlanConfig {
-                keys: Keys {
-                    d: true,
-                    dcum: true,
-                    ..Keys::NONE
-                },
-                ..PlanConfig::for_mdp(&m)
-            };
-            let p = soft_plan_mdp(&m, fit.reward.as_slice().unwrap(), &cfg).unwrap();
-            let act = p.dcum.unwrap() - p.d.unwrap().row(10);
-            linf(&act, &emp_act)
-        };
+        // imitation's convention (Q_{H−1} = r) fits the acting states s_0 .. s_{H−1} only
+        let mut unrewarded = Mce::default();
+        unrewarded.config.final_state = FinalState::Unrewarded;
+        let fit_u = unrewarded.fit(&m, &demos, &NoProgress).unwrap();
+        assert!(fit_u.log.matched);
+        let (d_u, act_u) = plan(&m, &fit_u.reward, Method::Causal, FinalState::Unrewarded);
+        let (err_u, err_act) = (linf(&d_u, &emp), linf(&act_u, &emp_act));
         eprintln!(
-            "seed {seed}: L∞ occupancy (H+1 states) {err:.2e}, acting states {err_act:.2e}, iters {}",
+            "seed {seed}: L∞ Dcum (H+1 states) {err:.2e} in {} iterations; unrewarded final state: acting states {err_act:.2e}, H+1 states {err_u:.2e}",
             fit.log.curve.len()
         );
+        assert!(err <= 1e-3, "seed {seed}: {err}");
         assert!(err_act <= 1e-3, "seed {seed}: {err_act}");
-        // The final state s_H is not rewarded by the planner (its last action is uniform), so
-        // its count is predicted, not fitted: it differs from the sample by the sampling
-        // noise of s_H, about sqrt(p / N) ≈ 0.006 per state here.
-        assert!(err <= 2.5e-2, "seed {seed}: {err}");
+        // There s_H's count is predicted, not fitted (the last action is uniform): it differs
+        // from the sample by the sampling noise of s_H, about sqrt(p / N) ≈ 0.006 per state.
+        assert!(err_u > err && err_u <= 2.5e-2, "seed {seed}: {err_u}");
     }
 }
 
@@ -183,18 +191,8 @@ fn mce_matches_linear_features_on_a_slip_gridworld() {
     let Features::Dense(f) = &m.features else {
         unreachable!()
     };
-    let cfg = PlanConfig {
-        keys: Keys {
-            d: true,
-            dcum: true,
-            ..Keys::NONE
-        },
-        ..PlanConfig::for_mdp(&m)
-    };
-    let p = soft_plan_mdp(&m, fit.reward.as_slice().unwrap(), &cfg).unwrap();
-    let act = p.dcum.unwrap() - p.d.unwrap().row(20);
-    let mu_pi = f.t().dot(&act);
-    let mu_d = f.t().dot(&demos.occupancy(64, 1.0, true).unwrap());
+    let mu_pi = f.t().dot(&dcum(&m, &fit.reward, Method::Causal));
+    let mu_d = f.t().dot(&demos.occupancy(64, 1.0, false).unwrap());
     let gap = linf(&mu_d, &mu_pi) / mu_d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     eprintln!(
         "linear features: relative feature gap {gap:.2e} after {} iterations ({:?})",
@@ -218,19 +216,11 @@ fn maxent_matches_on_deterministic_mdps_and_coincides_with_mce() {
     assert!(fit.log.matched, "{:?} {}", fit.log.stop, fit.log.residual);
     m.initial = demos.initial_distribution(30).unwrap();
     assert!(w.0.lock().unwrap().is_empty());
-    let cfg = PlanConfig {
-        method: Method::MaxEnt,
-        keys: Keys {
-            d: true,
-            dcum: true,
-            ..Keys::NONE
-        },
-        ..PlanConfig::for_mdp(&m)
-    };
-    let p = soft_plan_mdp(&m, fit.reward.as_slice().unwrap(), &cfg).unwrap();
-    let act = p.dcum.unwrap() - p.d.unwrap().row(10);
-    let err = linf(&act, &demos.occupancy(30, 1.0, true).unwrap());
-    eprintln!("maxent deterministic: L∞ acting occupancy {err:.2e}");
+    let err = linf(
+        &dcum(&m, &fit.reward, Method::MaxEnt),
+        &demos.occupancy(30, 1.0, false).unwrap(),
+    );
+    eprintln!("maxent deterministic: L∞ Dcum (H+1 states) {err:.2e}");
     assert!(err <= 1e-2, "{err}");
     // on a deterministic MDP the maxent and causal recursions are the same
     let a = dcum(&m, &fit.reward, Method::MaxEnt);
@@ -332,27 +322,36 @@ fn mce_gradient_matches_finite_differences() {
         let mut with_h = m.clone();
         with_h.horizon.get_or_insert(6);
         let demos = soft_demos(&with_h, 50, 40 + k as u64);
-        let learner = Mce::default();
         let theta: Vec<f64> = (0..m.features.dim())
             .map(|_| rng.random::<f64>() - 0.5)
             .collect();
-        let g = learner.objective(m, &demos, &theta).unwrap().direction;
-        let num = fd(
-            &|t| learner.objective(m, &demos, t).unwrap().objective,
-            &theta,
-            1e-5,
-        );
-        let err = max_abs_diff(&g, &num);
-        eprintln!("mce case {k}: max |grad − fd| = {err:.2e}");
-        assert!(err < 1e-6, "case {k}: {err}");
+        for final_state in [FinalState::Rewarded, FinalState::Unrewarded] {
+            let mut learner = Mce::default();
+            learner.config.final_state = final_state;
+            let g = learner.objective(m, &demos, &theta).unwrap().direction;
+            let num = fd(
+                &|t| learner.objective(m, &demos, t).unwrap().objective,
+                &theta,
+                1e-5,
+            );
+            let err = max_abs_diff(&g, &num);
+            eprintln!("mce case {k}, final state {final_state}: max |grad − fd| = {err:.2e}");
+            assert!(err < 1e-6, "case {k}: {err}");
+        }
     }
 }
 
 #[test]
 fn maxent_gradient_is_exact_on_deterministic_mdps_and_approximate_otherwise() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let learner = MaxEnt::default();
-    for (branching, seed) in [(1, 51), (3, 52)] {
+    for (branching, seed, final_state) in [
+        (1, 51, FinalState::Rewarded),
+        (3, 52, FinalState::Rewarded),
+        (1, 53, FinalState::Unrewarded),
+        (3, 54, FinalState::Unrewarded),
+    ] {
+        let mut learner = MaxEnt::default();
+        learner.config.final_state = final_state;
         let m = random_mdp(12, 3, branching, 6, seed);
         let demos = soft_demos(&m, 50, seed + 1);
         let theta: Vec<f64> = (0..12).map(|_| rng.random::<f64>() - 0.5).collect();
@@ -364,7 +363,9 @@ fn maxent_gradient_is_exact_on_deterministic_mdps_and_approximate_otherwise() {
         let exact = learner.exact_gradient(&m, &demos, &theta).unwrap();
         let lecture = learner.objective(&m, &demos, &theta).unwrap().direction;
         let (e1, e2) = (max_abs_diff(&exact, &num), max_abs_diff(&lecture, &num));
-        eprintln!("maxent branching {branching}: |exact − fd| {e1:.2e}, |lecture − fd| {e2:.2e}");
+        eprintln!(
+            "maxent branching {branching}, final state {final_state}: |exact − fd| {e1:.2e}, |lecture − fd| {e2:.2e}"
+        );
         assert!(e1 < 1e-6, "{e1}");
         if branching == 1 {
             assert!(e2 < 1e-6, "{e2}");

@@ -6,6 +6,7 @@ use rand_chacha::ChaCha8Rng;
 
 use irl::demos::{Actions, Observations, Trajectories};
 use irl::metrics::{demo_nll, evd, feature_gap, reward_pearson, score};
+use irl::plan::FinalState;
 use irl::{Mdp, Transitions};
 
 /// Two states; action 0 stays, action 1 switches; start in state 0.
@@ -31,7 +32,7 @@ fn evd_on_two_states() {
     assert!((evd(&m, &r, &array![1.0, 0.0]).unwrap() - 2.0).abs() < 1e-12);
     // a flat reward: ties go to action 0 (stay)
     assert!((evd(&m, &r, &array![0.0, 0.0]).unwrap() - 2.0).abs() < 1e-12);
-    let s = score(&m, &array![0.0, 0.0], None).unwrap();
+    let s = score(&m, &array![0.0, 0.0], None, FinalState::Unrewarded).unwrap();
     assert!(s.reward_pearson.is_none() && s.feature_gap.is_none());
 }
 
@@ -51,7 +52,7 @@ fn nll_and_feature_gap_on_two_states() {
     // t = 0: π(switch | 0) = e / (1 + e) (V_1 = r + ln 2 on both states); t = 1: uniform
     let e = 1f64.exp();
     let expect = (-(e / (1.0 + e)).ln() + 2f64.ln()) / 2.0;
-    assert!((demo_nll(&m, &rhat, &demos).unwrap() - expect).abs() < 1e-12);
+    assert!((demo_nll(&m, &rhat, &demos, FinalState::Unrewarded).unwrap() - expect).abs() < 1e-12);
     // H = 1: D0 = (1, 0), D1 = (½, ½), Dcum = (1.5, 0.5); the demonstration visits (1, 1)
     let m1 = two_state(1);
     let d1 = Trajectories::new(
@@ -62,8 +63,11 @@ fn nll_and_feature_gap_on_two_states() {
         None,
     )
     .unwrap();
-    assert!((feature_gap(&m1, &rhat, &d1).unwrap() - 0.5f64.sqrt()).abs() < 1e-12);
-    assert!((demo_nll(&m1, &rhat, &d1).unwrap() - 2f64.ln()).abs() < 1e-12);
+    assert!(
+        (feature_gap(&m1, &rhat, &d1, FinalState::Unrewarded).unwrap() - 0.5f64.sqrt()).abs()
+            < 1e-12
+    );
+    assert!((demo_nll(&m1, &rhat, &d1, FinalState::Unrewarded).unwrap() - 2f64.ln()).abs() < 1e-12);
 }
 
 #[test]

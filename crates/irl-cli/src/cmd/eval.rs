@@ -1,6 +1,7 @@
 //! `irl eval --mdp M.npz --reward R.npz [--demos D.npz]`: score a learned tabular reward.
 //! Prints one JSON object: `evd`, `reward_pearson` (null when a reward is constant),
-//! `feature_gap` and `demo_nll` (null without demonstrations).
+//! `feature_gap` and `demo_nll` (null without demonstrations), the last two under the soft
+//! policy of the learner's final-state convention (`--final-state`, default from the file).
 
 use std::path::{Path, PathBuf};
 
@@ -23,6 +24,11 @@ pub struct Args {
     /// Override the file's discount γ.
     #[arg(long)]
     discount: Option<f64>,
+    /// The convention for the final state s_H of the soft policy behind `feature_gap` and
+    /// `demo_nll`: `rewarded` or `unrewarded`; default: the reward file's `final_state` key
+    /// (written by `irl learn`), else `unrewarded` (interfaces §2).
+    #[arg(long)]
+    final_state: Option<irl::plan::FinalState>,
 }
 
 /// Read the MDP and apply `--horizon` / `--discount`.
@@ -74,7 +80,16 @@ pub fn run(args: Args, _ui: &Ui) -> anyhow::Result<()> {
         .as_deref()
         .map(irl::demos::Trajectories::read)
         .transpose()?;
-    let s = irl::metrics::score(&mdp, &learned, demos.as_ref())?;
+    let final_state = match args.final_state {
+        Some(f) => f,
+        None => match irl::io::read_text(&args.reward, "final_state")? {
+            Some(t) => t.parse().map_err(|e: irl::Error| {
+                crate::ui::bad_input(format!("{}: key `final_state`: {e}", args.reward.display()))
+            })?,
+            None => irl::plan::FinalState::Unrewarded,
+        },
+    };
+    let s = irl::metrics::score(&mdp, &learned, demos.as_ref(), final_state)?;
     let out = serde_json::json!({
         "evd": json_num(Some(s.evd)),
         "reward_pearson": json_num(s.reward_pearson),

@@ -3,7 +3,8 @@
 //! Writes `reward` (S,), `theta` (d,), the training curve (`curve_objective`,
 //! `curve_residual` = relative feature-matching residual, `curve_theta_norm`), `residual`,
 //! `matched`, `iterations`, `evaluations` (planner calls), `seconds` (time in the learner), `seed`, `mixture` (projection, max-margin: the weights of the
-//! policies found), and `stop` and `settings` as UTF-8 bytes (uint8; in numpy:
+//! policies found), and `stop`, `final_state` (`rewarded` or `unrewarded`, the model's
+//! convention for s_H) and `settings` as UTF-8 bytes (uint8; in numpy:
 //! `bytes(f["settings"]).decode()`; settings are JSON). deep-maxent (a neural reward over the
 //! state features, `irl_deep::deep_maxent`) writes an empty `theta` and its network as
 //! `layers.{i}.weight` (out, in) / `layers.{i}.bias`, tanh between layers.
@@ -25,6 +26,7 @@ use irl::learn::maxent::{MaxEnt, MaxEntConfig};
 use irl::learn::mce::{Mce, MceConfig};
 use irl::learn::projection::{Projection, ProjectionConfig};
 use irl::learn::{InitDist, Learner, OptimConfig, Optimizer};
+use irl::plan::FinalState;
 use irl_deep::deep_maxent::{DeepMaxEnt, DeepMaxEntConfig};
 
 /// The tabular learners.
@@ -105,6 +107,13 @@ pub struct Args {
     /// projection/max-margin: most rounds.
     #[arg(long, default_value_t = 100)]
     rounds: usize,
+    /// maxent/mce/deep-maxent: whether the final state s_H of a finite horizon carries its
+    /// reward in the learner's model: `rewarded` (V_H = r, every state of a trajectory counts,
+    /// as the lecture's f_ξ; Dcum is matched whole, D_H included) or `unrewarded`
+    /// (imitation's Q_{H−1} = r; s_0 .. s_{H−1} are matched). Recorded in the output as
+    /// `final_state`.
+    #[arg(long, default_value = "rewarded")]
+    final_state: FinalState,
     /// Recorded in the output (the tabular learners draw no random numbers).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -151,6 +160,7 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> anyhow::Result<()> {
         tol: args.tol.unwrap_or(DeepMaxEntConfig::default().tol),
         init,
         seed: args.seed,
+        final_state: args.final_state,
         ..DeepMaxEntConfig::default()
     };
     let learner: Box<dyn Learner> = match algo {
@@ -158,12 +168,14 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> anyhow::Result<()> {
             config: MaxEntConfig {
                 optim: optim.clone(),
                 init,
+                final_state: args.final_state,
             },
         }),
         Algo::Mce => Box::new(Mce {
             config: MceConfig {
                 optim: optim.clone(),
                 init,
+                final_state: args.final_state,
             },
         }),
         Algo::Projection => Box::new(Projection {
@@ -204,7 +216,7 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> anyhow::Result<()> {
         "init": format!("{:?}", args.init).to_lowercase(),
         "optimizer": format!("{:?}", args.optimizer).to_lowercase(),
         "lr": args.lr, "hidden": args.hidden, "weight_decay": args.weight_decay, "max_iters": args.max_iters, "tol": optim.tol, "l2": args.l2, "l1": args.l1,
-        "theta_bound": args.theta_bound, "rounds": args.rounds,
+        "theta_bound": args.theta_bound, "rounds": args.rounds, "final_state": fit.log.final_state.to_string(),
         "horizon": mdp.horizon, "discount": mdp.discount,
         "mdp": args.mdp.display().to_string(), "demos": args.demos.display().to_string(),
     })
@@ -247,6 +259,10 @@ pub fn write_fitted(
             }
         }
         o.add("stop", &Array1::from(log.stop.to_string().into_bytes()))?;
+        o.add(
+            "final_state",
+            &Array1::from(log.final_state.to_string().into_bytes()),
+        )?;
         o.add("settings", &Array1::from(settings.as_bytes().to_vec()))
     })
 }

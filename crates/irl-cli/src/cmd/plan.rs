@@ -38,6 +38,11 @@ pub struct Args {
     /// the infinite horizon).
     #[arg(long)]
     keys: Option<String>,
+    /// Finite horizon: `unrewarded` (Q_{H−1} = r, interfaces §2, imitation's) or `rewarded`
+    /// (V_H = r: the final state's reward counts, as the likelihood learners model it; plan
+    /// with it to reproduce a reward file whose `final_state` is `rewarded`).
+    #[arg(long, default_value = "unrewarded")]
+    final_state: irl::plan::FinalState,
     /// Infinite horizon: convergence tolerance on V and Dcum.
     #[arg(long, default_value_t = 1e-10)]
     tol: f64,
@@ -83,6 +88,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let mut cfg = PlanConfig::for_mdp(&mdp);
     cfg.method = method;
     cfg.tol = args.tol;
+    cfg.final_state = args.final_state;
     if let Some(h) = &args.horizon {
         cfg.horizon = match h.as_str() {
             "inf" | "none" => None,

@@ -19,7 +19,7 @@ use irl::learn::mce::Mce;
 use irl::learn::projection::Projection;
 use irl::learn::{Fitted, Learner};
 use irl::metrics::score;
-use irl::plan::{Keys, PlanConfig, soft_plan_mdp};
+use irl::plan::{FinalState, Keys, PlanConfig, soft_plan_mdp};
 use irl::worlds::{ObjectworldConfig, objectworld};
 use irl_deep::deep_maxent::DeepMaxEnt;
 
@@ -106,7 +106,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         let fit = learner.fit(&mdp, &demos, &bar)?;
         let seconds = t0.elapsed().as_secs_f64();
         bar.finish();
-        let scores = score(&mdp, &fit.reward, Some(&demos))?;
+        let scores = score(&mdp, &fit.reward, Some(&demos), fit.log.final_state)?;
         let settings = serde_json::json!({"algo": name, "source": "irl tour"}).to_string();
         write_fitted(
             &dir.join(format!("reward_{name}.npz")),
@@ -165,8 +165,9 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         &series,
         &dir.join("curves.png"),
     )?;
-    let occupancy = |reward: &Array1<f64>| -> Result<Array1<f64>> {
+    let occupancy = |reward: &Array1<f64>, final_state| -> Result<Array1<f64>> {
         let cfg = PlanConfig {
+            final_state,
             keys: Keys {
                 dcum: true,
                 ..Keys::NONE
@@ -176,9 +177,9 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         let plan = soft_plan_mdp(&mdp, reward.as_slice().context("contiguous")?, &cfg)?;
         plan.dcum.context("Dcum was asked for")
     };
-    let d_true = occupancy(&truth)?;
+    let d_true = occupancy(&truth, FinalState::Unrewarded)?;
     let mce = rows.iter().find(|r| r.name == "mce").context("mce ran")?;
-    let d_mce = occupancy(&mce.fit.reward)?;
+    let d_mce = occupancy(&mce.fit.reward, mce.fit.log.final_state)?;
     heatmaps(
         &[
             Heatmap {

@@ -6,8 +6,8 @@
 //! gather.
 
 use crate::mdp::Transitions;
-use crate::plan::Method;
 use crate::plan::kernel::{Backup, Next, backward_step, propagate, weight_by_state};
+use crate::plan::{FinalState, Method};
 
 /// Reusable buffers of [`soft_gradient`].
 #[derive(Default)]
@@ -22,7 +22,8 @@ pub struct Workspace {
 }
 
 /// The causal or maxent soft policy of `reward` over horizon `h` (counting-measure weights,
-/// as `plan`), then the acting-state occupancy Σ_{t<H} γ^t D_t from `initial` into `occ`.
+/// as `plan`), then the occupancy of the rewarded states from `initial` into `occ`:
+/// Σ_{t<H} γ^t D_t, or Σ_{t≤H} γ^t D_t when the final state is rewarded (V_H = r).
 /// Returns V_0 · initial.
 #[allow(clippy::too_many_arguments)]
 pub fn soft_gradient(
@@ -32,6 +33,7 @@ pub fn soft_gradient(
     initial: &[f64],
     h: usize,
     gamma: f64,
+    final_state: FinalState,
     ws: &mut Workspace,
     occ: &mut [f64],
 ) -> f64 {
@@ -48,7 +50,11 @@ pub fn soft_gradient(
     ws.v_next.resize(n, 0.0);
     for t in (0..h).rev() {
         let pi_t = &mut ws.pi[t * n * na..(t + 1) * n * na];
-        let next = (t + 1 < h).then(|| Next::new(method, &ws.v_next, &mut ws.z));
+        let next = match (t + 1 < h, final_state) {
+            (true, _) => Some(Next::new(method, &ws.v_next, &mut ws.z)),
+            (false, FinalState::Rewarded) => Some(Next::new(method, reward, &mut ws.z)),
+            (false, FinalState::Unrewarded) => None,
+        };
         backward_step(&b, next, None, &mut ws.v, Some(pi_t));
         std::mem::swap(&mut ws.v, &mut ws.v_next);
     }
@@ -61,7 +67,11 @@ pub fn soft_gradient(
     ws.d_next.resize(n, 0.0);
     occ.copy_from_slice(initial);
     let mut coef = 1.0;
-    for t in 0..h.saturating_sub(1) {
+    let steps = match final_state {
+        FinalState::Rewarded => h,
+        FinalState::Unrewarded => h - 1,
+    };
+    for t in 0..steps {
         weight_by_state(&ws.d, &ws.pi[t * n * na..(t + 1) * n * na], na, &mut ws.w);
         coef *= gamma;
         propagate(p, &ws.w, &mut ws.d_next, Some(occ), coef);
@@ -73,7 +83,7 @@ pub fn soft_gradient(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::{Keys, PlanConfig, soft_plan};
+    use crate::plan::{FinalState, Keys, PlanConfig, soft_plan};
     use crate::progress::NoProgress;
     use rand::{RngExt, SeedableRng};
 
@@ -96,40 +106,56 @@ mod tests {
             (Method::Causal, 1.0),
             (Method::MaxEnt, 1.0),
         ] {
-            let cfg = PlanConfig {
-                method,
-                horizon: Some(h),
-                discount: gamma,
-                keys: Keys {
-                    v: true,
-                    d: true,
-                    dcum: true,
-                    ..Keys::NONE
-                },
-                ..PlanConfig::default()
-            };
-            let plan = soft_plan(&p, &r, &init, &cfg, &NoProgress).unwrap();
-            let mut act = plan.dcum.unwrap();
-            act.scaled_add(-gamma.powi(h as i32), &plan.d.unwrap().row(h));
-            let v0: f64 = plan
-                .v
-                .unwrap()
-                .row(0)
-                .iter()
-                .zip(&init)
-                .map(|(a, b)| a * b)
-                .sum();
-            let mut ws = Workspace::default();
-            let mut occ = vec![0.0; n];
-            let got = soft_gradient(&p, method, &r, &init, h, gamma, &mut ws, &mut occ);
-            assert!((got - v0).abs() < 1e-11, "{method:?}: {got} vs {v0}");
-            for s in 0..n {
-                assert!(
-                    (occ[s] - act[s]).abs() < 1e-12,
-                    "{method:?} state {s}: {} vs {}",
-                    occ[s],
-                    act[s]
+            for final_state in [FinalState::Unrewarded, FinalState::Rewarded] {
+                let cfg = PlanConfig {
+                    method,
+                    horizon: Some(h),
+                    discount: gamma,
+                    final_state,
+                    keys: Keys {
+                        v: true,
+                        d: true,
+                        dcum: true,
+                        ..Keys::NONE
+                    },
+                    ..PlanConfig::default()
+                };
+                let plan = soft_plan(&p, &r, &init, &cfg, &NoProgress).unwrap();
+                // the rewarded states' occupancy: all H + 1, or s_0 .. s_{H−1}
+                let mut want = plan.dcum.unwrap();
+                if final_state == FinalState::Unrewarded {
+                    want.scaled_add(-gamma.powi(h as i32), &plan.d.unwrap().row(h));
+                }
+                let v0: f64 = plan
+                    .v
+                    .unwrap()
+                    .row(0)
+                    .iter()
+                    .zip(&init)
+                    .map(|(a, b)| a * b)
+                    .sum();
+                let mut ws = Workspace::default();
+                let mut occ = vec![0.0; n];
+                let got = soft_gradient(
+                    &p,
+                    method,
+                    &r,
+                    &init,
+                    h,
+                    gamma,
+                    final_state,
+                    &mut ws,
+                    &mut occ,
                 );
+                assert!((got - v0).abs() < 1e-11, "{method:?}: {got} vs {v0}");
+                for s in 0..n {
+                    assert!(
+                        (occ[s] - want[s]).abs() < 1e-12,
+                        "{method:?} {final_state} state {s}: {} vs {}",
+                        occ[s],
+                        want[s]
+                    );
+                }
             }
         }
     }

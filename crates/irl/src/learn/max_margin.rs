@@ -214,6 +214,7 @@ impl Learner for MaxMargin {
                 curve,
                 mixture: Some(weights),
                 warnings: Vec::new(),
+                final_state: crate::plan::FinalState::Unrewarded,
             },
         })
     }

@@ -3,7 +3,8 @@
 //! The bounded teacher's trajectory distribution is p_θ(ξ) ∝ p_0(ξ) exp(θᵀ f_ξ). Per
 //! iteration:
 //! 1. backward recursion for Z (in log space: `plan`'s maxent method),
-//!    log Z_{s,a} = r(s) + log E_{s'}[Z_{s'}], log Z_s = log Σ_a π0 Z_{s,a};
+//!    log Z_{s,a} = r(s) + log E_{s'}[Z_{s'}], log Z_s = log Σ_a π0 Z_{s,a}, from
+//!    log Z_{s_H} = r(s_H) (the final state rewarded; `FinalState::Unrewarded`: Z_{s_H} = 1);
 //! 2. the local policy π_θ(a | s) = π0(a | s) Z_{s,a} / Z_s;
 //! 3. forward expected features E_{p_{π_θ}}[f] under the true dynamics;
 //! 4. ascent along μ_D − E_{p_{π_θ}}[f].
@@ -25,16 +26,29 @@ use super::{Fitted, InitDist, Learner, Target, feature_counts, finish, reward_of
 use crate::demos::Trajectories;
 use crate::error::{Error, Result};
 use crate::mdp::Mdp;
-use crate::plan::{Keys, Method, PlanConfig, soft_plan};
+use crate::plan::{FinalState, Keys, Method, PlanConfig, soft_plan};
 use crate::progress::{NoProgress, Progress};
 
 /// Settings of MaxEnt IRL.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct MaxEntConfig {
     /// The ascent (L-BFGS by default), tolerance, penalties, θ bound.
     pub optim: OptimConfig,
     /// Which initial distribution to plan from.
     pub init: InitDist,
+    /// Whether the final state's features count (default: yes, log Z_{s_H} = r(s_H) as in
+    /// the lecture's recursion).
+    pub final_state: FinalState,
+}
+
+impl Default for MaxEntConfig {
+    fn default() -> Self {
+        MaxEntConfig {
+            optim: OptimConfig::default(),
+            init: InitDist::default(),
+            final_state: FinalState::Rewarded,
+        }
+    }
 }
 
 /// MaxEnt IRL.
@@ -45,7 +59,7 @@ pub struct MaxEnt {
 
 impl MaxEnt {
     fn target(&self, mdp: &Mdp, demos: &Trajectories) -> Result<Target> {
-        let t = Target::new(mdp, demos, self.config.init)?;
+        let t = Target::with_final_state(mdp, demos, self.config.init, self.config.final_state)?;
         if t.horizon.is_none() || t.discount != 1.0 {
             return Err(Error::invalid(format!(
                 "maxent needs a finite horizon and discount 1 (the trajectory partition function has no discount; got horizon {:?}, discount {}); use mce for discounted problems",
@@ -84,6 +98,7 @@ impl MaxEnt {
             method: Method::MaxEnt,
             horizon: Some(h),
             discount: 1.0,
+            final_state: target.final_state,
             keys: Keys {
                 v: true,
                 q: true,
@@ -106,7 +121,13 @@ impl MaxEnt {
         );
         let mut d = target.initial.clone();
         let mut occ = d.clone();
-        for t in 0..h - 1 {
+        // log Z_{t+1}: V_{t+1}, or the final state's r when it is rewarded
+        let steps = match target.final_state {
+            FinalState::Rewarded => h,
+            FinalState::Unrewarded => h - 1,
+        };
+        for t in 0..steps {
+            let v_next = |j: usize| if t + 1 < h { v[[t + 1, j]] } else { reward[j] };
             let mut next = Array1::zeros(ns);
             for s in 0..ns {
                 if d[s] == 0.0 {
@@ -117,7 +138,7 @@ impl MaxEnt {
                     let log_e = q[[t, s, a]] - reward[s];
                     let (succ, prob) = mdp.transitions.row(s, a);
                     for (&j, &p) in succ.iter().zip(prob) {
-                        next[j as usize] += w * p * (v[[t + 1, j as usize]] - log_e).exp();
+                        next[j as usize] += w * p * (v_next(j as usize) - log_e).exp();
                     }
                 }
             }
@@ -141,6 +162,13 @@ impl Learner for MaxEnt {
             |theta: &[f64]| soft_objective(mdp, &target, Method::MaxEnt, theta, &ws).map(|x| x.0);
         let theta0 = vec![0.0; mdp.features.dim()];
         let o = optim::maximise(&f, theta0, target.scale(), &self.config.optim, progress)?;
-        Ok(finish("maxent", mdp, o, &self.config.optim, progress))
+        Ok(finish(
+            "maxent",
+            mdp,
+            &target,
+            o,
+            &self.config.optim,
+            progress,
+        ))
     }
 }

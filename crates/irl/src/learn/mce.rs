@@ -5,11 +5,12 @@
 //!
 //! ```text
 //! g(θ) = θᵀ μ_D − Σ_s D_0(s) V_0(s)        (V the causal soft value of r_θ)
-//! ∇g(θ) = μ_D − Fᵀ Σ_{t<H} γ^t D_t          (D_t the soft policy's state distribution)
+//! ∇g(θ) = μ_D − Fᵀ Σ_{t≤H} γ^t D_t          (D_t the soft policy's state distribution)
 //! ```
 //!
 //! g is concave and its gradient is exact, so at the maximiser the policy's feature counts
-//! equal the demonstrations' (feature matching). Every demonstration is consistent with
+//! equal the demonstrations' (feature matching). The final state s_H is rewarded by default
+//! (V_H = r, see [`super`]); with `FinalState::Unrewarded` the sums stop at t = H − 1. Every demonstration is consistent with
 //! the dynamics, which is why, unlike [`super::maxent`], this always has the fixed point when
 //! the demonstrations are stochastic enough (a bounded teacher). With deterministic
 //! demonstrations g has no maximiser (‖θ‖ → ∞): the θ bound or `l2` stops it.
@@ -24,16 +25,28 @@ use super::{Fitted, InitDist, Learner, Target, feature_counts, finish, reward_of
 use crate::demos::Trajectories;
 use crate::error::{Error, Result};
 use crate::mdp::Mdp;
-use crate::plan::{Keys, Method, PlanConfig, soft_plan};
+use crate::plan::{FinalState, Keys, Method, PlanConfig, soft_plan};
 use crate::progress::{NoProgress, Progress};
 
 /// Settings of MCE IRL.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct MceConfig {
     /// The ascent (L-BFGS by default), tolerance, penalties, θ bound.
     pub optim: OptimConfig,
     /// Which initial distribution to plan from.
     pub init: InitDist,
+    /// Whether the final state's features count (default: yes, f_ξ over every state).
+    pub final_state: FinalState,
+}
+
+impl Default for MceConfig {
+    fn default() -> Self {
+        MceConfig {
+            optim: OptimConfig::default(),
+            init: InitDist::default(),
+            final_state: FinalState::Rewarded,
+        }
+    }
 }
 
 /// MCE IRL.
@@ -68,6 +81,7 @@ pub(crate) fn soft_objective(
                 init,
                 h,
                 target.discount,
+                target.final_state,
                 &mut ws,
                 occ.as_slice_mut().expect("fresh array"),
             );
@@ -119,7 +133,8 @@ pub(crate) fn soft_objective(
 impl Mce {
     /// The dual objective g(θ) and its gradient (for tests and diagnostics).
     pub fn objective(&self, mdp: &Mdp, demos: &Trajectories, theta: &[f64]) -> Result<Eval> {
-        let target = Target::new(mdp, demos, self.config.init)?;
+        let target =
+            Target::with_final_state(mdp, demos, self.config.init, self.config.final_state)?;
         Ok(soft_objective(mdp, &target, Method::Causal, theta, &Mutex::default())?.0)
     }
 }
@@ -130,12 +145,13 @@ impl Learner for Mce {
     }
 
     fn fit(&self, mdp: &Mdp, demos: &Trajectories, progress: &dyn Progress) -> Result<Fitted> {
-        let target = Target::new(mdp, demos, self.config.init)?;
+        let target =
+            Target::with_final_state(mdp, demos, self.config.init, self.config.final_state)?;
         let ws = Mutex::default();
         let f =
             |theta: &[f64]| soft_objective(mdp, &target, Method::Causal, theta, &ws).map(|x| x.0);
         let theta0 = vec![0.0; mdp.features.dim()];
         let o = optim::maximise(&f, theta0, target.scale(), &self.config.optim, progress)?;
-        Ok(finish("mce", mdp, o, &self.config.optim, progress))
+        Ok(finish("mce", mdp, &target, o, &self.config.optim, progress))
     }
 }

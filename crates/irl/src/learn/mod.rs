@@ -7,12 +7,15 @@
 //! - [`mce`]: maximum causal entropy IRL (Ziebart 2010), the consistent version.
 //! - [`projection`], [`max_margin`]: apprenticeship learning (Abbeel & Ng 2004).
 //!
-//! Feature counts. The soft planner collects the reward at the states where actions are taken,
-//! s_0 .. s_{H−1} (finite horizon H), or Σ_t γ^t over all steps (infinite horizon), so the
-//! learners match those counts: μ_D is the demonstrations' mean Σ_{t < T} γ^t f(s_t) over the
-//! states where they acted. That makes the likelihood's gradient exact. (`Dcum` of `irl plan`
-//! also counts the final state s_H; the final state is not influenced by any state reward
-//! under that planner, whose last action is uniform.)
+//! Feature counts. The likelihood learners (maxent, mce) model a trajectory's features as the
+//! lecture does, f_ξ = Σ_{t=0}^{H} γ^t f(s_t), final state included ([`FinalState::Rewarded`]:
+//! the planner's V_H = r). So μ_D counts every observed state, as `Dcum` does, and at the
+//! optimum the policy's whole Dcum matches the demonstrations', D_H included. With
+//! [`FinalState::Unrewarded`] (imitation's planner, Q_{H−1} = r) they count s_0 .. s_{H−1}
+//! only: the final state is then not influenced by any state reward (the last action is
+//! uniform), and D_H is predicted, not fitted. Either way the gradient is exact. The
+//! apprenticeship learners count the acting states, as their hard planner collects reward.
+//! Infinite horizon: Σ_t γ^t over all steps.
 //!
 //! One-hot features mean a tabular reward θ ∈ R^S; no S×S matrix is ever built.
 
@@ -28,6 +31,7 @@ use ndarray::{Array1, ArrayView1};
 use crate::demos::Trajectories;
 use crate::error::{Error, Result};
 use crate::mdp::{Features, Mdp};
+use crate::plan::FinalState;
 use crate::progress::Progress;
 
 pub use optim::{Eval, OptimConfig, Optimizer, Record, Stop};
@@ -72,6 +76,8 @@ pub struct FitLog {
     pub mixture: Option<Vec<f64>>,
     /// Warnings already sent to `Progress::warn`.
     pub warnings: Vec<String>,
+    /// The model's convention for the final state (plan with it to reproduce the fit).
+    pub final_state: FinalState,
 }
 
 /// One shape for every tabular learner.
@@ -85,7 +91,7 @@ pub trait Learner {
 /// The feature expectations the learners aim at, and the planning setup.
 #[derive(Clone, Debug)]
 pub struct Target {
-    /// μ_D, (d,): mean Σ_{t < T} γ^t f(s_t) over the demonstrations.
+    /// μ_D, (d,): mean Σ_t γ^t f(s_t) over the demonstrations' rewarded states.
     pub mu: Array1<f64>,
     /// The initial distribution planned from.
     pub initial: Array1<f64>,
@@ -93,11 +99,24 @@ pub struct Target {
     pub horizon: Option<usize>,
     /// γ.
     pub discount: f64,
+    /// Whether s_H's features count (finite horizon).
+    pub final_state: FinalState,
 }
 
 impl Target {
-    /// Validate the demonstrations against `mdp` and compute μ_D.
+    /// Validate the demonstrations against `mdp` and compute μ_D over the acting states.
     pub fn new(mdp: &Mdp, demos: &Trajectories, init: InitDist) -> Result<Self> {
+        Target::with_final_state(mdp, demos, init, FinalState::Unrewarded)
+    }
+
+    /// [`Target::new`], with s_H's features counted when `final_state` is rewarded (and the
+    /// horizon finite).
+    pub fn with_final_state(
+        mdp: &Mdp,
+        demos: &Trajectories,
+        init: InitDist,
+        final_state: FinalState,
+    ) -> Result<Self> {
         let gamma = mdp.discount;
         if mdp.horizon.is_none() && (gamma.is_nan() || gamma >= 1.0) {
             return Err(Error::invalid(
@@ -105,8 +124,13 @@ impl Target {
             ));
         }
         demos.validate_tabular(mdp, mdp.horizon)?;
+        let final_state = match mdp.horizon {
+            Some(_) => final_state,
+            None => FinalState::Unrewarded,
+        };
+        let acting_only = final_state == FinalState::Unrewarded;
         let occ = demos
-            .occupancy(mdp.n_states(), gamma, true)
+            .occupancy(mdp.n_states(), gamma, acting_only)
             .ok_or_else(|| {
                 Error::invalid(format!("{}: expected tabular states", demos.source()))
             })?;
@@ -121,6 +145,7 @@ impl Target {
             initial,
             horizon: mdp.horizon,
             discount: gamma,
+            final_state,
         })
     }
 
@@ -151,6 +176,7 @@ pub fn reward_of(features: &Features, theta: ArrayView1<f64>) -> Array1<f64> {
 pub(crate) fn finish(
     algo: &'static str,
     mdp: &Mdp,
+    target: &Target,
     o: optim::Optimum,
     cfg: &OptimConfig,
     progress: &dyn Progress,
@@ -187,6 +213,7 @@ pub(crate) fn finish(
             evaluations: o.evaluations,
             mixture: None,
             warnings,
+            final_state: target.final_state,
         },
     }
 }

@@ -177,6 +177,7 @@ impl Learner for Projection {
                 curve,
                 mixture: Some(weights),
                 warnings: Vec::new(),
+                final_state: crate::plan::FinalState::Unrewarded,
             },
         })
     }
