@@ -426,20 +426,34 @@ pub fn soft_plan(
     };
     let lw = lw.as_deref();
     match cfg.horizon {
-        Some(0) => Err(Error::invalid("horizon 0: expected at least one step")),
-        Some(h) => Ok(finite(p, reward, initial, cfg, h, lw, progress)),
-        None if gamma < 1.0 => {
-            if keys.d {
-                return Err(Error::invalid(
-                    "the per-step occupancy D needs a finite horizon (ask for Dcum instead)",
-                ));
-            }
-            stationary(p, reward, initial, cfg, lw, progress)
+        Some(0) => return Err(Error::invalid("horizon 0: expected at least one step")),
+        None if gamma >= 1.0 => {
+            return Err(Error::invalid(
+                "no horizon and discount 1: give a finite horizon, or a discount below 1 for the infinite-horizon problem",
+            ));
         }
-        None => Err(Error::invalid(
-            "no horizon and discount 1: give a finite horizon, or a discount below 1 for the infinite-horizon problem",
-        )),
+        None if keys.d => {
+            return Err(Error::invalid(
+                "the per-step occupancy D needs a finite horizon (ask for Dcum instead)",
+            ));
+        }
+        _ => {}
     }
+    // The whole plan runs on rayon's workers, so that each step's parallel chunks need no
+    // hand-over from this thread; the other worker meanwhile builds the transpose of P that
+    // the forward pass gathers over.
+    let (plan, ()) = rayon::join(
+        || match cfg.horizon {
+            Some(h) => Ok(finite(p, reward, initial, cfg, h, lw, progress)),
+            None => stationary(p, reward, initial, cfg, lw, progress),
+        },
+        || {
+            if forward {
+                p.incoming();
+            }
+        },
+    );
+    plan
 }
 
 /// [`soft_plan`] on an MDP without progress reporting.
@@ -478,7 +492,7 @@ fn finite(
     let keep_v = keys.v || (forward && !keep_pi);
     let mut v_all = Array2::<f64>::zeros((if keep_v { h } else { 2 }, n));
     let mut z = Vec::new();
-    let backward = || {
+    {
         fn step(x: &mut Option<Array3<f64>>, t: usize) -> Option<&mut [f64]> {
             x.as_mut().map(|x| {
                 let m = x.shape()[1] * x.shape()[2];
@@ -505,13 +519,7 @@ fn finite(
             backward_step(&b, next, q_t, v_t, pi_t);
             progress.inc(1);
         }
-    };
-    // The forward pass gathers over the transpose of P: build it on another thread meanwhile.
-    rayon::join(backward, || {
-        if forward {
-            p.incoming();
-        }
-    });
+    }
     let mut out = SoftPlan {
         horizon: Some(h),
         iterations: h,

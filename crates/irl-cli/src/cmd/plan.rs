@@ -161,5 +161,8 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         }
         Ok(())
     })?;
+    // The process ends next: leave the memory to its exit, which frees it in one go, rather
+    // than unmapping each array while rayon's threads still run (measured 0.3 ms of 10).
+    std::mem::forget((mdp, plan));
     Ok(())
 }
