@@ -234,6 +234,75 @@ pub fn read_vector(path: &Path, key: &str) -> Result<ndarray::Array1<f64>> {
     }
 }
 
+/// A read-only map of an `.npz` file and where its uncompressed members' bytes lie: large
+/// arrays are then read in place, without a copy.
+pub(crate) struct MappedNpz {
+    map: memmap2::Mmap,
+    /// (key without `.npy`, offset of the data, length) of each stored member.
+    members: Vec<(String, usize, usize)>,
+}
+
+impl MappedNpz {
+    /// `None` when the file cannot be mapped or is not a zip archive.
+    pub(crate) fn open(path: &Path) -> Option<MappedNpz> {
+        let file = File::open(path).ok()?;
+        // SAFETY: a private read-only map, dropped once the arrays are read. If another
+        // process truncated the file meanwhile, reading would fault (mmap's known caveat).
+        let map = unsafe { memmap2::Mmap::map(&file) }.ok()?;
+        let mut members = Vec::new();
+        {
+            let mut zip = zip::ZipArchive::new(std::io::Cursor::new(&map[..])).ok()?;
+            for i in 0..zip.len() {
+                let f = zip.by_index_raw(i).ok()?;
+                if f.compression() != zip::CompressionMethod::Stored {
+                    continue;
+                }
+                if let Some(key) = f.name().strip_suffix(".npy") {
+                    members.push((key.to_string(), f.data_start() as usize, f.size() as usize));
+                }
+            }
+        }
+        Some(MappedNpz { map, members })
+    }
+
+    /// The data bytes of member `key` when it is a 1-D C-order little-endian int64 (`b'i'`) or
+    /// float64 (`b'f'`) `.npy`; `None` otherwise.
+    pub(crate) fn vector(&self, key: &str) -> Option<(u8, &[u8])> {
+        let &(_, start, len) = self.members.iter().find(|m| m.0 == key)?;
+        let b = self.map.get(start..start.checked_add(len)?)?;
+        if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
+            return None;
+        }
+        let (header_len, off) = match b[6] {
+            1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
+            2 | 3 => (
+                u32::from_le_bytes(b.get(8..12)?.try_into().ok()?) as usize,
+                12,
+            ),
+            _ => return None,
+        };
+        let header = std::str::from_utf8(b.get(off..off + header_len)?).ok()?;
+        let kind = if header.contains("'descr': '<i8'") {
+            b'i'
+        } else if header.contains("'descr': '<f8'") {
+            b'f'
+        } else {
+            return None;
+        };
+        if !header.contains("'fortran_order': False") {
+            return None;
+        }
+        let shape = header.split("'shape': (").nth(1)?;
+        let n: usize = shape[..shape.find(')')?]
+            .strip_suffix(',')?
+            .trim()
+            .parse()
+            .ok()?;
+        let data = b.get(off + header_len..)?;
+        (data.len() == n.checked_mul(8)?).then_some((kind, data))
+    }
+}
+
 /// The UTF-8 text stored as bytes (uint8) under `key` of the `.npz` at `path` (as `irl learn`
 /// writes `stop` and `final_state`); `None` when the file is not an `.npz` or has no `key`.
 pub fn read_text(path: &Path, key: &str) -> Result<Option<String>> {
