@@ -37,6 +37,27 @@ pub fn soft_gradient(
     ws: &mut Workspace,
     occ: &mut [f64],
 ) -> f64 {
+    // On rayon's workers as a whole: each step's parallel chunks then need no hand-over from
+    // the calling thread (which cost more than the second core saved at 32×32).
+    let (value, ()) = rayon::join(
+        || gradient(p, method, reward, initial, h, gamma, final_state, ws, occ),
+        || {},
+    );
+    value
+}
+
+#[allow(clippy::too_many_arguments)]
+fn gradient(
+    p: &Transitions,
+    method: Method,
+    reward: &[f64],
+    initial: &[f64],
+    h: usize,
+    gamma: f64,
+    final_state: FinalState,
+    ws: &mut Workspace,
+    occ: &mut [f64],
+) -> f64 {
     let (n, na) = (p.n_states(), p.n_actions());
     let b = Backup {
         p,
