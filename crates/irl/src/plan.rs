@@ -306,6 +306,7 @@ pub fn soft_backup_causal(
         reward,
         gamma,
         log_w,
+        final_state: FinalState::Unrewarded,
     };
     let mut z = Vec::new();
     let next = v_next.map(|vn| Next::new(Method::Causal, vn, &mut z));
@@ -328,6 +329,7 @@ pub fn soft_backup_maxent(
         reward,
         gamma: 1.0,
         log_w,
+        final_state: FinalState::Unrewarded,
     };
     let mut z = Vec::new();
     let next = v_next.map(|vn| Next::new(Method::MaxEnt, vn, &mut z));
@@ -479,6 +481,7 @@ fn finite(
         reward,
         gamma: cfg.discount,
         log_w,
+        final_state: cfg.final_state,
     };
     let forward = keys.d || keys.dcum;
     progress.set_len((h * if forward { 2 } else { 1 }) as u64);
@@ -510,11 +513,7 @@ fn finite(
                 let (lo, hi) = v_flat.split_at_mut(n);
                 (&mut hi[..n], &lo[..])
             };
-            let next = match (t + 1 < h, cfg.final_state) {
-                (true, _) => Some(Next::new(method, v_next, &mut z)),
-                (false, FinalState::Rewarded) => Some(Next::new(method, reward, &mut z)),
-                (false, FinalState::Unrewarded) => None,
-            };
+            let next = b.next(t, h, v_next, &mut z);
             let (q_t, pi_t) = (step(&mut q_all, t), step(&mut pi_all, t));
             backward_step(&b, next, q_t, v_t, pi_t);
             progress.inc(1);
@@ -543,11 +542,7 @@ fn finite(
                 }
                 None => {
                     let v_next = &v_flat[(t + 1).min(h - 1) * n..][..n];
-                    let next = match (t + 1 < h, cfg.final_state) {
-                        (true, _) => Some(Next::new(method, v_next, &mut z)),
-                        (false, FinalState::Rewarded) => Some(Next::new(method, reward, &mut z)),
-                        (false, FinalState::Unrewarded) => None,
-                    };
+                    let next = b.next(t, h, v_next, &mut z);
                     occupancy_weights(&b, next, &d_cur, &mut w);
                 }
             }
@@ -587,6 +582,7 @@ fn stationary(
         reward,
         gamma,
         log_w,
+        final_state: FinalState::Unrewarded,
     };
     let mut v = vec![0.0; n];
     let mut v_new = vec![0.0; n];

@@ -6,7 +6,7 @@
 //! gather.
 
 use crate::mdp::Transitions;
-use crate::plan::kernel::{Backup, Next, backward_step, propagate, weight_by_state};
+use crate::plan::kernel::{Backup, backward_step, propagate, weight_by_state};
 use crate::plan::{FinalState, Method};
 
 /// Reusable buffers of [`soft_gradient`].
@@ -65,17 +65,14 @@ fn gradient(
         reward,
         gamma,
         log_w: None,
+        final_state,
     };
     ws.pi.resize(h * n * na, 0.0);
     ws.v.resize(n, 0.0);
     ws.v_next.resize(n, 0.0);
     for t in (0..h).rev() {
         let pi_t = &mut ws.pi[t * n * na..(t + 1) * n * na];
-        let next = match (t + 1 < h, final_state) {
-            (true, _) => Some(Next::new(method, &ws.v_next, &mut ws.z)),
-            (false, FinalState::Rewarded) => Some(Next::new(method, reward, &mut ws.z)),
-            (false, FinalState::Unrewarded) => None,
-        };
+        let next = b.next(t, h, &ws.v_next, &mut ws.z);
         backward_step(&b, next, None, &mut ws.v, Some(pi_t));
         std::mem::swap(&mut ws.v, &mut ws.v_next);
     }

@@ -13,8 +13,8 @@
 use rayon::iter::Either;
 use rayon::prelude::*;
 
-use super::Method;
 use super::fast_math::{exp_fast, ln_fast};
+use super::{FinalState, Method};
 use crate::mdp::Transitions;
 
 /// Defines `fn $name` that runs `$any` (an `#[inline(always)]` function with the same
@@ -76,6 +76,26 @@ pub(crate) struct Backup<'a> {
     pub gamma: f64,
     /// log w(s, a) of a reference policy, S·A; `None`: counting measure.
     pub log_w: Option<&'a [f64]>,
+    /// Whether the last step backs up the final state's reward.
+    pub final_state: FinalState,
+}
+
+impl Backup<'_> {
+    /// What step t of H backs up: V_{t+1}, or at the last step the final state's reward
+    /// when it is rewarded (`None`: Q_{H−1} = r). `z` is scratch for maxent.
+    pub fn next<'b>(
+        &'b self,
+        t: usize,
+        h: usize,
+        v_next: &'b [f64],
+        z: &'b mut Vec<f64>,
+    ) -> Option<Next<'b>> {
+        match (t + 1 < h, self.final_state) {
+            (true, _) => Some(Next::new(self.method, v_next, z)),
+            (false, FinalState::Rewarded) => Some(Next::new(self.method, self.reward, z)),
+            (false, FinalState::Unrewarded) => None,
+        }
+    }
 }
 
 /// V_{t+1} as the backup reads it; for maxent also Z' = exp(V' − c) with c = max V'.
@@ -468,6 +488,7 @@ mod tests {
             reward: &reward,
             gamma: 0.9,
             log_w: weights.then_some(&log_w[..]),
+            final_state: FinalState::Unrewarded,
         };
         for vn in [None, Some(&v_next[..])] {
             let (q0, v0, pi0) = reference(&b, vn);
@@ -579,6 +600,7 @@ mod tests {
             reward: &reward,
             gamma: 1.0,
             log_w: None,
+            final_state: FinalState::Unrewarded,
         };
         let (_, _, pi) = reference(&b, Some(&v_next));
         let mut w = vec![f64::NAN; n * na];
