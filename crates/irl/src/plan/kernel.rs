@@ -50,9 +50,11 @@ macro_rules! multiversion {
     };
 }
 
-/// Below this much work (non-zeros plus 4 per (s, a) entry) a step runs on one thread: a
-/// 48×48 gridworld (about 7·10^4) gains 1 ms of 13 from two threads, smaller ones lose.
-const PAR_MIN_WORK: usize = 1 << 16;
+/// Below this much work (non-zeros plus 4 per (s, a) entry) a step runs on one thread. Two
+/// threads measured faster from here: one MCE gradient on a 32×32 gridworld (3.3·10^4)
+/// 1.2–1.7 ms against 1.9–2.2 ms, a 48×48 `irl plan` (7·10^4) 1 ms faster of 13. The plan
+/// and the gradient run on rayon's workers as a whole, so each step's fork costs little.
+const PAR_MIN_WORK: usize = 1 << 14;
 
 /// States per rayon task: about four tasks per thread, within [256, 4096]. Each state's
 /// numbers are computed alone, so the chunking never changes them.
@@ -281,7 +283,11 @@ fn softmax_block(x: &mut [f64], v: &mut [f64], log_w: Option<&[f64]>, na: usize)
         x.iter_mut().zip(lw).for_each(|(a, &l)| *a += l);
     }
     for (xs, vs) in x.chunks_exact_mut(na).zip(v.iter_mut()) {
-        let m = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        // (a plain comparison: the inputs are finite or −∞, never NaN, and f64::max's NaN
+        // handling costs two more instructions per entry)
+        let m = xs
+            .iter()
+            .fold(f64::NEG_INFINITY, |m, &a| if a > m { a } else { m });
         *vs = m;
         xs.iter_mut().for_each(|a| *a -= m);
     }
