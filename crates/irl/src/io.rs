@@ -215,19 +215,38 @@ pub fn read_npy_f64<D: Dimension>(path: &Path) -> Result<Array<f64, D>> {
     Ok(a)
 }
 
+/// What a file is, told by its first bytes.
+enum FileKind {
+    /// A zip archive (an `.npz`).
+    Npz,
+    /// A `.npy` array.
+    Npy,
+    Other,
+}
+
+impl FileKind {
+    fn of(path: &Path) -> Result<FileKind> {
+        use std::io::Read;
+        let mut magic = [0u8; 6];
+        let n = File::open(path)
+            .and_then(|mut f| f.read(&mut magic))
+            .map_err(|e| Error::io(path, e))?;
+        Ok(match &magic[..n] {
+            [b'P', b'K', ..] => FileKind::Npz,
+            b"\x93NUMPY" => FileKind::Npy,
+            _ => FileKind::Other,
+        })
+    }
+}
+
 /// A float vector from a `.npy` file, or from key `key` of an `.npz` file. The kind is told
 /// by the file's first bytes (a zip archive or a `.npy` header), not by its name, so a
 /// misnamed file still reads, and anything else is one clear error.
 pub fn read_vector(path: &Path, key: &str) -> Result<ndarray::Array1<f64>> {
-    use std::io::Read;
-    let mut magic = [0u8; 6];
-    let n = File::open(path)
-        .and_then(|mut f| f.read(&mut magic))
-        .map_err(|e| Error::io(path, e))?;
-    match &magic[..n] {
-        [b'P', b'K', ..] => NpzIn::open(path)?.f64_array::<ndarray::Ix1>(key),
-        b"\x93NUMPY" => read_npy_f64::<ndarray::Ix1>(path),
-        _ => Err(Error::invalid(format!(
+    match FileKind::of(path)? {
+        FileKind::Npz => NpzIn::open(path)?.f64_array::<ndarray::Ix1>(key),
+        FileKind::Npy => read_npy_f64::<ndarray::Ix1>(path),
+        FileKind::Other => Err(Error::invalid(format!(
             "{}: expected a numpy .npy array or an .npz archive with key `{key}`",
             path.display()
         ))),
@@ -306,13 +325,7 @@ impl MappedNpz {
 /// The UTF-8 text stored as bytes (uint8) under `key` of the `.npz` at `path` (as `irl learn`
 /// writes `stop` and `final_state`); `None` when the file is not an `.npz` or has no `key`.
 pub fn read_text(path: &Path, key: &str) -> Result<Option<String>> {
-    use std::io::Read;
-    let mut magic = [0u8; 2];
-    let is_zip = File::open(path)
-        .and_then(|mut f| f.read_exact(&mut magic))
-        .is_ok()
-        && &magic == b"PK";
-    if !is_zip {
+    if !matches!(FileKind::of(path)?, FileKind::Npz) {
         return Ok(None);
     }
     let mut f = NpzIn::open(path)?;

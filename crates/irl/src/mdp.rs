@@ -655,7 +655,6 @@ impl Mdp {
                     let action = f.i64_array::<Ix1>("transition_action")?;
                     let to = f.i64_array::<Ix1>("transition_to")?;
                     let prob = f.f64_array::<Ix1>("transition_prob")?;
-                    let (from, action, to, prob) = (vec1(from), vec1(action), vec1(to), vec1(prob));
                     let lens = [from.len(), action.len(), to.len(), prob.len()];
                     let coo = Coo {
                         from: |k| from[k],
@@ -791,20 +790,6 @@ fn mapped_coo(path: &Path, n: usize, na: usize) -> Option<Result<Transitions>> {
         prob: |k| f64::from_le_bytes(word(prob, k)),
     };
     Some(Transitions::from_coo_with(n, na, lens, coo, None))
-}
-
-fn vec1<T: Clone>(a: Array1<T>) -> Vec<T> {
-    if !a.is_standard_layout() {
-        return a.to_vec();
-    }
-    let n = a.len();
-    match a.into_raw_vec_and_offset() {
-        (v, Some(0)) if v.len() == n => v,
-        (v, off) => {
-            let o = off.unwrap_or(0);
-            v[o..o + n].to_vec()
-        }
-    }
 }
 
 /// A probability vector of length `n`: finite, non-negative, summing to 1 within 1e-8.

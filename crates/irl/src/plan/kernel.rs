@@ -123,6 +123,27 @@ impl<'a> Next<'a> {
     }
 }
 
+/// States per block: as many rows of A as fit in [`BLOCK`] entries, at least one.
+fn block_states(na: usize) -> usize {
+    (BLOCK / na).max(1)
+}
+
+/// Run `body(first_state, chunk)` over `w` (A numbers per state): on this thread when `work`
+/// is small, else over rayon's chunks of states.
+fn for_state_chunks<F>(work: usize, na: usize, w: &mut [f64], body: F)
+where
+    F: Fn(usize, &mut [f64]) + Sync + Send,
+{
+    if work < PAR_MIN_WORK {
+        body(0, w);
+    } else {
+        let c = chunk_states(w.len() / na);
+        w.par_chunks_mut(c * na)
+            .enumerate()
+            .for_each(|(i, wc)| body(i * c, wc));
+    }
+}
+
 /// Chunks of `x` for rayon, or `n` Nones when there is no `x`.
 fn opt_chunks(
     x: Option<&mut [f64]>,
@@ -180,7 +201,7 @@ fn backward_chunk_any(
     mut pi: Option<&mut [f64]>,
 ) {
     let na = b.p.n_actions();
-    let per = (BLOCK / na).max(1);
+    let per = block_states(na);
     let mut stack = [0.0; BLOCK];
     let mut heap = Vec::new();
     let tmp: &mut [f64] = if per * na <= BLOCK {
@@ -311,15 +332,10 @@ fn softmax_block(x: &mut [f64], v: &mut [f64], log_w: Option<&[f64]>, na: usize)
 /// w(s, a) = D_t(s) π_t(a | s) with π_t recomputed from V_{t+1} (nothing per step kept): the
 /// forward pass of the lean planner. Blocks where D_t is zero cost nothing.
 pub(crate) fn occupancy_weights(b: &Backup, next: Option<Next>, d_t: &[f64], w: &mut [f64]) {
-    let na = b.p.n_actions();
-    if b.p.nnz() + 4 * w.len() < PAR_MIN_WORK {
-        occupancy_chunk(b, next, d_t, 0, w);
-    } else {
-        let c = chunk_states(d_t.len());
-        w.par_chunks_mut(c * na)
-            .enumerate()
-            .for_each(|(i, wc)| occupancy_chunk(b, next, d_t, i * c, wc));
-    }
+    let work = b.p.nnz() + 4 * w.len();
+    for_state_chunks(work, b.p.n_actions(), w, |s0, wc| {
+        occupancy_chunk(b, next, d_t, s0, wc)
+    });
 }
 
 multiversion! {
@@ -331,7 +347,7 @@ multiversion! {
 #[inline(always)]
 fn occupancy_chunk_any(b: &Backup, next: Option<Next>, d_t: &[f64], s0: usize, w: &mut [f64]) {
     let na = b.p.n_actions();
-    let per = (BLOCK / na).max(1);
+    let per = block_states(na);
     let mut v_tmp = [0.0; BLOCK];
     for (i, wb) in w.chunks_mut(per * na).enumerate() {
         let sb = s0 + i * per;
@@ -357,14 +373,7 @@ pub(crate) fn weight_by_state(d: &[f64], pi: &[f64], na: usize, w: &mut [f64]) {
             ws.iter_mut().zip(ps).for_each(|(x, &p)| *x = ds * p);
         }
     };
-    if w.len() < PAR_MIN_WORK {
-        body(0, w);
-    } else {
-        let c = chunk_states(d.len());
-        w.par_chunks_mut(c * na)
-            .enumerate()
-            .for_each(|(i, wc)| body(i * c, wc));
-    }
+    for_state_chunks(w.len(), na, w, body);
 }
 
 /// One forward step from the weights w(s, a) = D_t(s) π_t(a | s):
@@ -408,7 +417,7 @@ pub(crate) fn propagate(
 
 /// [`softmax_block`] over all states of `x` (rows of A), the values discarded.
 pub(crate) fn softmax_rows(x: &mut [f64], log_w: Option<&[f64]>, na: usize) {
-    let per = (BLOCK / na).max(1);
+    let per = block_states(na);
     let mut v = [0.0; BLOCK];
     for (i, xb) in x.chunks_mut(per * na).enumerate() {
         let lw = log_w.map(|l| &l[i * per * na..i * per * na + xb.len()]);
