@@ -18,6 +18,9 @@ use ndarray::{Array1, Array2, Array3, ArrayView3, Ix1, Ix2, Ix3};
 use crate::error::{Error, Result};
 use crate::io::{NpzIn, write_npz};
 
+mod fanout;
+pub use fanout::Fanout;
+
 /// Tolerance on the sum of a probability row (transitions, initial distribution, policies).
 pub const ROW_SUM_TOL: f64 = 1e-8;
 
@@ -32,6 +35,8 @@ pub struct Transitions {
     prob: Vec<f64>,
     /// The transpose, built on first use by the forward pass.
     incoming: OnceLock<Incoming>,
+    /// The rows regrouped by state, built on first use when it is smaller.
+    fanout: OnceLock<Option<Fanout>>,
 }
 
 impl PartialEq for Transitions {
@@ -148,6 +153,7 @@ impl Transitions {
             next,
             prob,
             incoming: OnceLock::new(),
+            fanout: OnceLock::new(),
         }
     }
 
@@ -452,6 +458,12 @@ impl Transitions {
             }
             Incoming { start, row, prob }
         })
+    }
+
+    /// The rows regrouped by state ([`Fanout`]), built once, in O(nnz); `None` when the
+    /// actions of a state reach different successors, so that it would not be smaller.
+    pub fn fanout(&self) -> Option<&Fanout> {
+        self.fanout.get_or_init(|| Fanout::build(self)).as_ref()
     }
 
     /// The dense S×A×S array (small problems and tests only).

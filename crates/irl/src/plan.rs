@@ -31,7 +31,8 @@ pub use fast_math::{exp_fast, ln_fast};
 pub use hard::{HardPlan, Policy, evaluate_policy, hard_value_iteration};
 
 use kernel::{
-    Backup, Next, backward_step, occupancy_weights, propagate, softmax_rows, weight_by_state,
+    Backup, Next, StepOut, backward_step, forward_step as gather_step, forward_weights,
+    occupancy_weights, softmax_rows,
 };
 
 use ndarray::{Array1, Array2, Array3, ArrayView2, ArrayView3};
@@ -300,17 +301,7 @@ pub fn soft_backup_causal(
     q: &mut [f64],
     v: &mut [f64],
 ) {
-    let b = Backup {
-        p,
-        method: Method::Causal,
-        reward,
-        gamma,
-        log_w,
-        final_state: FinalState::Unrewarded,
-    };
-    let mut z = Vec::new();
-    let next = v_next.map(|vn| Next::new(Method::Causal, vn, &mut z));
-    backward_step(&b, next, Some(q), v, None);
+    soft_backup(p, Method::Causal, reward, v_next, gamma, log_w, q, v);
 }
 
 /// One MaxEnt soft backup (the lecture's Z recursion in log space):
@@ -323,17 +314,36 @@ pub fn soft_backup_maxent(
     q: &mut [f64],
     v: &mut [f64],
 ) {
+    soft_backup(p, Method::MaxEnt, reward, v_next, 1.0, log_w, q, v);
+}
+
+#[allow(clippy::too_many_arguments)]
+fn soft_backup(
+    p: &Transitions,
+    method: Method,
+    reward: &[f64],
+    v_next: Option<&[f64]>,
+    gamma: f64,
+    log_w: Option<&[f64]>,
+    q: &mut [f64],
+    v: &mut [f64],
+) {
     let b = Backup {
         p,
-        method: Method::MaxEnt,
+        method,
         reward,
-        gamma: 1.0,
+        gamma,
         log_w,
         final_state: FinalState::Unrewarded,
+        fanout: None,
     };
     let mut z = Vec::new();
-    let next = v_next.map(|vn| Next::new(Method::MaxEnt, vn, &mut z));
-    backward_step(&b, next, Some(q), v, None);
+    let next = v_next.map(|vn| Next::new(method, vn, &mut z));
+    let out = StepOut {
+        q: Some(q),
+        ..StepOut::default()
+    };
+    backward_step(&b, next, v, out);
 }
 
 /// π(a | s) = w(s, a) exp(Q(s, a) − V(s)) for all states; `q`, `pi` S·A, `v` S (only its
@@ -352,8 +362,8 @@ pub fn forward_step(
     w_buf: &mut [f64],
     d_next: &mut [f64],
 ) {
-    weight_by_state(d_t, pi_t, p.n_actions(), w_buf);
-    propagate(p, w_buf, d_next, None, 0.0);
+    forward_weights(p.n_actions(), None, d_t, pi_t, w_buf);
+    gather_step(p, None, w_buf, d_next, None, 0.0, None);
 }
 
 /// State occupancy of a given policy: D (H + 1, S) and Dcum = Σ_{t=0}^{H} γ^t D_t.
@@ -482,6 +492,7 @@ fn finite(
         gamma: cfg.discount,
         log_w,
         final_state: cfg.final_state,
+        fanout: None,
     };
     let forward = keys.d || keys.dcum;
     progress.set_len((h * if forward { 2 } else { 1 }) as u64);
@@ -515,7 +526,16 @@ fn finite(
             };
             let next = b.next(t, h, v_next, &mut z);
             let (q_t, pi_t) = (step(&mut q_all, t), step(&mut pi_all, t));
-            backward_step(&b, next, q_t, v_t, pi_t);
+            backward_step(
+                &b,
+                next,
+                v_t,
+                StepOut {
+                    q: q_t,
+                    pi: pi_t,
+                    ..StepOut::default()
+                },
+            );
             progress.inc(1);
         }
     }
@@ -538,7 +558,7 @@ fn finite(
             match pi_all.as_ref() {
                 Some(pi) => {
                     let pi_t = &pi.as_slice().expect("fresh array")[t * n * na..(t + 1) * n * na];
-                    weight_by_state(&d_cur, pi_t, na, &mut w);
+                    forward_weights(na, None, &d_cur, pi_t, &mut w);
                 }
                 None => {
                     let v_next = &v_flat[(t + 1).min(h - 1) * n..][..n];
@@ -547,7 +567,7 @@ fn finite(
                 }
             }
             coef *= cfg.discount;
-            propagate(p, &w, &mut d_nxt, Some(&mut dcum), coef);
+            gather_step(p, None, &w, &mut d_nxt, Some(&mut dcum), coef, None);
             if let Some(d) = d_all.as_mut() {
                 d.row_mut(t + 1)
                     .assign(&ndarray::ArrayView1::from(&d_nxt[..]));
@@ -583,6 +603,7 @@ fn stationary(
         gamma,
         log_w,
         final_state: FinalState::Unrewarded,
+        fanout: None,
     };
     let mut v = vec![0.0; n];
     let mut v_new = vec![0.0; n];
@@ -594,11 +615,11 @@ fn stationary(
         0.0
     };
     let mut iterations = 0;
-    backward_step(&b, None, None, &mut v, None);
+    backward_step(&b, None, &mut v, StepOut::default());
     loop {
         iterations += 1;
         let next = Next::new(Method::Causal, &v, &mut z);
-        backward_step(&b, Some(next), None, &mut v_new, None);
+        backward_step(&b, Some(next), &mut v_new, StepOut::default());
         let diff = v
             .iter()
             .zip(&v_new)
@@ -623,7 +644,16 @@ fn stationary(
     let mut pi = vec![0.0; n * na];
     let mut q = keys.q.then(|| vec![0.0; n * na]);
     let next = Next::new(Method::Causal, &v, &mut z);
-    backward_step(&b, Some(next), q.as_deref_mut(), &mut v_new, Some(&mut pi));
+    backward_step(
+        &b,
+        Some(next),
+        &mut v_new,
+        StepOut {
+            q: q.as_deref_mut(),
+            pi: Some(&mut pi),
+            ..StepOut::default()
+        },
+    );
     let v = v_new;
     let mut out = SoftPlan {
         horizon: None,
@@ -639,9 +669,9 @@ fn stationary(
         let mut w = vec![0.0; n * na];
         let mut coef = 1.0;
         while coef > cfg.tol {
-            weight_by_state(&d_cur, &pi, na, &mut w);
+            forward_weights(na, None, &d_cur, &pi, &mut w);
             coef *= gamma;
-            propagate(p, &w, &mut d_nxt, Some(&mut dcum), coef);
+            gather_step(p, None, &w, &mut d_nxt, Some(&mut dcum), coef, None);
             std::mem::swap(&mut d_cur, &mut d_nxt);
         }
         out.dcum = Some(Array1::from(dcum));

@@ -6,7 +6,7 @@
 //! gather.
 
 use crate::mdp::Transitions;
-use crate::plan::kernel::{Backup, backward_step, propagate, weight_by_state};
+use crate::plan::kernel::{Backup, StepOut, backward_step, forward_step, forward_weights};
 use crate::plan::{FinalState, Method};
 
 /// Reusable buffers of [`soft_gradient`].
@@ -17,7 +17,7 @@ pub struct Workspace {
     v_next: Vec<f64>,
     z: Vec<f64>,
     w: Vec<f64>,
-    d: Vec<f64>,
+    w_next: Vec<f64>,
     d_next: Vec<f64>,
 }
 
@@ -66,34 +66,50 @@ fn gradient(
         gamma,
         log_w: None,
         final_state,
+        fanout: p.fanout(),
     };
-    ws.pi.resize(h * n * na, 0.0);
+    // per step the policy π_t (S·A), or with a fanout P^π_t (one per entry), which the
+    // forward pass reads without summing the actions again
+    let m = b.fanout.map_or(n * na, |f| f.entries());
+    ws.pi.resize(h * m, 0.0);
     ws.v.resize(n, 0.0);
     ws.v_next.resize(n, 0.0);
     for t in (0..h).rev() {
-        let pi_t = &mut ws.pi[t * n * na..(t + 1) * n * na];
+        let pol = Some(&mut ws.pi[t * m..(t + 1) * m]);
+        let out = match b.fanout {
+            Some(_) => StepOut {
+                p_pi: pol,
+                ..StepOut::default()
+            },
+            None => StepOut {
+                pi: pol,
+                ..StepOut::default()
+            },
+        };
         let next = b.next(t, h, &ws.v_next, &mut ws.z);
-        backward_step(&b, next, None, &mut ws.v, Some(pi_t));
+        backward_step(&b, next, &mut ws.v, out);
         std::mem::swap(&mut ws.v, &mut ws.v_next);
     }
     // ws.v_next now holds V_0
     let value: f64 = ws.v_next.iter().zip(initial).map(|(v, d)| v * d).sum();
-    // forward: D_{t+1}(s') = Σ_{s, a} D_t(s) π_t(a | s) P(s' | s, a)
-    ws.w.resize(n * na, 0.0);
-    ws.d.clear();
-    ws.d.extend_from_slice(initial);
+    // forward: D_{t+1}(s') = Σ_{s, a} D_t(s) π_t(a | s) P(s' | s, a), each step gathering
+    // the weights of D_t π_t and weighting D_{t+1} by π_{t+1} for the next
+    ws.w.resize(m, 0.0);
+    ws.w_next.resize(m, 0.0);
     ws.d_next.resize(n, 0.0);
     occ.copy_from_slice(initial);
-    let mut coef = 1.0;
     let steps = match final_state {
         FinalState::Rewarded => h,
         FinalState::Unrewarded => h - 1,
     };
+    let pi_at = |t: usize| t * m..(t + 1) * m;
+    forward_weights(na, b.fanout, initial, &ws.pi[pi_at(0)], &mut ws.w);
+    let mut coef = 1.0;
     for t in 0..steps {
-        weight_by_state(&ws.d, &ws.pi[t * n * na..(t + 1) * n * na], na, &mut ws.w);
         coef *= gamma;
-        propagate(p, &ws.w, &mut ws.d_next, Some(occ), coef);
-        std::mem::swap(&mut ws.d, &mut ws.d_next);
+        let then = (t + 1 < steps).then(|| (&ws.pi[pi_at(t + 1)], &mut ws.w_next[..]));
+        forward_step(p, b.fanout, &ws.w, &mut ws.d_next, Some(occ), coef, then);
+        std::mem::swap(&mut ws.w, &mut ws.w_next);
     }
     value
 }
@@ -103,18 +119,42 @@ mod tests {
     use super::*;
     use crate::plan::{FinalState, Keys, PlanConfig, soft_plan};
     use crate::progress::NoProgress;
+    use crate::worlds::gridworld::gridworld_transitions;
     use rand::{RngExt, SeedableRng};
 
     #[test]
     fn matches_the_planner() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let (n, na, h) = (40, 3, 7);
-        let p = Transitions::from_rows(n, na, |_, _, out| {
+        let random = Transitions::from_rows(40, 3, |_, _, out| {
             for _ in 0..3 {
-                out.push((rng.random_range(0..n) as u32, 1.0 / 3.0));
+                out.push((rng.random_range(0..40) as u32, 1.0 / 3.0));
             }
         })
         .unwrap();
+        assert!(random.fanout().is_none());
+        check_against_planner(&random);
+        // actions that share their successors: the fanout kernels, for A = 4 and 5 (the
+        // compiled-in sizes) and 3 (any A)
+        for na in [4, 5] {
+            let grid = gridworld_transitions(6, na, 0.3).unwrap();
+            assert!(grid.fanout().is_some());
+            check_against_planner(&grid);
+        }
+        let shared = Transitions::from_rows(40, 3, |s, a, out| {
+            let w = [0.2 + 0.3 * a as f64, 0.5, 0.3 - 0.1 * a as f64];
+            for (k, step) in [0, 1, 7].into_iter().enumerate() {
+                out.push((((s + step) % 40) as u32, w[k] / (1.0 + 0.2 * a as f64)));
+            }
+        })
+        .unwrap();
+        assert!(shared.fanout().is_some());
+        check_against_planner(&shared);
+    }
+
+    /// soft_gradient's value and occupancy against soft_plan's (which reads the CSR rows).
+    fn check_against_planner(p: &Transitions) {
+        let (n, h) = (p.n_states(), 7);
+        let p = p.clone();
         let r: Vec<f64> = (0..n)
             .map(|i| ((i * 7919) % 13) as f64 * 0.7 - 3.0)
             .collect();

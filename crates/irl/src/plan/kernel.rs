@@ -10,12 +10,9 @@
 //! the states into chunks over rayon's threads; small ones run on one thread, because waking
 //! the workers each step costs more than it saves.
 
-use rayon::iter::Either;
-use rayon::prelude::*;
-
 use super::fast_math::{exp_fast, ln_fast};
 use super::{FinalState, Method};
-use crate::mdp::Transitions;
+use crate::mdp::{Fanout, Transitions};
 
 /// Defines `fn $name` that runs `$any` (an `#[inline(always)]` function with the same
 /// arguments) compiled for the widest vector extension the CPU has: AVX-512, AVX2, or the
@@ -80,6 +77,9 @@ pub(crate) struct Backup<'a> {
     pub log_w: Option<&'a [f64]>,
     /// Whether the last step backs up the final state's reward.
     pub final_state: FinalState,
+    /// P regrouped by state ([`Transitions::fanout`]): when given, the backup reads it
+    /// instead of the CSR rows (the same sums in the same order, so the same numbers).
+    pub fanout: Option<&'a Fanout>,
 }
 
 impl Backup<'_> {
@@ -128,55 +128,112 @@ fn block_states(na: usize) -> usize {
     (BLOCK / na).max(1)
 }
 
-/// Run `body(first_state, chunk)` over `w` (A numbers per state): on this thread when `work`
-/// is small, else over rayon's chunks of states.
-fn for_state_chunks<F>(work: usize, na: usize, w: &mut [f64], body: F)
+/// What one pass over the states writes, cut between its tasks by state: up to two arrays
+/// with a number per state (`s`), two with A per state (`sa`), and one with a number per
+/// entry (`e`: a fanout's (state, successor) entries, or A per state without a fanout).
+#[derive(Default)]
+struct Parts<'a> {
+    s: [Option<&'a mut [f64]>; 2],
+    sa: [Option<&'a mut [f64]>; 2],
+    e: Option<&'a mut [f64]>,
+}
+
+impl<'a> Parts<'a> {
+    /// The parts of the first `at` states, and of the rest; their entries start at `e_at`.
+    fn split(self, at: usize, na: usize, e_at: usize) -> (Parts<'a>, Parts<'a>) {
+        fn cut(x: Option<&mut [f64]>, at: usize) -> (Option<&mut [f64]>, Option<&mut [f64]>) {
+            x.map(|x| x.split_at_mut(at)).unzip()
+        }
+        let [s0, s1] = self.s;
+        let [sa0, sa1] = self.sa;
+        let ((s0l, s0r), (s1l, s1r)) = (cut(s0, at), cut(s1, at));
+        let ((a0l, a0r), (a1l, a1r)) = (cut(sa0, at * na), cut(sa1, at * na));
+        let (el, er) = cut(self.e, e_at);
+        (
+            Parts {
+                s: [s0l, s1l],
+                sa: [a0l, a1l],
+                e: el,
+            },
+            Parts {
+                s: [s0r, s1r],
+                sa: [a0r, a1r],
+                e: er,
+            },
+        )
+    }
+}
+
+/// Where the entries of state s start: in the fanout, or at s·A.
+fn entry_start(fanout: Option<&Fanout>, na: usize, s: usize) -> usize {
+    fanout.map_or(s * na, |f| f.start[s])
+}
+
+/// Run `body(s0, n, parts)` over chunks of the states `0 .. n`: on this thread when `work`
+/// is below [`PAR_MIN_WORK`], else halving with `rayon::join` down to [`chunk_states`]. Each
+/// state's numbers are computed alone, so the chunking never changes them.
+fn for_states<F>(n: usize, work: usize, fanout: Option<&Fanout>, na: usize, parts: Parts, body: &F)
 where
-    F: Fn(usize, &mut [f64]) + Sync + Send,
+    F: Fn(usize, usize, Parts) + Sync,
 {
+    fn halve<F: Fn(usize, usize, Parts) + Sync>(
+        s0: usize,
+        n: usize,
+        c: usize,
+        fanout: Option<&Fanout>,
+        na: usize,
+        parts: Parts,
+        body: &F,
+    ) {
+        if n <= c {
+            return body(s0, n, parts);
+        }
+        let mid = n / 2;
+        let e_at = entry_start(fanout, na, s0 + mid) - entry_start(fanout, na, s0);
+        let (left, right) = parts.split(mid, na, e_at);
+        rayon::join(
+            || halve(s0, mid, c, fanout, na, left, body),
+            || halve(s0 + mid, n - mid, c, fanout, na, right, body),
+        );
+    }
     if work < PAR_MIN_WORK {
-        body(0, w);
+        body(0, n, parts);
     } else {
-        let c = chunk_states(w.len() / na);
-        w.par_chunks_mut(c * na)
-            .enumerate()
-            .for_each(|(i, wc)| body(i * c, wc));
+        halve(0, n, chunk_states(n), fanout, na, parts, body);
     }
 }
 
-/// Chunks of `x` for rayon, or `n` Nones when there is no `x`.
-fn opt_chunks(
-    x: Option<&mut [f64]>,
-    size: usize,
-    n: usize,
-) -> impl IndexedParallelIterator<Item = Option<&mut [f64]>> {
-    match x {
-        Some(x) => Either::Left(x.par_chunks_mut(size).map(Some)),
-        None => Either::Right((0..n).into_par_iter().map(|_| None)),
-    }
-}
-
-/// One backward step over all states: V_t into `v` (S), and Q_t, π_t into `q`, `pi` (S·A,
-/// row-major [s, a]) when given. `next` is `None` at the last step (Q_{H−1} = r).
-pub(crate) fn backward_step(
-    b: &Backup,
-    next: Option<Next>,
-    q: Option<&mut [f64]>,
-    v: &mut [f64],
-    pi: Option<&mut [f64]>,
-) {
+/// One backward step over all states: V_t into `v` (S), and when asked Q_t, π_t (S·A,
+/// row-major [s, a]) and, with a fanout, the policy's state transitions
+/// P^π_t(e) = Σ_a π_t(a | s) P_e(a) (one per entry). `next` is `None` at the last step
+/// (Q_{H−1} = r).
+pub(crate) fn backward_step(b: &Backup, next: Option<Next>, v: &mut [f64], out: StepOut) {
     let na = b.p.n_actions();
-    if b.p.nnz() + 4 * v.len() * na < PAR_MIN_WORK {
-        backward_chunk(b, next, 0, q, v, pi);
-        return;
-    }
-    let c = chunk_states(v.len());
-    let n_chunks = v.len().div_ceil(c);
-    v.par_chunks_mut(c)
-        .zip(opt_chunks(q, c * na, n_chunks))
-        .zip(opt_chunks(pi, c * na, n_chunks))
-        .enumerate()
-        .for_each(|(i, ((vc, qc), pc))| backward_chunk(b, next, i * c, qc, vc, pc));
+    let n = v.len();
+    assert!(
+        out.p_pi.is_none() || b.fanout.is_some(),
+        "P^π needs a fanout"
+    );
+    let parts = Parts {
+        s: [Some(v), None],
+        sa: [out.q, out.pi],
+        e: out.p_pi,
+    };
+    let work = b.p.nnz() + 4 * n * na;
+    for_states(n, work, b.fanout, na, parts, &|s0, _, parts| {
+        let ([Some(v), _], [q, pi]) = (parts.s, parts.sa) else {
+            unreachable!("V is always given")
+        };
+        backward_chunk(b, next, s0, q, v, pi, parts.e)
+    });
+}
+
+/// The optional outputs of [`backward_step`].
+#[derive(Default)]
+pub(crate) struct StepOut<'a> {
+    pub q: Option<&'a mut [f64]>,
+    pub pi: Option<&'a mut [f64]>,
+    pub p_pi: Option<&'a mut [f64]>,
 }
 
 multiversion! {
@@ -188,6 +245,7 @@ multiversion! {
         q: Option<&mut [f64]>,
         v: &mut [f64],
         pi: Option<&mut [f64]>,
+        p_pi: Option<&mut [f64]>,
     ) => backward_chunk_any
 }
 
@@ -199,6 +257,7 @@ fn backward_chunk_any(
     mut q: Option<&mut [f64]>,
     v: &mut [f64],
     mut pi: Option<&mut [f64]>,
+    mut p_pi: Option<&mut [f64]>,
 ) {
     let na = b.p.n_actions();
     let per = block_states(na);
@@ -223,6 +282,50 @@ fn backward_chunk_any(
         }
         let lw = b.log_w.map(|w| &w[sb * na..sb * na + x.len()]);
         softmax_block(x, vb, lw, na);
+        if let (Some(pp), Some(f)) = (p_pi.as_deref_mut(), b.fanout) {
+            let base = f.start[s0];
+            let out = &mut pp[f.start[sb] - base..f.start[sb + vb.len()] - base];
+            match na {
+                4 => policy_transitions::<4>(f, sb, x, out),
+                5 => policy_transitions::<5>(f, sb, x, out),
+                _ => policy_transitions_any(f, na, sb, x, out),
+            }
+        }
+    }
+}
+
+/// P^π(e) = Σ_a π(a | s) P_e(a) for the entries of the states from `s0` (`pi`: A per state).
+#[inline(always)]
+fn policy_transitions<const N: usize>(f: &Fanout, s0: usize, pi: &[f64], out: &mut [f64]) {
+    let base = f.start[s0];
+    for (k, ps) in pi.chunks_exact(N).enumerate() {
+        let (lo, hi) = (f.start[s0 + k], f.start[s0 + k + 1]);
+        let ps: &[f64; N] = ps.try_into().expect("N actions");
+        for (o, pr) in out[lo - base..hi - base]
+            .iter_mut()
+            .zip(f.prob[lo * N..hi * N].chunks_exact(N))
+        {
+            let mut m = 0.0;
+            for a in 0..N {
+                m += ps[a] * pr[a];
+            }
+            *o = m;
+        }
+    }
+}
+
+/// [`policy_transitions`] for any A.
+#[inline(always)]
+fn policy_transitions_any(f: &Fanout, na: usize, s0: usize, pi: &[f64], out: &mut [f64]) {
+    let base = f.start[s0];
+    for (k, ps) in pi.chunks_exact(na).enumerate() {
+        let (lo, hi) = (f.start[s0 + k], f.start[s0 + k + 1]);
+        for (o, pr) in out[lo - base..hi - base]
+            .iter_mut()
+            .zip(f.prob[lo * na..hi * na].chunks_exact(na))
+        {
+            *o = ps.iter().zip(pr).map(|(&p, &q)| p * q).sum();
+        }
     }
 }
 
@@ -245,8 +348,15 @@ fn q_block(b: &Backup, next: Option<Next>, s0: usize, out: &mut [f64]) {
         Method::MaxEnt => nx.z,
     };
     assert_eq!(x.len(), b.p.n_states(), "V_{{t+1}} has one entry per state");
-    for (o, w) in out.iter_mut().zip(rows.windows(2)) {
-        *o = row_dot(&succ[w[0]..w[1]], &prob[w[0]..w[1]], x);
+    match (b.fanout, na) {
+        (Some(f), 4) => fan_dot::<4>(f, s0, x, out),
+        (Some(f), 5) => fan_dot::<5>(f, s0, x, out),
+        (Some(f), _) => fan_dot_any(f, na, s0, x, out),
+        (None, _) => {
+            for (o, w) in out.iter_mut().zip(rows.windows(2)) {
+                *o = row_dot(&succ[w[0]..w[1]], &prob[w[0]..w[1]], x);
+            }
+        }
     }
     match b.method {
         Method::Causal => {
@@ -295,11 +405,62 @@ fn row_dot(succ: &[u32], prob: &[f64], x: &[f64]) -> f64 {
     acc
 }
 
+/// [`row_dot`] of every action of the states from `s0` through the fanout: each successor's
+/// x is loaded once, and the A sums run side by side (N = A known at compile time, so they
+/// vectorise). The sums add the same non-zero terms in the same order as the CSR rows (the
+/// fanout's successors ascend like the rows'), plus exact zeros.
+#[inline(always)]
+fn fan_dot<const N: usize>(f: &Fanout, s0: usize, x: &[f64], out: &mut [f64]) {
+    for (k, qs) in out.chunks_exact_mut(N).enumerate() {
+        let (lo, hi) = (f.start[s0 + k], f.start[s0 + k + 1]);
+        let mut acc = [0.0; N];
+        for (&j, pr) in f.succ[lo..hi]
+            .iter()
+            .zip(f.prob[lo * N..hi * N].chunks_exact(N))
+        {
+            debug_assert!((j as usize) < x.len());
+            // SAFETY: as in row_dot.
+            let g = unsafe { *x.get_unchecked(j as usize) };
+            for a in 0..N {
+                acc[a] += pr[a] * g;
+            }
+        }
+        qs.copy_from_slice(&acc);
+    }
+}
+
+/// [`fan_dot`] for any A.
+#[inline(always)]
+fn fan_dot_any(f: &Fanout, na: usize, s0: usize, x: &[f64], out: &mut [f64]) {
+    for (k, qs) in out.chunks_exact_mut(na).enumerate() {
+        let (lo, hi) = (f.start[s0 + k], f.start[s0 + k + 1]);
+        qs.fill(0.0);
+        for (&j, pr) in f.succ[lo..hi]
+            .iter()
+            .zip(f.prob[lo * na..hi * na].chunks_exact(na))
+        {
+            // SAFETY: as in row_dot.
+            let g = unsafe { *x.get_unchecked(j as usize) };
+            qs.iter_mut().zip(pr).for_each(|(q, &p)| *q += p * g);
+        }
+    }
+}
+
 /// Rows of A numbers, in place: x ← w exp(x − m) / Σ w exp(x − m) (m the row's maximum of
 /// x + log w), and v ← log Σ w exp x. The policy is normalised directly rather than as
 /// exp(Q − V), so that each row sums to 1 to rounding even when |Q| is huge.
 #[inline(always)]
 fn softmax_block(x: &mut [f64], v: &mut [f64], log_w: Option<&[f64]>, na: usize) {
+    // A as a constant for the common action counts, so that the per-state loops unroll
+    match na {
+        4 => softmax_block_na(x, v, log_w, 4),
+        5 => softmax_block_na(x, v, log_w, 5),
+        _ => softmax_block_na(x, v, log_w, na),
+    }
+}
+
+#[inline(always)]
+fn softmax_block_na(x: &mut [f64], v: &mut [f64], log_w: Option<&[f64]>, na: usize) {
     if let Some(lw) = log_w {
         x.iter_mut().zip(lw).for_each(|(a, &l)| *a += l);
     }
@@ -320,11 +481,11 @@ fn softmax_block(x: &mut [f64], v: &mut [f64], log_w: Option<&[f64]>, na: usize)
     for (z, xs) in sums.iter_mut().zip(x.chunks_exact(na)) {
         *z = xs.iter().sum();
     }
-    for (vs, &z) in v.iter_mut().zip(sums.iter()) {
-        *vs += ln_fast(z);
+    for (vs, z) in v.iter_mut().zip(sums.iter_mut()) {
+        *vs += ln_fast(*z);
+        *z = 1.0 / *z;
     }
-    for (xs, &z) in x.chunks_exact_mut(na).zip(sums.iter()) {
-        let k = 1.0 / z;
+    for (xs, &k) in x.chunks_exact_mut(na).zip(sums.iter()) {
         xs.iter_mut().for_each(|a| *a *= k);
     }
 }
@@ -332,8 +493,16 @@ fn softmax_block(x: &mut [f64], v: &mut [f64], log_w: Option<&[f64]>, na: usize)
 /// w(s, a) = D_t(s) π_t(a | s) with π_t recomputed from V_{t+1} (nothing per step kept): the
 /// forward pass of the lean planner. Blocks where D_t is zero cost nothing.
 pub(crate) fn occupancy_weights(b: &Backup, next: Option<Next>, d_t: &[f64], w: &mut [f64]) {
-    let work = b.p.nnz() + 4 * w.len();
-    for_state_chunks(work, b.p.n_actions(), w, |s0, wc| {
+    let na = b.p.n_actions();
+    let parts = Parts {
+        sa: [Some(w), None],
+        ..Parts::default()
+    };
+    let work = b.p.nnz() + 4 * d_t.len() * na;
+    for_states(d_t.len(), work, None, na, parts, &|s0, _, parts| {
+        let [Some(wc), _] = parts.sa else {
+            unreachable!("w is given")
+        };
         occupancy_chunk(b, next, d_t, s0, wc)
     });
 }
@@ -365,54 +534,157 @@ fn occupancy_chunk_any(b: &Backup, next: Option<Next>, d_t: &[f64], s0: usize, w
     }
 }
 
-/// w(s, a) = d(s) π(a | s) for all states.
-pub(crate) fn weight_by_state(d: &[f64], pi: &[f64], na: usize, w: &mut [f64]) {
-    let body = |s0: usize, wc: &mut [f64]| {
-        let rows = wc.chunks_exact_mut(na).zip(pi[s0 * na..].chunks_exact(na));
-        for ((ws, ps), &ds) in rows.zip(&d[s0..]) {
-            ws.iter_mut().zip(ps).for_each(|(x, &p)| *x = ds * p);
-        }
+/// The weights that one forward step gathers into D_{t+1}, one per entry: w(s, a) =
+/// D_t(s) π_t(a | s) per CSR row (S·A numbers, `policy` = π_t), or with a fanout
+/// u(e) = D_t(s) P^π_t(e) per (state, successor) entry (`entries()` numbers, `policy` =
+/// P^π_t from [`backward_step`]): the actions are summed before the gather.
+pub(crate) fn forward_weights(
+    na: usize,
+    fanout: Option<&Fanout>,
+    d: &[f64],
+    policy: &[f64],
+    w: &mut [f64],
+) {
+    let (n, work) = (d.len(), 2 * w.len());
+    let parts = Parts {
+        e: Some(w),
+        ..Parts::default()
     };
-    for_state_chunks(w.len(), na, w, body);
+    for_states(n, work, fanout, na, parts, &|s0, n, parts| {
+        let w = parts.e.expect("w is given");
+        weights_chunk(na, fanout, s0, &d[s0..s0 + n], policy, w)
+    });
 }
 
-/// One forward step from the weights w(s, a) = D_t(s) π_t(a | s):
-/// d_next(s') = Σ_{s, a} w(s, a) P(s' | s, a), and `acc += coef · d_next` when given. It
-/// gathers over the transpose ([`Transitions::incoming`], built once): measured faster than
-/// pushing along the rows, whose adds to a shared successor wait on each other.
-pub(crate) fn propagate(
+/// One forward step: d_next(s') = Σ over the entries reaching s' of their weight (times
+/// P(s' | s, a) for CSR rows), `acc += coef · d_next` when given, and, when `then =
+/// (policy_{t+1}, w_next)` is given, the next step's [`forward_weights`] from d_next in the
+/// same pass over the states. It gathers over the transpose ([`Transitions::incoming`] or
+/// the fanout's): measured faster than pushing along the rows, whose adds to a shared
+/// successor wait on each other.
+pub(crate) fn forward_step(
     p: &Transitions,
+    fanout: Option<&Fanout>,
     w: &[f64],
     d_next: &mut [f64],
     acc: Option<&mut [f64]>,
     coef: f64,
+    then: Option<(&[f64], &mut [f64])>,
 ) {
-    assert_eq!(w.len(), p.n_states() * p.n_actions(), "w has S·A entries");
-    assert_eq!(d_next.len(), p.n_states(), "d_next has S entries");
-    let inc = p.incoming();
-    let fill = |s0: usize, dc: &mut [f64], ac: Option<&mut [f64]>| {
-        let starts = &inc.start[s0..=s0 + dc.len()];
-        for (x, se) in dc.iter_mut().zip(starts.windows(2)) {
-            // (inc.row < S·A = w.len(), asserted above)
-            *x = row_dot(&inc.row[se[0]..se[1]], &inc.prob[se[0]..se[1]], w);
-        }
-        if let Some(ac) = ac {
-            ac.iter_mut()
-                .zip(dc.iter())
-                .for_each(|(c, &x)| *c += coef * x);
-        }
+    let (n, na) = (p.n_states(), p.n_actions());
+    let m = fanout.map_or(n * na, Fanout::entries);
+    assert_eq!(w.len(), m, "one weight per entry");
+    assert_eq!(d_next.len(), n, "d_next has S entries");
+    let (policy, w_next) = then.unzip();
+    let parts = Parts {
+        s: [Some(d_next), acc],
+        e: w_next,
+        ..Parts::default()
     };
-    if p.nnz() + d_next.len() < PAR_MIN_WORK {
-        fill(0, d_next, acc);
-        return;
+    let work = fanout.map_or(p.nnz(), Fanout::entries) + 2 * n;
+    for_states(n, work, fanout, na, parts, &|s0, _, parts| {
+        let [Some(d), acc] = parts.s else {
+            unreachable!("d_next is given")
+        };
+        forward_chunk(p, fanout, s0, w, d, acc, coef, policy, parts.e);
+    });
+}
+
+multiversion! {
+    /// [`forward_step`] for the states `s0 .. s0 + d.len()`.
+    #[allow(clippy::too_many_arguments)]
+    fn forward_chunk(
+        p: &Transitions,
+        fanout: Option<&Fanout>,
+        s0: usize,
+        w: &[f64],
+        d: &mut [f64],
+        acc: Option<&mut [f64]>,
+        coef: f64,
+        policy: Option<&[f64]>,
+        w_next: Option<&mut [f64]>,
+    ) => forward_chunk_any
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn forward_chunk_any(
+    p: &Transitions,
+    fanout: Option<&Fanout>,
+    s0: usize,
+    w: &[f64],
+    d: &mut [f64],
+    acc: Option<&mut [f64]>,
+    coef: f64,
+    policy: Option<&[f64]>,
+    w_next: Option<&mut [f64]>,
+) {
+    gather_chunk(p, fanout, s0, w, d);
+    if let Some(ac) = acc {
+        ac.iter_mut()
+            .zip(d.iter())
+            .for_each(|(c, &x)| *c += coef * x);
     }
-    let c = chunk_states(d_next.len());
-    let n_chunks = d_next.len().div_ceil(c);
-    d_next
-        .par_chunks_mut(c)
-        .zip(opt_chunks(acc, c, n_chunks))
-        .enumerate()
-        .for_each(|(i, (dc, ac))| fill(i * c, dc, ac));
+    if let (Some(pol), Some(wn)) = (policy, w_next) {
+        weights_chunk(p.n_actions(), fanout, s0, d, pol, wn);
+    }
+}
+
+/// d(s') for the states `s0 ..` of `d`: the gather of [`forward_step`].
+#[inline(always)]
+fn gather_chunk(p: &Transitions, fanout: Option<&Fanout>, s0: usize, w: &[f64], d: &mut [f64]) {
+    match fanout {
+        Some(f) => {
+            let starts = &f.in_start[s0..=s0 + d.len()];
+            for (x, se) in d.iter_mut().zip(starts.windows(2)) {
+                let mut sum = 0.0;
+                for &e in &f.in_entry[se[0]..se[1]] {
+                    // SAFETY: e < entries() = w.len(), asserted by the caller.
+                    sum += unsafe { *w.get_unchecked(e as usize) };
+                }
+                *x = sum;
+            }
+        }
+        None => {
+            let inc = p.incoming();
+            let starts = &inc.start[s0..=s0 + d.len()];
+            for (x, se) in d.iter_mut().zip(starts.windows(2)) {
+                // (inc.row < S·A = w.len(), asserted by the caller)
+                *x = row_dot(&inc.row[se[0]..se[1]], &inc.prob[se[0]..se[1]], w);
+            }
+        }
+    }
+}
+
+/// [`forward_weights`] of the states `s0 .. s0 + d.len()` into `w` (their entries).
+#[inline(always)]
+fn weights_chunk(
+    na: usize,
+    fanout: Option<&Fanout>,
+    s0: usize,
+    d: &[f64],
+    policy: &[f64],
+    w: &mut [f64],
+) {
+    match fanout {
+        None => {
+            let pi = &policy[s0 * na..(s0 + d.len()) * na];
+            for ((ws, ps), &ds) in w.chunks_exact_mut(na).zip(pi.chunks_exact(na)).zip(d) {
+                ws.iter_mut().zip(ps).for_each(|(x, &p)| *x = ds * p);
+            }
+        }
+        Some(f) => {
+            let base = f.start[s0];
+            let p_pi = &policy[base..f.start[s0 + d.len()]];
+            for (k, &ds) in d.iter().enumerate() {
+                let (lo, hi) = (f.start[s0 + k] - base, f.start[s0 + k + 1] - base);
+                w[lo..hi]
+                    .iter_mut()
+                    .zip(&p_pi[lo..hi])
+                    .for_each(|(u, &m)| *u = ds * m);
+            }
+        }
+    }
 }
 
 /// [`softmax_block`] over all states of `x` (rows of A), the values discarded.
@@ -504,13 +776,23 @@ mod tests {
             gamma: 0.9,
             log_w: weights.then_some(&log_w[..]),
             final_state: FinalState::Unrewarded,
+            fanout: None,
         };
         for vn in [None, Some(&v_next[..])] {
             let (q0, v0, pi0) = reference(&b, vn);
             let (mut q, mut v, mut pi) = (vec![0.0; n * na], vec![0.0; n], vec![0.0; n * na]);
             let mut z = Vec::new();
             let next = vn.map(|x| Next::new(method, x, &mut z));
-            backward_step(&b, next, Some(&mut q), &mut v, Some(&mut pi));
+            backward_step(
+                &b,
+                next,
+                &mut v,
+                StepOut {
+                    q: Some(&mut q),
+                    pi: Some(&mut pi),
+                    ..StepOut::default()
+                },
+            );
             let close = |a: &[f64], b: &[f64], what: &str| {
                 for (i, (x, y)) in a.iter().zip(b).enumerate() {
                     let tol = 1e-12 * y.abs().max(1.0);
@@ -526,12 +808,12 @@ mod tests {
             // Without π or Q asked, the same V.
             let mut v2 = vec![0.0; n];
             let next = vn.map(|x| Next::new(method, x, &mut z));
-            backward_step(&b, next, None, &mut v2, None);
+            backward_step(&b, next, &mut v2, StepOut::default());
             assert_eq!(v, v2);
             // The vectorised (AVX-512 or AVX2) and the portable code give the same bits.
             let (mut v3, mut pi3) = (vec![0.0; n], vec![0.0; n * na]);
             let next = vn.map(|x| Next::new(method, x, &mut z));
-            backward_chunk_any(&b, next, 0, None, &mut v3, Some(&mut pi3));
+            backward_chunk_any(&b, next, 0, None, &mut v3, Some(&mut pi3), None);
             assert_eq!(v, v3);
             assert_eq!(pi, pi3);
         }
@@ -545,6 +827,91 @@ mod tests {
                 check(301, 4, method, weights, 3.0);
                 check(37, 5, method, weights, 3.0);
                 check(5, 700, method, weights, 3.0);
+            }
+        }
+    }
+
+    #[test]
+    #[allow(clippy::needless_range_loop)]
+    fn fanout_backup_equals_the_csr_backup() {
+        use crate::worlds::gridworld::gridworld_transitions;
+        // 4 and 5 actions (compiled-in sizes) and 3 (any A); large enough for two threads
+        let shared = Transitions::from_rows(4000, 3, |s, a, out| {
+            let w = [0.2 + 0.3 * a as f64, 0.5, 0.3 - 0.1 * a as f64];
+            for (k, step) in [0, 1, 7].into_iter().enumerate() {
+                out.push((((s + step) % 4000) as u32, w[k] / (1.0 + 0.2 * a as f64)));
+            }
+        })
+        .unwrap();
+        let worlds = [
+            gridworld_transitions(9, 4, 0.2).unwrap(),
+            gridworld_transitions(70, 5, 0.3).unwrap(),
+            shared,
+        ];
+        for p in &worlds {
+            let (n, na) = (p.n_states(), p.n_actions());
+            let f = p.fanout().expect("shared successors");
+            let dense = p.to_dense();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            let reward: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let v_next: Vec<f64> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
+            for method in [Method::Causal, Method::MaxEnt] {
+                let mut b = Backup {
+                    p,
+                    method,
+                    reward: &reward,
+                    gamma: 0.9,
+                    log_w: None,
+                    final_state: FinalState::Unrewarded,
+                    fanout: None,
+                };
+                let mut z = Vec::new();
+                let (mut v0, mut pi0) = (vec![0.0; n], vec![0.0; n * na]);
+                let next = Some(Next::new(method, &v_next, &mut z));
+                let out = StepOut {
+                    pi: Some(&mut pi0),
+                    ..StepOut::default()
+                };
+                backward_step(&b, next, &mut v0, out);
+                b.fanout = Some(f);
+                let (mut v1, mut pi1) = (vec![0.0; n], vec![0.0; n * na]);
+                let mut p_pi = vec![f64::NAN; f.entries()];
+                let next = Some(Next::new(method, &v_next, &mut z));
+                let out = StepOut {
+                    pi: Some(&mut pi1),
+                    p_pi: Some(&mut p_pi),
+                    ..StepOut::default()
+                };
+                backward_step(&b, next, &mut v1, out);
+                // the same sums in the same order
+                assert_eq!(v0, v1);
+                assert_eq!(pi0, pi1);
+                for s in 0..n {
+                    for e in f.start[s]..f.start[s + 1] {
+                        let j = f.succ[e] as usize;
+                        let want: f64 = (0..na).map(|a| pi0[s * na + a] * dense[[s, a, j]]).sum();
+                        assert!((p_pi[e] - want).abs() < 1e-15, "P^π({j} | {s})");
+                    }
+                }
+                // the forward step through the fanout against the CSR transpose
+                let d: Vec<f64> = (0..n).map(|s| ((s % 5) as f64) / n as f64).collect();
+                let (mut w0, mut w1) = (vec![0.0; n * na], vec![0.0; f.entries()]);
+                forward_weights(na, None, &d, &pi0, &mut w0);
+                forward_weights(na, Some(f), &d, &p_pi, &mut w1);
+                let (mut d0, mut d1) = (vec![0.0; n], vec![0.0; n]);
+                let (mut acc0, mut acc1) = (vec![1.0; n], vec![1.0; n]);
+                let (mut wn0, mut wn1) = (vec![0.0; n * na], vec![0.0; f.entries()]);
+                let then0 = Some((&pi0[..], &mut wn0[..]));
+                forward_step(p, None, &w0, &mut d0, Some(&mut acc0), 0.5, then0);
+                let then1 = Some((&p_pi[..], &mut wn1[..]));
+                forward_step(p, Some(f), &w1, &mut d1, Some(&mut acc1), 0.5, then1);
+                for s in 0..n {
+                    assert!((d0[s] - d1[s]).abs() < 1e-16, "D_{{t+1}}({s})");
+                    assert!((acc0[s] - acc1[s]).abs() < 1e-15, "acc({s})");
+                    let want: f64 = (0..na).map(|a| d0[s] * pi0[s * na + a]).sum();
+                    let got: f64 = wn1[f.start[s]..f.start[s + 1]].iter().sum();
+                    assert!((got - want).abs() < 1e-16, "next weights of {s}");
+                }
             }
         }
     }
@@ -583,7 +950,7 @@ mod tests {
         }
         let mut got = vec![f64::NAN; n];
         let mut acc = vec![1.0; n];
-        propagate(&p, &w, &mut got, Some(&mut acc), 0.5);
+        forward_step(&p, None, &w, &mut got, Some(&mut acc), 0.5, None);
         for s in 0..n {
             assert!((got[s] - want[s]).abs() <= 1e-14 * want[s].max(1.0), "{s}");
             assert!(
@@ -616,6 +983,7 @@ mod tests {
             gamma: 1.0,
             log_w: None,
             final_state: FinalState::Unrewarded,
+            fanout: None,
         };
         let (_, _, pi) = reference(&b, Some(&v_next));
         let mut w = vec![f64::NAN; n * na];
