@@ -26,6 +26,7 @@
 mod fast_math;
 mod hard;
 pub(crate) mod kernel;
+pub(crate) mod team;
 
 pub use fast_math::{exp_fast, ln_fast};
 pub use hard::{HardPlan, Policy, evaluate_policy, hard_value_iteration};

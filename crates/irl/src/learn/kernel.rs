@@ -3,22 +3,44 @@
 //! `plan::soft_plan` specialised to what a gradient needs (the tests compare the two),
 //! because the gradient is evaluated hundreds of times per fit: the same fused kernels
 //! (`plan::kernel`), buffers reused across calls, π kept so that the forward pass is a
-//! gather.
+//! gather, and all passes run by one team of threads (`plan::team`), which costs less than a
+//! fork and a join per pass.
 
 use crate::mdp::Transitions;
-use crate::plan::kernel::{Backup, StepOut, backward_step, forward_step, forward_weights};
+use crate::plan::kernel::{
+    Backup, Next, PAR_MIN_WORK, backward_chunk, chunk_states, entry_start, forward_chunk,
+    shifted_exp, weights_chunk,
+};
+use crate::plan::team::{Shared, run_passes};
 use crate::plan::{FinalState, Method};
 
 /// Reusable buffers of [`soft_gradient`].
 #[derive(Default)]
 pub struct Workspace {
+    /// π_t, or with a fanout P^π_t, for every step
     pi: Vec<f64>,
+    /// V_t in slot t mod 2
     v: Vec<f64>,
-    v_next: Vec<f64>,
+    /// maxent: Z' = exp(V_{t+1} − c), and each chunk's max of V_t in slot t mod 2
     z: Vec<f64>,
+    chunk_max: Vec<f64>,
+    /// the forward weights of step t in slot t mod 2
     w: Vec<f64>,
-    w_next: Vec<f64>,
-    d_next: Vec<f64>,
+    d: Vec<f64>,
+    coef: Vec<f64>,
+}
+
+/// One pass of the gradient over the states (see [`run_passes`]).
+#[derive(Clone, Copy)]
+enum Pass {
+    /// maxent: Z' for the backup of step t
+    Z(usize),
+    /// the backup of step t: V_t and π_t (or P^π_t)
+    Back(usize),
+    /// the weights of D_0 π_0
+    Weights,
+    /// D_{t+1}, the occupancy sum and the weights of D_{t+1} π_{t+1}
+    Forward(usize),
 }
 
 /// The causal or maxent soft policy of `reward` over horizon `h` (counting-measure weights,
@@ -27,27 +49,6 @@ pub struct Workspace {
 /// Returns V_0 · initial.
 #[allow(clippy::too_many_arguments)]
 pub fn soft_gradient(
-    p: &Transitions,
-    method: Method,
-    reward: &[f64],
-    initial: &[f64],
-    h: usize,
-    gamma: f64,
-    final_state: FinalState,
-    ws: &mut Workspace,
-    occ: &mut [f64],
-) -> f64 {
-    // On rayon's workers as a whole: each step's parallel chunks then need no hand-over from
-    // the calling thread (which cost more than the second core saved at 32×32).
-    let (value, ()) = rayon::join(
-        || gradient(p, method, reward, initial, h, gamma, final_state, ws, occ),
-        || {},
-    );
-    value
-}
-
-#[allow(clippy::too_many_arguments)]
-fn gradient(
     p: &Transitions,
     method: Method,
     reward: &[f64],
@@ -68,50 +69,150 @@ fn gradient(
         final_state,
         fanout: p.fanout(),
     };
-    // per step the policy π_t (S·A), or with a fanout P^π_t (one per entry), which the
-    // forward pass reads without summing the actions again
+    // Per step π_t (S·A), or with a fanout P^π_t (one per entry), which the forward pass
+    // reads without summing the actions again.
     let m = b.fanout.map_or(n * na, |f| f.entries());
-    ws.pi.resize(h * m, 0.0);
-    ws.v.resize(n, 0.0);
-    ws.v_next.resize(n, 0.0);
-    for t in (0..h).rev() {
-        let pol = Some(&mut ws.pi[t * m..(t + 1) * m]);
-        let out = match b.fanout {
-            Some(_) => StepOut {
-                p_pi: pol,
-                ..StepOut::default()
-            },
-            None => StepOut {
-                pi: pol,
-                ..StepOut::default()
-            },
-        };
-        let next = b.next(t, h, &ws.v_next, &mut ws.z);
-        backward_step(&b, next, &mut ws.v, out);
-        std::mem::swap(&mut ws.v, &mut ws.v_next);
-    }
-    // ws.v_next now holds V_0
-    let value: f64 = ws.v_next.iter().zip(initial).map(|(v, d)| v * d).sum();
-    // forward: D_{t+1}(s') = Σ_{s, a} D_t(s) π_t(a | s) P(s' | s, a), each step gathering
-    // the weights of D_t π_t and weighting D_{t+1} by π_{t+1} for the next
-    ws.w.resize(m, 0.0);
-    ws.w_next.resize(m, 0.0);
-    ws.d_next.resize(n, 0.0);
-    occ.copy_from_slice(initial);
+    let ent = |s: usize| entry_start(b.fanout, na, s);
+    // one thread below PAR_MIN_WORK per pass, else chunks of states
+    let c = if p.nnz() + 4 * n * na < PAR_MIN_WORK {
+        n
+    } else {
+        chunk_states(n)
+    };
+    let n_chunks = n.div_ceil(c);
     let steps = match final_state {
         FinalState::Rewarded => h,
         FinalState::Unrewarded => h - 1,
     };
-    let pi_at = |t: usize| t * m..(t + 1) * m;
-    forward_weights(na, b.fanout, initial, &ws.pi[pi_at(0)], &mut ws.w);
-    let mut coef = 1.0;
-    for t in 0..steps {
-        coef *= gamma;
-        let then = (t + 1 < steps).then(|| (&ws.pi[pi_at(t + 1)], &mut ws.w_next[..]));
-        forward_step(p, b.fanout, &ws.w, &mut ws.d_next, Some(occ), coef, then);
-        std::mem::swap(&mut ws.w, &mut ws.w_next);
+    ws.pi.resize(h * m, 0.0);
+    ws.v.resize(2 * n, 0.0);
+    ws.z.resize(n, 0.0);
+    ws.chunk_max.resize(2 * n_chunks, 0.0);
+    ws.w.resize(2 * m, 0.0);
+    ws.d.resize(n, 0.0);
+    ws.coef.clear();
+    ws.coef.extend((0..steps).scan(1.0, |c, _| {
+        *c *= gamma;
+        Some(*c)
+    }));
+    occ.copy_from_slice(initial);
+    // The passes: backward from t = H − 1 (maxent: Z' before each backup that reads V'),
+    // then the forward pass.
+    let maxent = method == Method::MaxEnt;
+    let backed_up = |t: usize| t + 1 < h || final_state == FinalState::Rewarded;
+    let mut passes = Vec::with_capacity(2 * h + 1 + steps);
+    for t in (0..h).rev() {
+        if maxent && backed_up(t) {
+            passes.push(Pass::Z(t));
+        }
+        passes.push(Pass::Back(t));
     }
-    value
+    passes.push(Pass::Weights);
+    passes.extend((0..steps).map(Pass::Forward));
+    let reward_max = reward.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    {
+        let (pi, v, z) = (
+            Shared::new(&mut ws.pi),
+            Shared::new(&mut ws.v),
+            Shared::new(&mut ws.z),
+        );
+        let (chunk_max, w, d) = (
+            Shared::new(&mut ws.chunk_max),
+            Shared::new(&mut ws.w),
+            Shared::new(&mut ws.d),
+        );
+        let acc = Shared::new(occ);
+        let coef = &ws.coef;
+        let slot = |t: usize| t % 2 * n..t % 2 * n + n;
+        // max V_t from the chunks' maxima (max is exact: the same c as one pass over V_t)
+        let max_of = |t: usize| {
+            // SAFETY: read after Back(t), before Back(t − 2) writes the slot again.
+            let maxima = unsafe { chunk_max.read(t % 2 * n_chunks..t % 2 * n_chunks + n_chunks) };
+            maxima.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        };
+        // SAFETY (every access below): a pass writes only its chunk's states (or entries) of
+        // one buffer slot and reads slots that no chunk of the pass writes: Back(t) writes
+        // V_t and its chunk's max (slots t mod 2) and π_t, and reads V_{t+1} and the maxima
+        // (the other slots) and Z'; Z(t) writes Z' and reads V_{t+1} and the maxima of
+        // V_{t+1}; Forward(t) writes D_{t+1}, the occupancy and the weights of step t + 1
+        // (slot t + 1 mod 2), and reads the weights of step t and π_{t+1}.
+        run_passes(passes.len(), n_chunks, &|k, i| unsafe {
+            let (lo, hi) = (i * c, (i * c + c).min(n));
+            match passes[k] {
+                Pass::Z(t) => {
+                    let (src, max) = if t + 1 < h {
+                        (&v.read(slot(t + 1))[lo..hi], max_of(t + 1))
+                    } else {
+                        (&reward[lo..hi], reward_max)
+                    };
+                    shifted_exp(src, max, z.write(lo..hi));
+                }
+                Pass::Back(t) => {
+                    let next = backed_up(t).then(|| {
+                        let src = if t + 1 < h {
+                            v.read(slot(t + 1))
+                        } else {
+                            reward
+                        };
+                        let max = match (maxent, t + 1 < h) {
+                            (false, _) => 0.0,
+                            (true, true) => max_of(t + 1),
+                            (true, false) => reward_max,
+                        };
+                        let zs = if maxent { z.read(0..n) } else { &[][..] };
+                        Next::with_z(src, zs, max)
+                    });
+                    let v_t = v.write(t % 2 * n + lo..t % 2 * n + hi);
+                    let pol = pi.write(t * m + ent(lo)..t * m + ent(hi));
+                    let (pi_t, p_pi) = match b.fanout {
+                        Some(_) => (None, Some(pol)),
+                        None => (Some(pol), None),
+                    };
+                    backward_chunk(&b, next, lo, None, v_t, pi_t, p_pi);
+                    if maxent {
+                        let max = v_t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                        chunk_max.write(t % 2 * n_chunks + i..t % 2 * n_chunks + i + 1)[0] = max;
+                    }
+                }
+                Pass::Weights => {
+                    let pol = pi.read(0..m);
+                    weights_chunk(
+                        na,
+                        b.fanout,
+                        lo,
+                        &initial[lo..hi],
+                        pol,
+                        w.write(ent(lo)..ent(hi)),
+                    );
+                }
+                Pass::Forward(t) => {
+                    let w_t = w.read(t % 2 * m..t % 2 * m + m);
+                    let then = (t + 1 < steps).then(|| {
+                        let base = (t + 1) % 2 * m;
+                        (
+                            pi.read((t + 1) * m..(t + 2) * m),
+                            w.write(base + ent(lo)..base + ent(hi)),
+                        )
+                    });
+                    let (pol, w_next) = then.unzip();
+                    let acc_c = Some(acc.write(lo..hi));
+                    forward_chunk(
+                        p,
+                        b.fanout,
+                        lo,
+                        w_t,
+                        d.write(lo..hi),
+                        acc_c,
+                        coef[t],
+                        pol,
+                        w_next,
+                    );
+                }
+            }
+        });
+    }
+    // V_0 is in slot 0
+    ws.v[..n].iter().zip(initial).map(|(v, d)| v * d).sum()
 }
 
 #[cfg(test)]
@@ -133,10 +234,19 @@ mod tests {
         .unwrap();
         assert!(random.fanout().is_none());
         check_against_planner(&random);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let big_random = Transitions::from_rows(3000, 3, |_, _, out| {
+            for _ in 0..3 {
+                out.push((rng.random_range(0..3000) as u32, 1.0 / 3.0));
+            }
+        })
+        .unwrap();
+        check_against_planner(&big_random);
         // actions that share their successors: the fanout kernels, for A = 4 and 5 (the
         // compiled-in sizes) and 3 (any A)
-        for na in [4, 5] {
-            let grid = gridworld_transitions(6, na, 0.3).unwrap();
+        // (40×40: several chunks per pass, run by a team of threads)
+        for (side, na) in [(6, 4), (6, 5), (40, 4)] {
+            let grid = gridworld_transitions(side, na, 0.3).unwrap();
             assert!(grid.fanout().is_some());
             check_against_planner(&grid);
         }
@@ -206,6 +316,29 @@ mod tests {
                     &mut occ,
                 );
                 assert!((got - v0).abs() < 1e-11, "{method:?}: {got} vs {v0}");
+                // the same bits whatever the number of threads (and chunks of work)
+                for threads in [1, 3] {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .unwrap();
+                    let mut occ2 = vec![0.0; n];
+                    let got2 = pool.install(|| {
+                        soft_gradient(
+                            &p,
+                            method,
+                            &r,
+                            &init,
+                            h,
+                            gamma,
+                            final_state,
+                            &mut Workspace::default(),
+                            &mut occ2,
+                        )
+                    });
+                    assert_eq!(got.to_bits(), got2.to_bits(), "{threads} threads");
+                    assert_eq!(occ, occ2, "{threads} threads");
+                }
                 for s in 0..n {
                     assert!(
                         (occ[s] - want[s]).abs() < 1e-12,

@@ -20,9 +20,9 @@ use crate::mdp::{Fanout, Transitions};
 /// multiply-adds: only the vector width changes (the exponentials run 2.4× faster with
 /// AVX-512 than with AVX2, and AVX2 twice as fast as SSE2, on this project's machines).
 macro_rules! multiversion {
-    ($(#[$m:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) => $any:ident) => {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) => $any:ident) => {
         $(#[$m])*
-        fn $name($($arg: $ty),*) {
+        $vis fn $name($($arg: $ty),*) {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx512f")]
@@ -51,11 +51,11 @@ macro_rules! multiversion {
 /// threads measured faster from here: one MCE gradient on a 32×32 gridworld (3.3·10^4)
 /// 1.2–1.7 ms against 1.9–2.2 ms, a 48×48 `irl plan` (7·10^4) 1 ms faster of 13. The plan
 /// and the gradient run on rayon's workers as a whole, so each step's fork costs little.
-const PAR_MIN_WORK: usize = 1 << 14;
+pub(crate) const PAR_MIN_WORK: usize = 1 << 14;
 
 /// States per rayon task: about four tasks per thread, within [256, 4096]. Each state's
 /// numbers are computed alone, so the chunking never changes them.
-fn chunk_states(n_states: usize) -> usize {
+pub(crate) fn chunk_states(n_states: usize) -> usize {
     n_states
         .div_ceil(4 * rayon::current_num_threads())
         .clamp(256, 4096)
@@ -115,11 +115,30 @@ impl<'a> Next<'a> {
             Method::Causal => Next { v, z: &[], c: 0.0 },
             Method::MaxEnt => {
                 let c = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                z.clear();
-                z.extend(v.iter().map(|&x| exp_fast(x - c)));
+                z.resize(v.len(), 0.0);
+                shifted_exp(v, c, z);
                 Next { v, z, c }
             }
         }
+    }
+}
+
+multiversion! {
+    /// out = exp(x − c) (x ≤ c).
+    pub(crate) fn shifted_exp(x: &[f64], c: f64, out: &mut [f64]) => shifted_exp_any
+}
+
+#[inline(always)]
+fn shifted_exp_any(x: &[f64], c: f64, out: &mut [f64]) {
+    for (y, &x) in out.iter_mut().zip(x) {
+        *y = exp_fast(x - c);
+    }
+}
+
+impl<'a> Next<'a> {
+    /// V_{t+1} with Z' = exp(V' − c) already computed (maxent; `z` empty for causal).
+    pub fn with_z(v: &'a [f64], z: &'a [f64], c: f64) -> Next<'a> {
+        Next { v, z, c }
     }
 }
 
@@ -165,7 +184,7 @@ impl<'a> Parts<'a> {
 }
 
 /// Where the entries of state s start: in the fanout, or at s·A.
-fn entry_start(fanout: Option<&Fanout>, na: usize, s: usize) -> usize {
+pub(crate) fn entry_start(fanout: Option<&Fanout>, na: usize, s: usize) -> usize {
     fanout.map_or(s * na, |f| f.start[s])
 }
 
@@ -238,7 +257,7 @@ pub(crate) struct StepOut<'a> {
 
 multiversion! {
     /// [`backward_step`] for the states `s0 .. s0 + v.len()`.
-    fn backward_chunk(
+    pub(crate) fn backward_chunk(
         b: &Backup,
         next: Option<Next>,
         s0: usize,
@@ -593,7 +612,7 @@ pub(crate) fn forward_step(
 multiversion! {
     /// [`forward_step`] for the states `s0 .. s0 + d.len()`.
     #[allow(clippy::too_many_arguments)]
-    fn forward_chunk(
+    pub(crate) fn forward_chunk(
         p: &Transitions,
         fanout: Option<&Fanout>,
         s0: usize,
@@ -658,7 +677,7 @@ fn gather_chunk(p: &Transitions, fanout: Option<&Fanout>, s0: usize, w: &[f64], 
 
 /// [`forward_weights`] of the states `s0 .. s0 + d.len()` into `w` (their entries).
 #[inline(always)]
-fn weights_chunk(
+pub(crate) fn weights_chunk(
     na: usize,
     fanout: Option<&Fanout>,
     s0: usize,
