@@ -24,9 +24,13 @@ pub struct Fanout {
     pub(crate) succ: Vec<u32>,
     pub(crate) prob: Vec<f64>,
     /// The transpose: `in_start[s'] .. in_start[s' + 1]` indexes `in_entry`, the entries e
-    /// with `succ[e] = s'`, ascending.
+    /// with `succ[e] = s'`, ascending (padding left out).
     pub(crate) in_start: Vec<usize>,
     pub(crate) in_entry: Vec<u32>,
+    /// `Some(K)` when every state has K entries (`start[s] = s·K`): states with fewer
+    /// successors are padded with entries of probability 0 (on their last successor), so
+    /// that the kernels run loops of a length known at compile time.
+    pub(crate) width: Option<usize>,
 }
 
 impl Fanout {
@@ -36,16 +40,23 @@ impl Fanout {
         let (rows, next, prob) = p.csr();
         // mark[j] = s + 1 once state s has counted successor j
         let mut mark = vec![0u32; n];
-        let mut entries = 0usize;
+        let (mut entries, mut widest) = (0usize, 0usize);
         for s in 0..n {
+            let before = entries;
             for &j in &next[rows[s * na]..rows[(s + 1) * na]] {
                 if mark[j as usize] != s as u32 + 1 {
                     mark[j as usize] = s as u32 + 1;
                     entries += 1;
                 }
             }
+            widest = widest.max(entries - before);
         }
-        if (entries * na) as f64 > MAX_FILL * p.nnz() as f64 || entries > u32::MAX as usize {
+        let small = |entries: usize| (entries * na) as f64 <= MAX_FILL * p.nnz() as f64;
+        let width = small(widest * n).then_some(widest);
+        if let Some(k) = width {
+            entries = k * n;
+        }
+        if !small(entries) || entries > u32::MAX as usize {
             return None;
         }
         let mut start = Vec::with_capacity(n + 1);
@@ -55,6 +66,8 @@ impl Fanout {
         let mut local = vec![0u32; n];
         mark.fill(0);
         start.push(0);
+        // where each state's real entries end (the rest is padding)
+        let mut real_end = Vec::with_capacity(n);
         for s in 0..n {
             let lo = succ.len();
             let row_lo = rows[s * na];
@@ -68,6 +81,13 @@ impl Fanout {
             for (k, &j) in succ[lo..].iter().enumerate() {
                 local[j as usize] = k as u32;
             }
+            real_end.push(succ.len());
+            if let Some(k) = width {
+                let last = *succ
+                    .last()
+                    .expect("a row sums to 1, so a state has a successor");
+                succ.resize(lo + k, last);
+            }
             for a in 0..na {
                 let r = s * na + a;
                 for i in rows[r]..rows[r + 1] {
@@ -77,18 +97,20 @@ impl Fanout {
             }
             start.push(succ.len());
         }
+        let real = || (0..n).flat_map(|s| start[s]..real_end[s]);
         let mut in_start = vec![0usize; n + 1];
-        for &j in &succ {
-            in_start[j as usize + 1] += 1;
+        for e in real() {
+            in_start[succ[e] as usize + 1] += 1;
         }
         for i in 0..n {
             in_start[i + 1] += in_start[i];
         }
         let mut fill = in_start.clone();
-        let mut in_entry = vec![0u32; entries];
-        for (e, &j) in succ.iter().enumerate() {
-            in_entry[fill[j as usize]] = e as u32;
-            fill[j as usize] += 1;
+        let mut in_entry = vec![0u32; in_start[n]];
+        for e in real() {
+            let j = succ[e] as usize;
+            in_entry[fill[j]] = e as u32;
+            fill[j] += 1;
         }
         Some(Fanout {
             start,
@@ -96,6 +118,7 @@ impl Fanout {
             prob: fprob,
             in_start,
             in_entry,
+            width,
         })
     }
 
@@ -114,13 +137,20 @@ mod tests {
     fn fanout_holds_the_same_probabilities() {
         let p = gridworld_transitions(7, 4, 0.3).unwrap();
         let f = Fanout::build(&p).expect("a slip gridworld shares its successors");
+        // corners have 3 successors, the others 4: padded to 4
+        assert_eq!(f.width, Some(4));
+        assert_eq!(f.entries(), 4 * 49);
         let (n, na) = (p.n_states(), p.n_actions());
         let dense = p.to_dense();
         let mut seen = 0;
         for s in 0..n {
             let es = f.start[s]..f.start[s + 1];
-            assert!(f.succ[es.clone()].windows(2).all(|w| w[0] < w[1]));
+            assert!(f.succ[es.clone()].windows(2).all(|w| w[0] <= w[1]));
+            assert_eq!(es.start, 4 * s);
             for e in es {
+                if e > f.start[s] && f.succ[e] == f.succ[e - 1] {
+                    continue; // padding
+                }
                 for a in 0..na {
                     assert_eq!(f.prob[e * na + a], dense[[s, a, f.succ[e] as usize]]);
                 }
@@ -146,7 +176,14 @@ mod tests {
                 count[e as usize] += 1;
             }
         }
-        assert!(count.iter().all(|&c| c == 1));
+        // real entries once, padding (a repeated successor, probability 0) never
+        for (e, &c) in count.iter().enumerate() {
+            let pad = e % 4 > 0 && f.succ[e] == f.succ[e - 1];
+            assert_eq!(c, if pad { 0 } else { 1 }, "entry {e}");
+            if pad {
+                assert!(f.prob[e * 4..e * 4 + 4].iter().all(|&x| x == 0.0));
+            }
+        }
     }
 
     #[test]

@@ -304,9 +304,11 @@ fn backward_chunk_any(
         if let (Some(pp), Some(f)) = (p_pi.as_deref_mut(), b.fanout) {
             let base = f.start[s0];
             let out = &mut pp[f.start[sb] - base..f.start[sb + vb.len()] - base];
-            match na {
-                4 => policy_transitions::<4>(f, sb, x, out),
-                5 => policy_transitions::<5>(f, sb, x, out),
+            match (na, f.width) {
+                (4, Some(4)) => policy_transitions_fixed::<4, 4>(x, &f.prob[sb * 16..], out),
+                (5, Some(5)) => policy_transitions_fixed::<5, 5>(x, &f.prob[sb * 25..], out),
+                (4, _) => policy_transitions::<4>(f, sb, x, out),
+                (5, _) => policy_transitions::<5>(f, sb, x, out),
                 _ => policy_transitions_any(f, na, sb, x, out),
             }
         }
@@ -329,6 +331,29 @@ fn policy_transitions<const N: usize>(f: &Fanout, s0: usize, pi: &[f64], out: &m
                 m += ps[a] * pr[a];
             }
             *o = m;
+        }
+    }
+}
+
+/// [`policy_transitions`] when every state has K entries (`prob` from the block's first
+/// state): loops of known length, which the compiler vectorises across states.
+#[inline(always)]
+fn policy_transitions_fixed<const N: usize, const K: usize>(
+    pi: &[f64],
+    prob: &[f64],
+    out: &mut [f64],
+) {
+    for ((ps, os), pr) in pi
+        .chunks_exact(N)
+        .zip(out.chunks_exact_mut(K))
+        .zip(prob.chunks_exact(K * N))
+    {
+        for k in 0..K {
+            let mut m = 0.0;
+            for a in 0..N {
+                m += ps[a] * pr[k * N + a];
+            }
+            os[k] = m;
         }
     }
 }
@@ -368,6 +393,8 @@ fn q_block(b: &Backup, next: Option<Next>, s0: usize, out: &mut [f64]) {
     };
     assert_eq!(x.len(), b.p.n_states(), "V_{{t+1}} has one entry per state");
     match (b.fanout, na) {
+        (Some(f), 4) if f.width == Some(4) => fan_dot_fixed::<4, 4>(f, s0, x, out),
+        (Some(f), 5) if f.width == Some(5) => fan_dot_fixed::<5, 5>(f, s0, x, out),
         (Some(f), 4) => fan_dot::<4>(f, s0, x, out),
         (Some(f), 5) => fan_dot::<5>(f, s0, x, out),
         (Some(f), _) => fan_dot_any(f, na, s0, x, out),
@@ -442,6 +469,34 @@ fn fan_dot<const N: usize>(f: &Fanout, s0: usize, x: &[f64], out: &mut [f64]) {
             let g = unsafe { *x.get_unchecked(j as usize) };
             for a in 0..N {
                 acc[a] += pr[a] * g;
+            }
+        }
+        qs.copy_from_slice(&acc);
+    }
+}
+
+/// [`fan_dot`] when every state has K entries: loops of known length, unrolled.
+#[inline(always)]
+fn fan_dot_fixed<const N: usize, const K: usize>(
+    f: &Fanout,
+    s0: usize,
+    x: &[f64],
+    out: &mut [f64],
+) {
+    let succ = &f.succ[s0 * K..s0 * K + out.len() / N * K];
+    let prob = &f.prob[s0 * K * N..s0 * K * N + out.len() * K];
+    for ((qs, js), pr) in out
+        .chunks_exact_mut(N)
+        .zip(succ.chunks_exact(K))
+        .zip(prob.chunks_exact(K * N))
+    {
+        let mut acc = [0.0; N];
+        for k in 0..K {
+            debug_assert!((js[k] as usize) < x.len());
+            // SAFETY: as in row_dot.
+            let g = unsafe { *x.get_unchecked(js[k] as usize) };
+            for a in 0..N {
+                acc[a] += pr[k * N + a] * g;
             }
         }
         qs.copy_from_slice(&acc);
@@ -908,7 +963,11 @@ mod tests {
                 for s in 0..n {
                     for e in f.start[s]..f.start[s + 1] {
                         let j = f.succ[e] as usize;
-                        let want: f64 = (0..na).map(|a| pi0[s * na + a] * dense[[s, a, j]]).sum();
+                        let pad = e > f.start[s] && f.succ[e - 1] as usize == j;
+                        let want: f64 = match pad {
+                            true => 0.0,
+                            false => (0..na).map(|a| pi0[s * na + a] * dense[[s, a, j]]).sum(),
+                        };
                         assert!((p_pi[e] - want).abs() < 1e-15, "P^π({j} | {s})");
                     }
                 }
