@@ -3,7 +3,9 @@
 
     /work/venvs/imit/bin/python bench/learn_vs_imitation.py [--irl target/release/irl] [--big 316]
 
-1. 32×32 slip gridworld (4 actions, slip 0.2, H = 50, goal reward). imitation's MCE gradient
+1. 32×32 slip gridworld (4 actions, slip 0.2, H = 50, goal reward), in --rounds interleaved
+   rounds (both sides timed within seconds of each other; the best of each side and the
+   median of the per-round ratios are reported). imitation's MCE gradient
    is `mce_partition_fh` (backward) + `mce_occupancy_measures` (forward) on the dense P —
    what `imitation.algorithms.mce_irl.MCEIRL` runs per step. `irl`'s is timed inside
    `irl learn mce --optimizer gd` (plain gradient ascent: one objective-and-gradient
@@ -57,14 +59,15 @@ def imitation_gradient_seconds(path, repeats):
         _, _, pi = mce_irl.mce_partition_fh(env, reward=r)
         _, dcum = mce_irl.mce_occupancy_measures(env, reward=r, pi=pi)
         times.append(time.perf_counter() - t0)
-    return float(np.median(times)), dcum
+    return float(min(times)), dcum
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--irl", default="target/release/irl")
     ap.add_argument("--big", type=int, default=316, help="side of the large gridworld (316² ≈ 10^5 states)")
-    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--repeats", type=int, default=3, help="imitation gradients per round")
+    ap.add_argument("--rounds", type=int, default=5)
     args = ap.parse_args()
     irl = args.irl
     with tempfile.TemporaryDirectory() as d:
@@ -73,22 +76,29 @@ def main():
         out = os.path.join(d, "r.npz")
         run([irl, "--quiet", "env", "gridworld", "--size", "32", "--slip", "0.2", "--horizon", "50", "--seed", "0", "--out", m])
         run([irl, "--quiet", "demos", "--mdp", m, "--episodes", "1000", "--seed", "1", "--out", demos])
-        imit, _ = imitation_gradient_seconds(m, args.repeats)
-        per = []
-        for _ in range(3):
+        # Interleaved rounds: this machine's speed drifts by tens of percent from minute to
+        # minute, so each round times both in the same few seconds.
+        imits, ours_all = [], []
+        for _ in range(args.rounds):
+            imits.append(imitation_gradient_seconds(m, args.repeats)[0])
+            # numpy's BLAS threads spin for a while after a call: let them fall asleep
+            # before irl runs on the same cores
+            time.sleep(1.0)
             run([irl, "--quiet", "learn", "mce", "--mdp", m, "--demos", demos, "--out", out,
                  "--optimizer", "gd", "--lr", "0.01", "--max-iters", "200", "--tol", "0"])
             f = np.load(out)
-            per.append(float(f["seconds"]) / int(f["evaluations"]))
-        ours = min(per)
-        imit2, _ = imitation_gradient_seconds(m, args.repeats)
-        imit = min(imit, imit2)
+            ours_all.append(float(f["seconds"]) / int(f["evaluations"]))
+        imit, ours = min(imits), min(ours_all)
+        ratios = [i / o for i, o in zip(imits, ours_all)]
         print("## One MCE gradient, 32×32 slip gridworld, H = 50 (same machine, same run)\n")
+        print(f"{args.rounds} interleaved rounds; the best of each side:\n")
         print("| implementation | seconds per gradient |")
         print("|---|---|")
-        print(f"| imitation 1.0.1 (mce_partition_fh + mce_occupancy_measures, median of {args.repeats}) | {imit:.4f} |")
-        print(f"| irl (learn mce, gd, 200 evaluations, best of 3) | {ours:.6f} |")
-        print(f"\nspeed-up: {imit / ours:.0f}×\n")
+        print(f"| imitation 1.0.1 (mce_partition_fh + mce_occupancy_measures, best of {args.repeats} per round) | {imit:.4f} |")
+        print(f"| irl (learn mce, gd, 200 evaluations per round) | {ours:.6f} |")
+        print(f"\nspeed-up: {imit / ours:.0f}× (best against best), median per round "
+              f"{np.median(ratios):.0f}×; rounds (imitation s / irl ms): "
+              + ", ".join(f"{i:.3f} / {o * 1e3:.2f}" for i, o in zip(imits, ours_all)) + "\n")
 
         n = args.big
         bm = os.path.join(d, "big.npz")
