@@ -37,10 +37,12 @@ where
                     return;
                 }
                 spins += 1;
-                if spins < 1 << 12 {
+                // A short spin, then yield: when other processes share the cores, the chunk
+                // waited for may be on a thread that is off the CPU. (Four gradients at once
+                // on two cores: 0.8–1.1 s with 2^7 spins, 1.1–1.4 s with 2^12.)
+                if spins < 1 << 7 {
                     std::hint::spin_loop();
                 } else {
-                    // the partner is off the CPU (a loaded machine): give it the core
                     std::thread::yield_now();
                 }
             }
