@@ -302,19 +302,13 @@ mod tests {
                     .zip(&init)
                     .map(|(a, b)| a * b)
                     .sum();
-                let mut ws = Workspace::default();
-                let mut occ = vec![0.0; n];
-                let got = soft_gradient(
-                    &p,
-                    method,
-                    &r,
-                    &init,
-                    h,
-                    gamma,
-                    final_state,
-                    &mut ws,
-                    &mut occ,
-                );
+                let run = || {
+                    let mut occ = vec![0.0; n];
+                    let (ws, fs) = (&mut Workspace::default(), final_state);
+                    let v = soft_gradient(&p, method, &r, &init, h, gamma, fs, ws, &mut occ);
+                    (v, occ)
+                };
+                let (got, occ) = run();
                 assert!((got - v0).abs() < 1e-11, "{method:?}: {got} vs {v0}");
                 // the same bits whatever the number of threads (and chunks of work)
                 for threads in [1, 3] {
@@ -322,20 +316,7 @@ mod tests {
                         .num_threads(threads)
                         .build()
                         .unwrap();
-                    let mut occ2 = vec![0.0; n];
-                    let got2 = pool.install(|| {
-                        soft_gradient(
-                            &p,
-                            method,
-                            &r,
-                            &init,
-                            h,
-                            gamma,
-                            final_state,
-                            &mut Workspace::default(),
-                            &mut occ2,
-                        )
-                    });
+                    let (got2, occ2) = pool.install(run);
                     assert_eq!(got.to_bits(), got2.to_bits(), "{threads} threads");
                     assert_eq!(occ, occ2, "{threads} threads");
                 }
