@@ -15,9 +15,9 @@ use ndarray::Array1;
 use irl::demos::{Teacher, sample, teacher_policy};
 use irl::learn::max_margin::MaxMargin;
 use irl::learn::maxent::MaxEnt;
-use irl::learn::mce::Mce;
+use irl::learn::mce::{Mce, MceConfig};
 use irl::learn::projection::Projection;
-use irl::learn::{Fitted, Learner};
+use irl::learn::{Fitted, Learner, OptimConfig};
 use irl::metrics::score;
 use irl::plan::{FinalState, Keys, PlanConfig, soft_plan_mdp};
 use irl::worlds::{ObjectworldConfig, objectworld};
@@ -95,6 +95,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let learners: Vec<(&'static str, Box<dyn Learner>)> = vec![
         ("maxent", Box::new(MaxEnt::default())),
         ("mce", Box::new(Mce::default())),
+        ("mce-l2", Box::new(mce_l2())),
         ("projection", Box::new(Projection::default())),
         ("max-margin", Box::new(MaxMargin::default())),
         ("deep-maxent", Box::new(DeepMaxEnt::default())),
@@ -178,7 +179,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         plan.dcum.context("Dcum was asked for")
     };
     let d_true = occupancy(&truth, FinalState::Unrewarded)?;
-    let mce = rows.iter().find(|r| r.name == "mce").context("mce ran")?;
+    let mce = rows.iter().find(|r| r.name == "mce-l2").context("mce-l2 ran")?;
     let d_mce = occupancy(&mce.fit.reward, mce.fit.log.final_state)?;
     heatmaps(
         &[
@@ -188,7 +189,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
                 width,
             },
             Heatmap {
-                title: "visitation under the mce reward".into(),
+                title: "visitation under the mce-l2 reward".into(),
                 values: d_mce.as_slice().context("contiguous")?,
                 width,
             },
@@ -208,6 +209,22 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         eprintln!("irl: tour written to {}", dir.display());
     }
     Ok(())
+}
+
+/// The L2 penalty of the `mce-l2` row.
+const MCE_L2: f64 = 0.01;
+
+/// MCE with a small L2 penalty, `irl learn mce --l2 0.01`.
+fn mce_l2() -> Mce {
+    Mce {
+        config: MceConfig {
+            optim: OptimConfig {
+                l2: MCE_L2,
+                ..OptimConfig::default()
+            },
+            ..MceConfig::default()
+        },
+    }
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
@@ -251,7 +268,11 @@ fn report(args: &Args, mdp: &irl::Mdp, rows: &[Row]) -> String {
     let _ = writeln!(
         s,
         "\nEVD: expected value difference of the greedy policy for the learned reward, under the \
-         true reward (0 is best). Files: `mdp.npz`, `demos.npz`, `reward_<learner>.npz`.\n"
+         true reward (0 is best). `mce-l2` is `irl learn mce --l2 {MCE_L2}`: when the features \
+         separate the demonstrations from the other behaviours (indicator features often do), \
+         the unpenalised likelihood has no maximiser, and plain `mce` ends on its θ bound with \
+         the other weights not yet fitted. Files: `mdp.npz`, `demos.npz`, \
+         `reward_<learner>.npz`.\n"
     );
     for r in rows {
         let _ = writeln!(s, "![{0} reward](reward_{0}.png)\n", r.name);
