@@ -8,7 +8,8 @@ Worlds (each seed draws its own world and its own demonstrations):
 - gridworld: `irl env gridworld --size 16 --slip 0.2 --reward corners` (one-hot features:
   a tabular reward), H = 20.
 Demonstrations: the bounded teacher `irl demos --beta 5` (soft-optimal for 5·r).
-Learners: `irl learn maxent|mce|projection|max-margin` with their defaults. EVD from
+Learners: `irl learn maxent|mce|projection|max-margin` with their defaults, and
+`irl learn mce --l2 0.01` (mce-l2). EVD from
 `irl eval` (hard-optimal greedy policy of the learned reward, evaluated under the true one),
 reported as mean ± std over seeds.
 Pure standard library; prints a Markdown table.
@@ -22,7 +23,15 @@ import subprocess
 import sys
 import tempfile
 
-ALGOS = ["maxent", "mce", "projection", "max-margin"]
+# name → the `irl learn` arguments (mce-l2: MCE with a small L2 penalty, which gives the
+# likelihood a maximiser when the features separate the demonstrations)
+ALGOS = {
+    "maxent": ["maxent"],
+    "mce": ["mce"],
+    "mce-l2": ["mce", "--l2", "0.01"],
+    "projection": ["projection"],
+    "max-margin": ["max-margin"],
+}
 WORLDS = {
     "objectworld": ["env", "objectworld", "--horizon", "20"],
     "gridworld": ["env", "gridworld", "--size", "16", "--slip", "0.2", "--reward", "corners", "--horizon", "20"],
@@ -56,7 +65,7 @@ def main():
                     run(irl + ["demos", "--mdp", m, "--episodes", str(n), "--seed", str(1000 + seed), "--beta", args.beta, "--out", dm])
                     for algo in ALGOS:
                         r = os.path.join(d, f"r_{algo}.npz")
-                        run(irl + ["learn", algo, "--mdp", m, "--demos", dm, "--out", r])
+                        run(irl + ["learn"] + ALGOS[algo] + ["--mdp", m, "--demos", dm, "--out", r])
                         ev = json.loads(run(irl + ["eval", "--mdp", m, "--reward", r]))
                         rows.setdefault((world, n, algo), []).append(ev["evd"])
                 print(f"{world} seed {seed} done", file=sys.stderr)
