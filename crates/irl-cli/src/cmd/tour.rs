@@ -179,7 +179,10 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         plan.dcum.context("Dcum was asked for")
     };
     let d_true = occupancy(&truth, FinalState::Unrewarded)?;
-    let mce = rows.iter().find(|r| r.name == "mce-l2").context("mce-l2 ran")?;
+    let mce = rows
+        .iter()
+        .find(|r| r.name == "mce-l2")
+        .context("mce-l2 ran")?;
     let d_mce = occupancy(&mce.fit.reward, mce.fit.log.final_state)?;
     heatmaps(
         &[
