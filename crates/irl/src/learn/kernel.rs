@@ -46,7 +46,7 @@ enum Pass {
 /// The causal or maxent soft policy of `reward` over horizon `h` (counting-measure weights,
 /// as `plan`), then the occupancy of the rewarded states from `initial` into `occ`:
 /// Σ_{t<H} γ^t D_t, or Σ_{t≤H} γ^t D_t when the final state is rewarded (V_H = r).
-/// Returns V_0 · initial.
+/// Returns V_0 · initial. `h` ≥ 1 (an MDP's horizon is validated so).
 #[allow(clippy::too_many_arguments)]
 pub fn soft_gradient(
     p: &Transitions,
@@ -59,6 +59,7 @@ pub fn soft_gradient(
     ws: &mut Workspace,
     occ: &mut [f64],
 ) -> f64 {
+    assert!(h >= 1, "soft_gradient needs a horizon of at least one step");
     let (n, na) = (p.n_states(), p.n_actions());
     let b = Backup {
         p,

@@ -1,6 +1,6 @@
 //! The fused kernels under every soft planner and likelihood learner: one backward step (CSR
-//! backup + log-sum-exp over actions + the policy) and one forward step (the occupancy
-//! gather).
+//! or [`Fanout`] backup + log-sum-exp over actions + the policy) and one forward step (the
+//! occupancy gather, and the next step's weights in the same pass).
 //!
 //! Why blocks: a step walks the states in blocks of about [`BLOCK`] (s, a) entries. For each
 //! block the backup writes Q, then the per-state shift, the exponentials, the sums and their
@@ -1003,7 +1003,7 @@ mod tests {
     }
 
     #[test]
-    fn propagate_pushes_the_mass_along_the_rows() {
+    fn forward_step_pushes_the_mass_along_the_rows() {
         // large enough for the parallel chunks
         let (n, na) = (30_000, 3);
         let p = random(n, na, 4, 11);
