@@ -4,14 +4,14 @@
 use std::path::PathBuf;
 
 use ndarray::{Array1, Array2};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 use irl::demos::{
     Actions, Observations, TabularPolicy, Teacher, Trajectories, sample, teacher_policy,
 };
 use irl::plan::{Keys, PlanConfig, soft_plan_mdp};
-use irl::{Mdp, NoProgress, Transitions};
+use irl::{Mdp, NoProgress};
+
+mod common;
 
 fn data(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -20,22 +20,11 @@ fn data(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// The shared random MDP with its reward scaled to U(0, 2) (× 2 is exact, so the same numbers
+/// as drawing U(0, 2)).
 fn random_mdp(n: usize, na: usize, branching: usize, horizon: usize, seed: u64) -> Mdp {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut rows = Vec::new();
-    for _ in 0..n * na {
-        let w: Vec<f64> = (0..branching).map(|_| rng.random::<f64>() + 0.1).collect();
-        let z: f64 = w.iter().sum();
-        rows.push(
-            (0..branching)
-                .map(|k| (rng.random_range(0..n) as u32, w[k] / z))
-                .collect::<Vec<_>>(),
-        );
-    }
-    let t = Transitions::from_rows(n, na, |s, a, out| out.extend(&rows[s * na + a])).unwrap();
-    let mut m = Mdp::new(t, Array1::from_elem(n, 1.0 / n as f64)).unwrap();
-    m.reward = Some((0..n).map(|_| rng.random::<f64>() * 2.0).collect());
-    m.horizon = Some(horizon);
+    let mut m = common::random_mdp(n, na, branching, horizon, seed);
+    m.reward = m.reward.map(|r| r * 2.0);
     m
 }
 

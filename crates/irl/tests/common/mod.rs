@@ -77,34 +77,18 @@ pub fn with_random_features(mut m: Mdp, d: usize, seed: u64) -> Mdp {
     m
 }
 
-pub fn soft_demos(m: &Mdp, n: usize, seed: u64) -> Trajectories {
+/// `n` demonstrations from `teacher` for the MDP's own reward, over its horizon.
+pub fn demos_from(m: &Mdp, teacher: &Teacher, n: usize, seed: u64) -> Trajectories {
     let r = m.reward.clone().unwrap();
-    let pol = teacher_policy(m, &r, &Teacher::default()).unwrap();
-    sample(
-        m,
-        &pol,
-        n,
-        m.horizon.unwrap(),
-        seed,
-        Some(&r),
-        true,
-        &NoProgress,
-    )
-    .unwrap()
+    let pol = teacher_policy(m, &r, teacher).unwrap();
+    let h = m.horizon.unwrap();
+    sample(m, &pol, n, h, seed, Some(&r), true, &NoProgress).unwrap()
+}
+
+pub fn soft_demos(m: &Mdp, n: usize, seed: u64) -> Trajectories {
+    demos_from(m, &Teacher::default(), n, seed)
 }
 
 pub fn hard_demos(m: &Mdp, n: usize, seed: u64) -> Trajectories {
-    let r = m.reward.clone().unwrap();
-    let pol = teacher_policy(m, &r, &Teacher::Optimal).unwrap();
-    sample(
-        m,
-        &pol,
-        n,
-        m.horizon.unwrap(),
-        seed,
-        Some(&r),
-        true,
-        &NoProgress,
-    )
-    .unwrap()
+    demos_from(m, &Teacher::Optimal, n, seed)
 }
