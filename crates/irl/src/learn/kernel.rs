@@ -87,7 +87,6 @@ pub fn soft_gradient(
     };
     ws.pi.resize(h * m, 0.0);
     ws.v.resize(2 * n, 0.0);
-    ws.z.resize(n, 0.0);
     ws.chunk_max.resize(2 * n_chunks, 0.0);
     ws.w.resize(2 * m, 0.0);
     ws.d.resize(n, 0.0);
@@ -100,6 +99,7 @@ pub fn soft_gradient(
     // The passes: backward from t = H − 1 (maxent: Z' before each backup that reads V'),
     // then the forward pass.
     let maxent = method == Method::MaxEnt;
+    ws.z.resize(if maxent { n } else { 0 }, 0.0);
     let backed_up = |t: usize| t + 1 < h || final_state == FinalState::Rewarded;
     let mut passes = Vec::with_capacity(2 * h + 1 + steps);
     for t in (0..h).rev() {
@@ -110,7 +110,11 @@ pub fn soft_gradient(
     }
     passes.push(Pass::Weights);
     passes.extend((0..steps).map(Pass::Forward));
-    let reward_max = reward.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    // (maxent's c for the rewarded final state)
+    let reward_max = match maxent {
+        true => reward.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        false => 0.0,
+    };
     {
         let (pi, v, z) = (
             Shared::new(&mut ws.pi),
