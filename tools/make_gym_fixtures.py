@@ -97,7 +97,8 @@ def save(env_id, cases):
     for k, c in enumerate(cases):
         for key, v in c.items():
             arrays[f"case{k}_{key}"] = v
-    path = os.path.join(OUT, f"{env_id}.npz")
+    path = os.path.join(OUT, f"{env_id}.npz")  # seals/... ids go into a subfolder
+    os.makedirs(os.path.dirname(path), exist_ok=True)
     np.savez(path, **arrays)
     lens = [len(c["rews"]) for c in cases]
     ends = [
@@ -186,9 +187,9 @@ def main():
     save("Pendulum-v1", cases)
 
 
-def check_cli(irl, n_cases, seed):
-    """Random cases through `irl simulate`, compared with Gymnasium; returns mismatches."""
-    rng = np.random.default_rng(seed)
+def gym_specs(rng):
+    """Per env id: (random state, discrete n or None, continuous action scale), and
+    controllers (obs -> action) used on every other case."""
     specs = {
         "CartPole-v1": (lambda: rng.uniform(-0.05, 0.05, 4), 2, None),
         "Acrobot-v1": (lambda: rng.uniform([-0.5, -0.5, -1, -1], [0.5, 0.5, 1, 1]), 3, None),
@@ -200,6 +201,13 @@ def check_cli(irl, n_cases, seed):
         "CartPole-v1": lambda o: int(o[2] + 0.5 * o[3] + 0.05 * o[0] + 0.1 * o[1] > 0),
         "Acrobot-v1": lambda o: 2 if o[5] > 0 else 0,
     }
+    return specs, controllers
+
+
+def check_cli(irl, n_cases, seed, make_specs=gym_specs):
+    """Random cases through `irl simulate`, compared with Gymnasium; returns mismatches."""
+    rng = np.random.default_rng(seed)
+    specs, controllers = make_specs(rng)
     bad = 0
     with tempfile.TemporaryDirectory() as d:
         for env_id, (draw, n, scale) in specs.items():

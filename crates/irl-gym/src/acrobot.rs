@@ -130,6 +130,12 @@ impl Dynamics for Acrobot {
         (if terminated { 0.0 } else { -1.0 }, terminated)
     }
 
+    fn terminal_obs(obs: &[f64]) -> bool {
+        // cos(θ1 + θ2) from the observed cosines and sines.
+        let (c1, s1, c2, s2) = (obs[0], obs[1], obs[2], obs[3]);
+        -c1 - (c1 * c2 - s1 * s2) > 1.0
+    }
+
     fn observe(&self, obs: &mut [f64]) {
         let s = self.state;
         let o = [s[0].cos(), s[0].sin(), s[1].cos(), s[1].sin(), s[2], s[3]];

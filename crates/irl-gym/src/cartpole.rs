@@ -12,8 +12,8 @@ const LENGTH: f64 = 0.5; // half the pole's length
 const POLEMASS_LENGTH: f64 = MASSPOLE * LENGTH;
 const FORCE_MAG: f64 = 10.0;
 const TAU: f64 = 0.02;
-const THETA_THRESHOLD_RADIANS: f64 = 12.0 * 2.0 * std::f64::consts::PI / 360.0;
-const X_THRESHOLD: f64 = 2.4;
+pub(crate) const THETA_THRESHOLD_RADIANS: f64 = 12.0 * 2.0 * std::f64::consts::PI / 360.0;
+pub(crate) const X_THRESHOLD: f64 = 2.4;
 
 /// The cart-pole without its time limit: state `[x, x_dot, theta, theta_dot]`.
 #[derive(Debug, Clone, Default)]
@@ -85,6 +85,12 @@ impl Dynamics for CartPole {
             1.0
         };
         (reward, terminated)
+    }
+
+    fn terminal_obs(obs: &[f64]) -> bool {
+        let (x, theta) = (obs[0], obs[2]);
+        !(-X_THRESHOLD..=X_THRESHOLD).contains(&x)
+            || !(-THETA_THRESHOLD_RADIANS..=THETA_THRESHOLD_RADIANS).contains(&theta)
     }
 
     fn observe(&self, obs: &mut [f64]) {

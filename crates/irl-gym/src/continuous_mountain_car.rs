@@ -102,6 +102,10 @@ impl Dynamics for MountainCarContinuous {
         (reward, terminated)
     }
 
+    fn terminal_obs(obs: &[f64]) -> bool {
+        obs[0] >= GOAL_POSITION && obs[1] >= GOAL_VELOCITY
+    }
+
     fn observe(&self, obs: &mut [f64]) {
         for (o, &s) in obs.iter_mut().zip(&self.state) {
             *o = f64::from(s as f32);

@@ -9,12 +9,17 @@
 //! trajectories agree with Gymnasium's to rounding over hundreds of steps. The fixtures in
 //! `tests/fixtures/` (made by `tools/make_gym_fixtures.py`) check that.
 //!
+//! The `seals/` ids are the fixed-horizon variants of `seals==0.2.1` (imitation's benchmark
+//! environments): never terminating, so that an episode's length gives nothing away. They
+//! reuse the Gymnasium simulators and are checked the same way against the seals package
+//! (`tools/make_seals_fixtures.py`).
+//!
 //! What is ours: the random number generator (ChaCha8 instead of numpy's PCG64) — reset
 //! distributions are Gymnasium's, the draws are not numpy's.
 //!
 //! Conventions:
 //! - Observations are written into `&mut [f64]` slices and hold the float32-rounded values
-//!   Gymnasium returns (all five environments return float32 observations).
+//!   Gymnasium returns (every environment returns float32 observations).
 //! - Rewards are f64. The registered `TimeLimit` is part of every environment ([`make`]):
 //!   `truncated` is true once `elapsed_steps >= max_episode_steps` (and stays true, as
 //!   Gymnasium's `TimeLimit` does, if one keeps stepping).
@@ -47,6 +52,8 @@ mod continuous_mountain_car;
 mod mountain_car;
 mod numpy;
 mod pendulum;
+mod seals_cartpole;
+mod seals_mountain_car;
 mod vec_env;
 
 pub use acrobot::Acrobot;
@@ -54,17 +61,22 @@ pub use cartpole::CartPole;
 pub use continuous_mountain_car::MountainCarContinuous;
 pub use mountain_car::MountainCar;
 pub use pendulum::Pendulum;
+pub use seals_cartpole::SealsCartPole;
+pub use seals_mountain_car::SealsMountainCar;
 pub use vec_env::{Actions, VecEnv, VecStep};
 
 pub use rand_chacha::ChaCha8Rng;
 
-/// The environment ids [`make`] knows, in Gymnasium's spelling.
-pub const ENV_IDS: [&str; 5] = [
+/// The environment ids [`make`] knows, in Gymnasium's spelling (seals' with their `seals/`
+/// namespace).
+pub const ENV_IDS: [&str; 7] = [
     "CartPole-v1",
     "Acrobot-v1",
     "MountainCar-v0",
     "MountainCarContinuous-v0",
     "Pendulum-v1",
+    "seals/CartPole-v0",
+    "seals/MountainCar-v0",
 ];
 
 /// Errors a caller can cause: an unknown id, an invalid action or state.
@@ -167,6 +179,10 @@ pub trait Env: Send {
     fn observe(&self, obs: &mut [f64]);
     /// The internal state in Gymnasium's `env.unwrapped.state` layout.
     fn state(&self) -> Vec<f64>;
+    /// Whether an observation (as this environment returns them) is one where an episode
+    /// terminates: how demonstrations whose `terminal` flag also marks time-limit ends
+    /// (imitation's and Stable-Baselines3's `done`) are told apart from true terminations.
+    fn terminates_at(&self, obs: &[f64]) -> bool;
     /// Set the internal state (Gymnasium's `env.unwrapped.state = x` with a float64 array):
     /// the elapsed-step count is kept, as it is in Gymnasium. Errors on a wrong length or a
     /// non-finite entry.
@@ -181,6 +197,8 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, Error> {
         "MountainCar-v0" => Box::new(TimeLimit::new(MountainCar::default())),
         "MountainCarContinuous-v0" => Box::new(TimeLimit::new(MountainCarContinuous::default())),
         "Pendulum-v1" => Box::new(TimeLimit::new(Pendulum::default())),
+        "seals/CartPole-v0" => Box::new(TimeLimit::new(SealsCartPole::default())),
+        "seals/MountainCar-v0" => Box::new(TimeLimit::new(SealsMountainCar::default())),
         _ => {
             return Err(Error::invalid(format!(
                 "unknown environment `{id}` (known: {})",
@@ -204,6 +222,8 @@ pub trait Dynamics: Send {
     /// One step; returns (reward, terminated). The action is already validated.
     fn step(&mut self, action: Action<'_>) -> (f64, bool);
     fn observe(&self, obs: &mut [f64]);
+    /// The termination condition evaluated on an observation (f32-rounded, as observed).
+    fn terminal_obs(obs: &[f64]) -> bool;
     fn state(&self) -> Vec<f64>;
     /// `state` has length `STATE_DIM` and finite entries (checked by the caller).
     fn set_state(&mut self, state: &[f64]);
@@ -328,6 +348,9 @@ impl<D: Dynamics> Env for TimeLimit<D> {
     fn state(&self) -> Vec<f64> {
         self.env.state()
     }
+    fn terminates_at(&self, obs: &[f64]) -> bool {
+        obs.len() == D::OBS_DIM && D::terminal_obs(obs)
+    }
     fn set_state(&mut self, state: &[f64]) -> Result<(), Error> {
         if state.len() != D::STATE_DIM {
             return Err(Error::invalid(format!(
@@ -380,7 +403,7 @@ mod tests {
             .iter()
             .map(|id| make(id).unwrap().max_episode_steps())
             .collect();
-        assert_eq!(limits, [500, 500, 200, 999, 200]);
+        assert_eq!(limits, [500, 500, 200, 999, 200, 500, 200]);
     }
 
     #[test]
@@ -440,19 +463,25 @@ mod tests {
         kinds_match::<MountainCar>();
         kinds_match::<MountainCarContinuous>();
         kinds_match::<Pendulum>();
+        kinds_match::<SealsCartPole>();
+        kinds_match::<SealsMountainCar>();
     }
 
-    /// Gymnasium's reset distributions: uniform on these boxes (Acrobot's rounded to f32).
+    /// Gymnasium's (and seals') reset distributions: uniform on these boxes (Acrobot's
+    /// rounded to f32).
     #[test]
     fn reset_distributions_are_gymnasiums() {
         let pi = std::f64::consts::PI;
-        let boxes: [(&str, Vec<(f64, f64)>); 5] = [
+        let boxes: [(&str, Vec<(f64, f64)>); 7] = [
             ("CartPole-v1", vec![(-0.05, 0.05); 4]),
             ("Acrobot-v1", vec![(-0.1, 0.1); 4]),
             ("MountainCar-v0", vec![(-0.6, -0.4), (0.0, 0.0)]),
             ("MountainCarContinuous-v0", vec![(-0.6, -0.4), (0.0, 0.0)]),
             ("Pendulum-v1", vec![(-pi, pi), (-1.0, 1.0)]),
+            ("seals/CartPole-v0", vec![(-0.05, 0.05); 4]),
+            ("seals/MountainCar-v0", vec![(-0.6, -0.4), (0.0, 0.0)]),
         ];
+        assert_eq!(boxes.iter().map(|b| b.0).collect::<Vec<_>>(), ENV_IDS);
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let n = 4000;
         for (id, b) in boxes {
@@ -490,6 +519,53 @@ mod tests {
                     (var - v0).abs() <= 0.1 * v0 + 1e-12,
                     "{id} {j}: var {var} vs {v0}"
                 );
+            }
+        }
+    }
+
+    /// The observation's termination test agrees with the step's `terminated` along random
+    /// and biased episodes (biased so that Acrobot and MountainCar reach their goals).
+    #[test]
+    fn terminates_at_agrees_with_the_steps() {
+        use rand::RngExt;
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for id in ENV_IDS {
+            let mut env = make(id).unwrap();
+            let mut obs = vec![0.0; env.obs_dim()];
+            let (mut ends, mut steps) = (0, 0);
+            for ep in 0..40 {
+                env.reset(&mut rng, &mut obs);
+                assert!(!env.terminates_at(&obs), "{id}: a reset state is terminal");
+                loop {
+                    let step = match env.action_space() {
+                        Space::Discrete { n } => {
+                            // Energy pumping: push along the velocity (reaches the goals).
+                            let a = if ep % 2 == 0 {
+                                rng.random_range(0..n as i64)
+                            } else {
+                                let v = obs[obs.len() - 1];
+                                if v >= 0.0 { n as i64 - 1 } else { 0 }
+                            };
+                            env.step(Action::Discrete(a), &mut obs).unwrap()
+                        }
+                        Space::Box { .. } => {
+                            let a = [if obs[1] >= 0.0 { 1.0 } else { -1.0 }];
+                            env.step(Action::Continuous(&a), &mut obs).unwrap()
+                        }
+                    };
+                    steps += 1;
+                    assert_eq!(env.terminates_at(&obs), step.terminated, "{id} at {obs:?}");
+                    if step.terminated || step.truncated {
+                        ends += usize::from(step.terminated);
+                        break;
+                    }
+                }
+            }
+            // Pendulum and the seals variants never terminate.
+            if id != "Pendulum-v1" && !id.starts_with("seals/") {
+                assert!(ends > 0, "{id}: no episode terminated in {steps} steps");
+            } else {
+                assert_eq!(ends, 0, "{id}");
             }
         }
     }

@@ -56,6 +56,10 @@ impl Dynamics for MountainCar {
         (-1.0, terminated)
     }
 
+    fn terminal_obs(obs: &[f64]) -> bool {
+        obs[0] >= GOAL_POSITION && obs[1] >= GOAL_VELOCITY
+    }
+
     fn observe(&self, obs: &mut [f64]) {
         for (o, &s) in obs.iter_mut().zip(&self.state) {
             *o = f64::from(s as f32);

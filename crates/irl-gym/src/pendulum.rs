@@ -74,6 +74,10 @@ impl Dynamics for Pendulum {
         (-costs, false)
     }
 
+    fn terminal_obs(_obs: &[f64]) -> bool {
+        false
+    }
+
     fn observe(&self, obs: &mut [f64]) {
         let [th, thdot] = self.state;
         obs[0] = f64::from(th.cos() as f32);

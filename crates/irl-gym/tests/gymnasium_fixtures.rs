@@ -1,7 +1,8 @@
 //! The simulators against Gymnasium 1.4.0 itself: trajectories recorded by
 //! `tools/make_gym_fixtures.py` from given states and action sequences (random ones, ones
 //! far beyond the bounds, and controllers that reach the goal or the time limit).
-//! Observations and rewards must agree to 1e-5, terminated / truncated exactly.
+//! Observations and rewards must agree to 1e-5, terminated / truncated exactly. The `seals/`
+//! ids are checked the same way against `seals==0.2.1` (`tools/make_seals_fixtures.py`).
 
 use std::fs::File;
 use std::path::PathBuf;
@@ -63,7 +64,7 @@ fn replay(id: &str) -> (f64, f64) {
     let cases = fixture(id);
     assert!(cases.len() >= 4, "{id}");
     let (mut max_obs, mut max_rew) = (0.0f64, 0.0f64);
-    let (mut saw_term, mut saw_trunc) = (false, false);
+    let (mut saw_term, mut saw_trunc, mut saw_absorb) = (false, false, false);
     for (k, c) in cases.iter().enumerate() {
         let mut env = make(id).unwrap();
         env.set_state(c.state.as_slice().unwrap()).unwrap();
@@ -105,6 +106,9 @@ fn replay(id: &str) -> (f64, f64) {
             assert_eq!(s.truncated, c.truncated[t], "{id} case {k} truncated[{t}]");
             saw_term |= s.terminated;
             saw_trunc |= s.truncated;
+            // seals' mountain car pays 0 only once absorbed; before the time limit, only
+            // after the goal
+            saw_absorb |= s.reward == 0.0 && t + 1 < env.max_episode_steps();
         }
         if c.stop && steps > 0 {
             // the recording stopped at termination or ran out of actions
@@ -116,12 +120,14 @@ fn replay(id: &str) -> (f64, f64) {
             assert!(c.terminated[steps - 1] || steps == n_actions);
         }
     }
-    // Every env's fixtures reach a time limit; all but Pendulum also a termination.
+    // Every env's fixtures reach a time limit; all but those that never terminate (Pendulum,
+    // seals') also a termination.
     assert!(saw_trunc, "{id}: no truncation exercised");
-    assert!(
-        saw_term || id == "Pendulum-v1",
-        "{id}: no termination exercised"
-    );
+    let never_terminates = id == "Pendulum-v1" || id.starts_with("seals/");
+    assert_eq!(saw_term, !never_terminates, "{id}: terminations");
+    if id == "seals/MountainCar-v0" {
+        assert!(saw_absorb, "{id}: no absorption after the goal exercised");
+    }
     eprintln!("{id}: max |obs error| {max_obs:e}, max |reward error| {max_rew:e}");
     (max_obs, max_rew)
 }
@@ -149,6 +155,16 @@ fn mountain_car_continuous_matches_gymnasium() {
 #[test]
 fn pendulum_matches_gymnasium() {
     replay("Pendulum-v1");
+}
+
+#[test]
+fn seals_cartpole_matches_seals() {
+    replay("seals/CartPole-v0");
+}
+
+#[test]
+fn seals_mountain_car_matches_seals() {
+    replay("seals/MountainCar-v0");
 }
 
 #[test]

@@ -29,7 +29,7 @@ use crate::ui::{Ui, bad_input};
 #[derive(clap::Args)]
 pub struct Args {
     /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
-    /// Pendulum-v1.
+    /// Pendulum-v1, or seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0.
     #[arg(long)]
     env: String,
     /// Internal state, `.npy` (state_dim,) in Gymnasium's `env.unwrapped.state` layout.
@@ -271,7 +271,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
 
 fn state_layout(id: &str) -> &'static str {
     match id {
-        "CartPole-v1" => "x, x_dot, theta, theta_dot",
+        "CartPole-v1" | "seals/CartPole-v0" => "x, x_dot, theta, theta_dot",
         "Acrobot-v1" => "theta1, theta2, dtheta1, dtheta2",
         "Pendulum-v1" => "theta, theta_dot",
         _ => "position, velocity",

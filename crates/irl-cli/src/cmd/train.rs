@@ -42,7 +42,7 @@ pub struct Args {
     #[arg(value_enum)]
     algo: Algo,
     /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
-    /// Pendulum-v1.
+    /// Pendulum-v1, or seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0.
     #[arg(long)]
     env: String,
     /// Environment steps to train for (rounded up to whole rollouts).

@@ -86,7 +86,7 @@ impl PpoConfig {
     /// Defaults for a Gymnasium id (rl-baselines3-zoo's `ppo.yml`, adapted where noted).
     pub fn for_env(id: &str) -> Self {
         let d = PpoConfig::default();
-        match id {
+        match tuned_as(id) {
             "CartPole-v1" => PpoConfig {
                 n_envs: 8,
                 n_steps: 32,
@@ -278,7 +278,7 @@ impl TrpoConfig {
     /// Defaults for a Gymnasium id (rl-baselines3-zoo's `trpo.yml`, adapted where noted).
     pub fn for_env(id: &str) -> Self {
         let d = TrpoConfig::default();
-        match id {
+        match tuned_as(id) {
             "CartPole-v1" => TrpoConfig {
                 n_envs: 2,
                 n_steps: 512,
@@ -372,6 +372,16 @@ impl TrpoConfig {
             return Err("`log_std_init` must be finite".into());
         }
         Ok(())
+    }
+}
+
+/// The task whose tuned settings an id uses: seals' fixed-horizon variants share the dynamics
+/// (and so the settings) of the Gymnasium task they vary.
+fn tuned_as(id: &str) -> &str {
+    match id {
+        "seals/CartPole-v0" => "CartPole-v1",
+        "seals/MountainCar-v0" => "MountainCar-v0",
+        _ => id,
     }
 }
 
