@@ -67,7 +67,7 @@ fn the_scripted_controller_balances() {
 fn bc_clones_a_cartpole_controller_from_ten_trajectories() {
     let demos = scripted_demos(10, 0);
     let env = make("CartPole-v1").unwrap();
-    let expert = expert_data(&demos, &env.observation_space(), &env.action_space()).unwrap();
+    let expert = expert_data(&demos, env.as_ref()).unwrap();
     assert_eq!(expert.len(), 5000);
     let cfg = BcConfig::default();
     let fit = train_bc(
@@ -104,7 +104,7 @@ fn bc_clones_a_cartpole_controller_from_ten_trajectories() {
 fn bc_is_reproducible() {
     let demos = scripted_demos(2, 1);
     let env = make("CartPole-v1").unwrap();
-    let expert = expert_data(&demos, &env.observation_space(), &env.action_space()).unwrap();
+    let expert = expert_data(&demos, env.as_ref()).unwrap();
     let cfg = BcConfig {
         epochs: 2,
         ..BcConfig::default()
@@ -184,9 +184,7 @@ fn demonstrations_that_do_not_fit_the_environment_are_refused() {
         None,
     )
     .unwrap();
-    let e = expert_data(&bad, &env.observation_space(), &env.action_space())
-        .unwrap_err()
-        .to_string();
+    let e = expert_data(&bad, env.as_ref()).unwrap_err().to_string();
     assert!(
         e.contains("`obs`") && e.contains("width 3") && e.contains("width 4"),
         "{e}"
@@ -200,9 +198,7 @@ fn demonstrations_that_do_not_fit_the_environment_are_refused() {
         None,
     )
     .unwrap();
-    let e = expert_data(&bad, &env.observation_space(), &env.action_space())
-        .unwrap_err()
-        .to_string();
+    let e = expert_data(&bad, env.as_ref()).unwrap_err().to_string();
     assert!(
         e.contains("`acts`") && e.contains("index 1") && e.contains("2 actions"),
         "{e}"
@@ -217,9 +213,7 @@ fn demonstrations_that_do_not_fit_the_environment_are_refused() {
         None,
     )
     .unwrap();
-    let e = expert_data(&bad, &pend.observation_space(), &pend.action_space())
-        .unwrap_err()
-        .to_string();
+    let e = expert_data(&bad, pend.as_ref()).unwrap_err().to_string();
     assert!(e.contains("index 1") && e.contains("2.5"), "{e}");
     // Discrete demonstrations for a continuous environment.
     let bad = Trajectories::new(
@@ -230,14 +224,14 @@ fn demonstrations_that_do_not_fit_the_environment_are_refused() {
         None,
     )
     .unwrap();
-    assert!(expert_data(&bad, &pend.observation_space(), &pend.action_space()).is_err());
+    assert!(expert_data(&bad, pend.as_ref()).is_err());
 }
 
 #[test]
 fn expert_transitions_line_up() {
     let demos = scripted_demos(2, 4);
     let env = make("CartPole-v1").unwrap();
-    let e = expert_data(&demos, &env.observation_space(), &env.action_space()).unwrap();
+    let e = expert_data(&demos, env.as_ref()).unwrap();
     let o0 = demos.obs_rows(0).unwrap();
     let t0 = demos.len_of(0);
     assert_eq!(e.obs.row(1), o0.row(1));

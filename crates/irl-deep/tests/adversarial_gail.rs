@@ -114,7 +114,7 @@ fn gail_reward_is_standardised() {
     use irl_deep::rl::{RewardSource, TransitionBatch};
     let demos = scripted_demos(2, 0);
     let env = make("CartPole-v1").unwrap();
-    let expert = expert_data(&demos, &env.observation_space(), &env.action_space()).unwrap();
+    let expert = expert_data(&demos, env.as_ref()).unwrap();
     let mut src = GailReward::new(
         GailConfig::trpo("CartPole-v1"),
         &expert,
@@ -158,7 +158,7 @@ fn gail_reward_is_standardised() {
 fn gail_improves_the_return_on_cartpole_in_a_small_budget() {
     let demos = scripted_demos(10, 0);
     let env = make("CartPole-v1").unwrap();
-    let expert = expert_data(&demos, &env.observation_space(), &env.action_space()).unwrap();
+    let expert = expert_data(&demos, env.as_ref()).unwrap();
     let cfg = GailConfig::trpo("CartPole-v1");
     let fit = train_gail("CartPole-v1", &expert, &cfg, 40_000, 0, &irl::NoProgress).unwrap();
     let r = &fit.trained.episode_returns;
@@ -175,7 +175,7 @@ fn gail_improves_the_return_on_cartpole_in_a_small_budget() {
 fn gail_reaches_expert_return_on_cartpole() {
     let demos = scripted_demos(10, 0);
     let env = make("CartPole-v1").unwrap();
-    let expert = expert_data(&demos, &env.observation_space(), &env.action_space()).unwrap();
+    let expert = expert_data(&demos, env.as_ref()).unwrap();
     let cfg = GailConfig::trpo("CartPole-v1");
     let fit = train_gail("CartPole-v1", &expert, &cfg, 200_000, 0, &irl::NoProgress).unwrap();
     let eps = run_episodes(&fit.trained.policy, "CartPole-v1", 50, 7, true).unwrap();

@@ -15,7 +15,7 @@ use irl::demos::Trajectories;
 use irl_deep::adversarial::airl::{AirlConfig, train_airl};
 use irl_deep::adversarial::bc::{BcConfig, train_bc};
 use irl_deep::adversarial::gail::{GailConfig, train_gail};
-use irl_deep::adversarial::{Generator, expert_data};
+use irl_deep::adversarial::{Generator, RewardForm, expert_data};
 use irl_deep::rl::Trained;
 use irl_deep::rl::rollout::action_space_of;
 
@@ -50,7 +50,7 @@ pub enum GenAlgo {
 #[derive(clap::Args)]
 pub struct Args {
     /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
-    /// Pendulum-v1.
+    /// Pendulum-v1, or seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0.
     #[arg(long)]
     env: String,
     /// Demonstrations (.npz, imitation's layout: obs, acts, indices, terminal).
@@ -90,9 +90,18 @@ pub struct Args {
     #[arg(long)]
     no_reward_norm: bool,
     /// Also subtract the reward's running mean when standardising it (imitation's way; by
-    /// default it is only scaled, which keeps GAIL's −log D positive).
+    /// default it is only scaled by its root mean square).
     #[arg(long)]
     center_reward: bool,
+    /// The generator's reward from D = p(learner | s, a): `-log-d` (the lecture's, ≥ 0),
+    /// `log-1-d` (≤ 0) or `logit` (log(1 − D) − log D). Default: gail -log-d, airl logit.
+    #[arg(long, value_parser = parse_form)]
+    reward_form: Option<RewardForm>,
+    /// Let a terminal step have no future, as in the simulator, instead of going on in an
+    /// absorbing state whose reward the discriminator learns (gail, airl). Without absorbing
+    /// states the reward's fixed sign decides whether ending episodes early pays.
+    #[arg(long)]
+    no_absorbing: bool,
     /// Minibatch size (bc).
     #[arg(long, default_value_t = 32)]
     batch_size: usize,
@@ -108,6 +117,10 @@ pub struct Args {
     /// Hidden widths of the policy (bc), comma-separated.
     #[arg(long, default_value = "32,32")]
     hidden: String,
+}
+
+fn parse_form(s: &str) -> std::result::Result<RewardForm, String> {
+    s.parse()
 }
 
 fn generator(args: &Args) -> Generator {
@@ -165,7 +178,7 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> Result<()> {
     }
     let env = irl_gym::make(env_id).map_err(|e| bad_input(e.to_string()))?;
     let demos = Trajectories::read(&args.demos)?;
-    let expert = expert_data(&demos, &env.observation_space(), &env.action_space())?;
+    let expert = expert_data(&demos, env.as_ref())?;
     let name = algo.name();
     let demo_return = demos
         .rewards()
@@ -240,7 +253,12 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> Result<()> {
                     disc_weight_decay: args.disc_weight_decay,
                     normalize_reward: !args.no_reward_norm,
                     center_reward: args.center_reward,
+                    absorbing: !args.no_absorbing,
                     ..GailConfig::trpo(env_id)
+                };
+                let cfg = GailConfig {
+                    reward_form: args.reward_form.unwrap_or(cfg.reward_form),
+                    ..cfg
                 };
                 cfg.validate()
                     .map_err(|m| bad_input(format!("gail settings: {m}")))?;
@@ -254,8 +272,15 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> Result<()> {
                     disc_lr: args.disc_lr,
                     normalize_reward: !args.no_reward_norm,
                     center_reward: args.center_reward,
+                    absorbing: !args.no_absorbing,
                     ..AirlConfig::trpo(env_id)
                 };
+                let cfg = AirlConfig {
+                    reward_form: args.reward_form.unwrap_or(cfg.reward_form),
+                    ..cfg
+                };
+                cfg.validate()
+                    .map_err(|m| bad_input(format!("airl settings: {m}")))?;
                 let fit = train_airl(env_id, &expert, &cfg, args.steps, args.seed, &bar)?;
                 (fit.trained, fit.reward.last, format!("{cfg:?}"))
             };

@@ -7,8 +7,14 @@
 //!
 //! so in the lecture's convention D = p(learner) = σ(z) with logit z = log π(a|s) − f. The
 //! generator's reward is log D_T − log(1 − D_T) = f − log π(a|s) (an entropy-regularised
-//! reward f). At optimum g recovers the reward up to a constant and h the value function.
-//! π(a|s) is the acting policy's, refreshed before every rollout.
+//! reward f; other forms: [`RewardForm`]). At optimum g recovers the reward up to a constant
+//! and h the value function. π(a|s) is the acting policy's, refreshed before every rollout.
+//!
+//! Absorbing states (the default, see [`crate::adversarial::absorbing`]): g and h see the
+//! absorbing indicator as one more input; a terminated step's s' is the absorbing state s_a
+//! (so h(s_a) is learned, not fixed at 0), and each termination adds one (s_a, s_a)
+//! transition with log π = 0 (s_a has a single action), for the demonstrations and the
+//! rollouts alike. The generator's reward in s_a is then f(s_a, s_a) = g(s_a) − (1 − γ)h(s_a).
 
 use ndarray::{Array1, Array2, ArrayView2};
 use rand::SeedableRng;
@@ -16,9 +22,10 @@ use rand_chacha::ChaCha8Rng;
 
 use irl::{Progress, Result};
 
+use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows};
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
-use crate::adversarial::{ExpertData, RewardNorm, discriminator_loss};
+use crate::adversarial::{ExpertData, RewardForm, RewardNorm, discriminator_loss};
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ObsNormalizer, Policy};
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
@@ -38,6 +45,10 @@ pub struct AirlConfig {
     /// Also subtract the running mean (see [`RewardNorm`]; off by default).
     pub center_reward: bool,
     pub reward_clip: f64,
+    /// The generator's reward as a function of the logit z = log π − f (`logit`: f − log π).
+    pub reward_form: RewardForm,
+    /// Complete terminated episodes with an absorbing state.
+    pub absorbing: bool,
 }
 
 impl AirlConfig {
@@ -64,7 +75,31 @@ impl AirlConfig {
             normalize_reward: true,
             center_reward: false,
             reward_clip: 10.0,
+            reward_form: RewardForm::Logit,
+            absorbing: true,
         }
+    }
+
+    /// Check the settings; the error names the first bad field.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if self.reward_hidden.contains(&0) || self.potential_hidden.contains(&0) {
+            return Err("`reward_hidden` and `potential_hidden` widths must be positive".into());
+        }
+        if !(self.disc_lr > 0.0 && self.disc_lr.is_finite()) {
+            return Err(format!("`disc_lr` must be positive, got {}", self.disc_lr));
+        }
+        if self.demo_batch_size == 0 || self.n_disc_updates_per_round == 0 {
+            return Err(
+                "`demo_batch_size` and `n_disc_updates_per_round` must be at least 1".into(),
+            );
+        }
+        if self.reward_clip.is_nan() || self.reward_clip <= 0.0 {
+            return Err("`reward_clip` must be positive".into());
+        }
+        if self.absorbing && self.generator.gamma() >= 1.0 {
+            return Err("absorbing states need the generator's `gamma` below 1".into());
+        }
+        Ok(())
     }
 }
 
@@ -91,7 +126,9 @@ pub struct ShapedBatch<'a> {
 }
 
 impl ShapedDiscriminator {
-    pub fn new(obs_dim: usize, cfg: &AirlConfig, gamma: f64, rng: &mut ChaCha8Rng) -> Self {
+    /// g and h over `n_in` inputs (the observation, plus the absorbing indicator when used).
+    pub fn new(n_in: usize, cfg: &AirlConfig, gamma: f64, rng: &mut ChaCha8Rng) -> Self {
+        let obs_dim = n_in;
         let sizes = |hidden: &[usize]| {
             let mut s = vec![obs_dim];
             s.extend_from_slice(hidden);
@@ -231,15 +268,88 @@ pub struct AirlReward {
     pub disc: ShapedDiscriminator,
     /// Discriminator input normaliser (the demonstrations' statistics).
     pub norm: ObsNormalizer,
-    expert_s: Array2<f64>,
-    expert_next: Array2<f64>,
-    expert_terminal: Vec<bool>,
+    /// The demonstrations as discriminator transitions (absorbing ones appended).
+    pub expert: Transitions,
     expert_obs: Array2<f64>,
     expert_acts: Array2<f64>,
     policy: Option<(Policy, Option<ObsNormalizer>)>,
     rng: ChaCha8Rng,
     reward_norm: RewardNorm,
+    r_abs: Option<f64>,
     pub last: (f64, f64),
+}
+
+/// Transitions as the shaped discriminator's inputs: normalised s and s' (with the absorbing
+/// indicator column when used), the flags that zero h(s'), and how many rows at the end are
+/// absorbing (s_a, s_a) transitions.
+#[derive(Clone, Debug)]
+pub struct Transitions {
+    pub s: Array2<f64>,
+    pub s_next: Array2<f64>,
+    pub terminal: Vec<bool>,
+    pub n_absorbing: usize,
+}
+
+impl Transitions {
+    /// From raw observations, the observations reached and their termination flags. With
+    /// `absorbing`: a terminated step leads to s_a (h(s_a) is learned) and one (s_a, s_a)
+    /// row per termination is appended; without: h(s') = 0 at termination.
+    pub fn new(
+        norm: &ObsNormalizer,
+        obs: ArrayView2<'_, f64>,
+        next_obs: ArrayView2<'_, f64>,
+        terminated: &[bool],
+        absorbing: bool,
+    ) -> Self {
+        let inputs = |o: ArrayView2<'_, f64>| {
+            let x = norm.apply(o);
+            if absorbing {
+                // The indicator column, 0 on observed states.
+                let mut w = Array2::zeros((x.nrows(), x.ncols() + 1));
+                w.slice_mut(ndarray::s![.., ..x.ncols()]).assign(&x);
+                w
+            } else {
+                x
+            }
+        };
+        if !absorbing {
+            return Transitions {
+                s: inputs(obs),
+                s_next: inputs(next_obs),
+                terminal: terminated.to_vec(),
+                n_absorbing: 0,
+            };
+        }
+        let k = count(terminated);
+        let s = with_absorbing_rows(inputs(obs).view(), k);
+        let mut s_next = with_absorbing_rows(inputs(next_obs).view(), k);
+        let abs = absorbing_input(s.ncols());
+        for (i, _) in terminated.iter().enumerate().filter(|(_, t)| **t) {
+            s_next.row_mut(i).assign(&abs.row(0));
+        }
+        Transitions {
+            terminal: vec![false; s.nrows()],
+            s,
+            s_next,
+            n_absorbing: k,
+        }
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.terminal.len()
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.terminal.is_empty()
+    }
+
+    /// log π of the observed rows followed by 0 for the absorbing ones.
+    fn logp(&self, observed: Vec<f64>) -> Vec<f64> {
+        let mut lp = observed;
+        lp.resize(lp.len() + self.n_absorbing, 0.0);
+        lp
+    }
 }
 
 fn log_probs(
@@ -265,13 +375,18 @@ impl AirlReward {
         let norm = expert.obs_normalizer();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream((1 << 32) + 17);
+        let transitions = Transitions::new(
+            &norm,
+            expert.obs.view(),
+            expert.next_obs.view(),
+            &expert.terminal,
+            cfg.absorbing,
+        );
         let disc =
-            ShapedDiscriminator::new(expert.obs.ncols(), &cfg, cfg.generator.gamma(), &mut rng);
+            ShapedDiscriminator::new(transitions.s.ncols(), &cfg, cfg.generator.gamma(), &mut rng);
         AirlReward {
             reward_norm: RewardNorm::new(cfg.reward_clip, cfg.center_reward),
-            expert_s: norm.apply(expert.obs.view()),
-            expert_next: norm.apply(expert.next_obs.view()),
-            expert_terminal: expert.terminal.clone(),
+            expert: transitions,
             expert_obs: expert.obs.clone(),
             expert_acts: expert.acts.clone(),
             policy: None,
@@ -279,6 +394,7 @@ impl AirlReward {
             disc,
             norm,
             rng,
+            r_abs: None,
             last: (f64::NAN, f64::NAN),
         }
     }
@@ -286,8 +402,29 @@ impl AirlReward {
     /// The learned state-only reward g(s) on raw observations.
     pub fn state_reward(&mut self, obs: ArrayView2<'_, f64>) -> Vec<f64> {
         let x = self.norm.apply(obs);
+        let x = if self.cfg.absorbing {
+            let mut w = Array2::zeros((x.nrows(), x.ncols() + 1));
+            w.slice_mut(ndarray::s![.., ..x.ncols()]).assign(&x);
+            w
+        } else {
+            x
+        };
         self.disc.g.predict(x.view()).column(0).to_vec()
     }
+}
+
+/// The rows `idx` of `t` with their log-probabilities, as a discriminator batch's owned parts.
+fn pick(
+    t: &Transitions,
+    lp: &[f64],
+    idx: &[usize],
+) -> (Array2<f64>, Array2<f64>, Vec<bool>, Vec<f64>) {
+    (
+        rows(&t.s, idx),
+        rows(&t.s_next, idx),
+        idx.iter().map(|&k| t.terminal[k]).collect(),
+        idx.iter().map(|&k| lp[k]).collect(),
+    )
 }
 
 impl RewardSource for AirlReward {
@@ -296,26 +433,28 @@ impl RewardSource for AirlReward {
             .policy
             .as_ref()
             .expect("AirlReward: set_policy before each rollout");
-        let lp_l = log_probs(policy, inputs.as_ref(), batch.obs, batch.acts);
-        let lp_t = log_probs(
+        let absorbing = self.cfg.absorbing;
+        let learner = Transitions::new(
+            &self.norm,
+            batch.obs,
+            batch.next_obs,
+            batch.terminated,
+            absorbing,
+        );
+        let lp_l = learner.logp(log_probs(policy, inputs.as_ref(), batch.obs, batch.acts));
+        let lp_t = self.expert.logp(log_probs(
             policy,
             inputs.as_ref(),
             self.expert_obs.view(),
             self.expert_acts.view(),
-        );
-        let s_l = self.norm.apply(batch.obs);
-        let n_l = self.norm.apply(batch.next_obs);
+        ));
         let m = self.cfg.demo_batch_size;
         let mut pool = Vec::new();
         for _ in 0..self.cfg.n_disc_updates_per_round {
-            let il = sample_indices(&mut self.rng, s_l.nrows(), m, &mut pool);
-            let it = sample_indices(&mut self.rng, self.expert_s.nrows(), m, &mut pool);
-            let (a, b) = (rows(&s_l, &il), rows(&n_l, &il));
-            let term_l: Vec<bool> = il.iter().map(|&k| batch.terminated[k]).collect();
-            let lpl: Vec<f64> = il.iter().map(|&k| lp_l[k]).collect();
-            let (c, d) = (rows(&self.expert_s, &it), rows(&self.expert_next, &it));
-            let term_t: Vec<bool> = it.iter().map(|&k| self.expert_terminal[k]).collect();
-            let lpt: Vec<f64> = it.iter().map(|&k| lp_t[k]).collect();
+            let il = sample_indices(&mut self.rng, learner.len(), m, &mut pool);
+            let it = sample_indices(&mut self.rng, self.expert.len(), m, &mut pool);
+            let (a, b, term_l, lpl) = pick(&learner, &lp_l, &il);
+            let (c, d, term_t, lpt) = pick(&self.expert, &lp_t, &it);
             let lb = ShapedBatch {
                 s: a.view(),
                 s_next: b.view(),
@@ -330,25 +469,38 @@ impl RewardSource for AirlReward {
             };
             self.last = self.disc.step(&lb, &tb);
         }
-        // Reward f − log π (= log D_T − log(1 − D_T)).
+        // The reward of the logit z = log π − f (`logit`: f − log π = log D_T − log(1 − D_T)),
+        // on the rollout's rows and, last, on one absorbing transition.
         let all = ShapedBatch {
-            s: s_l.view(),
-            s_next: n_l.view(),
-            terminal: batch.terminated,
+            s: learner.s.view(),
+            s_next: learner.s_next.view(),
+            terminal: &learner.terminal,
             logp: &lp_l,
         };
         let f = self.disc.f(&all);
+        let form = self.cfg.reward_form;
+        let n = out.len();
         for ((o, f), lp) in out.iter_mut().zip(&f).zip(&lp_l) {
-            *o = f - lp;
+            *o = form.reward(lp - f);
         }
-        if self.cfg.normalize_reward {
-            self.reward_norm.apply(out);
-        } else {
-            let c = self.cfg.reward_clip;
-            for v in out.iter_mut() {
-                *v = v.clamp(-c, c);
-            }
-        }
+        let r_abs = absorbing.then(|| {
+            let abs = absorbing_input(learner.s.ncols());
+            let one = ShapedBatch {
+                s: abs.view(),
+                s_next: abs.view(),
+                terminal: &[false],
+                logp: &[0.0],
+            };
+            form.reward(-self.disc.f(&one)[0])
+        });
+        debug_assert!(f.len() == n + learner.n_absorbing);
+        self.r_abs = self
+            .reward_norm
+            .finish(self.cfg.normalize_reward, out, r_abs);
+    }
+
+    fn absorbing_reward(&self) -> Option<f64> {
+        self.r_abs
     }
 }
 
@@ -376,6 +528,8 @@ pub fn train_airl(
     seed: u64,
     progress: &dyn Progress,
 ) -> Result<AirlFit> {
+    cfg.validate()
+        .map_err(|m| irl::Error::invalid(format!("AIRL settings: {m}")))?;
     let mut reward = AirlReward::new(cfg.clone(), expert, seed);
     let trained = train_generator(
         env_id,

@@ -8,11 +8,14 @@
 //! ```
 //!
 //! D_φ = σ(z_φ) is p(learner | s, a), so r = −log D is large where the discriminator takes the
-//! policy for the teacher. What keeps it from being fragile: the discriminator's inputs are
-//! standardised by the demonstrations' statistics (actions one-hot), each round it takes a few
-//! minibatch steps on balanced learner/teacher samples (not to convergence), and the reward is
-//! standardised by its running mean and std and clipped (imitation's `NormalizedRewardNet`)
-//! so the generator's step size does not depend on how sure D has become.
+//! policy for the teacher (other forms of the reward: [`RewardForm`]). What keeps it from being
+//! fragile: the discriminator's inputs are standardised by the demonstrations' statistics
+//! (actions one-hot), each round it takes a few minibatch steps on balanced learner/teacher
+//! samples (not to convergence), the reward is scaled by its running root mean square and
+//! clipped so the generator's step size does not depend on how sure D has become, and
+//! terminated episodes go on in an absorbing state whose reward D learns (see
+//! [`crate::adversarial::absorbing`]), so the reward's sign does not decide the episodes'
+//! length.
 
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
@@ -21,9 +24,10 @@ use rand_chacha::ChaCha8Rng;
 use irl::{Progress, Result};
 use irl_gym::Space;
 
+use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows};
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
-use crate::adversarial::{ExpertData, RewardNorm, log_sigmoid, state_action_inputs};
+use crate::adversarial::{ExpertData, RewardForm, RewardNorm, state_action_inputs};
 use crate::policy::ObsNormalizer;
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 
@@ -48,6 +52,12 @@ pub struct GailConfig {
     pub center_reward: bool,
     /// Clip the (standardised) reward to ±this.
     pub reward_clip: f64,
+    /// The reward as a function of D (see [`RewardForm`]).
+    pub reward_form: RewardForm,
+    /// Complete terminated episodes with an absorbing state (see
+    /// [`crate::adversarial::absorbing`]); off: a terminal step has no future (the fixed sign
+    /// of the reward then decides whether ending early pays).
+    pub absorbing: bool,
 }
 
 impl GailConfig {
@@ -78,6 +88,8 @@ impl GailConfig {
             normalize_reward: true,
             center_reward: false,
             reward_clip: 10.0,
+            reward_form: RewardForm::NegLogD,
+            absorbing: true,
         }
     }
 
@@ -98,6 +110,9 @@ impl GailConfig {
         if self.reward_clip.is_nan() || self.reward_clip <= 0.0 {
             return Err("`reward_clip` must be positive".into());
         }
+        if self.absorbing && self.generator.gamma() >= 1.0 {
+            return Err("absorbing states need the generator's `gamma` below 1".into());
+        }
         Ok(())
     }
 }
@@ -108,10 +123,15 @@ pub struct GailReward {
     pub disc: Discriminator,
     norm: ObsNormalizer,
     n_actions: Option<usize>,
-    expert_x: Array2<f64>,
+    /// The demonstrations' discriminator inputs, then one absorbing row per terminated
+    /// trajectory (with `absorbing`).
+    pub expert_x: Array2<f64>,
     rng: ChaCha8Rng,
     reward_norm: RewardNorm,
-    x_l: Array2<f64>,
+    /// The last rollout's inputs, then one absorbing row per terminated step (with `absorbing`).
+    pub learner_x: Array2<f64>,
+    /// The absorbing state's reward after the last rollout (generator units).
+    r_abs: Option<f64>,
     /// (loss, accuracy) of the last discriminator step.
     pub last: (f64, f64),
 }
@@ -121,14 +141,20 @@ impl GailReward {
     pub fn new(cfg: GailConfig, expert: &ExpertData, act_space: &Space, seed: u64) -> Self {
         let norm = expert.obs_normalizer();
         let n_actions = act_space.n();
-        let mut expert_x = Array2::zeros((0, 0));
+        let mut x = Array2::zeros((0, 0));
         state_action_inputs(
             &norm,
             expert.obs.view(),
             expert.acts.view(),
             n_actions,
-            &mut expert_x,
+            cfg.absorbing,
+            &mut x,
         );
+        let expert_x = if cfg.absorbing {
+            with_absorbing_rows(x.view(), expert.n_terminated())
+        } else {
+            x
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream((1 << 32) + 16);
         let disc = Discriminator::new(
@@ -146,17 +172,19 @@ impl GailReward {
             n_actions,
             expert_x,
             rng,
-            x_l: Array2::zeros((0, 0)),
+            learner_x: Array2::zeros((0, 0)),
+            r_abs: None,
             last: (f64::NAN, f64::NAN),
         }
     }
 
-    /// The unnormalised reward −log D(s, a) = −log σ(z) of discriminator inputs `x`.
+    /// The unnormalised reward (its [`RewardForm`] of the logit) of discriminator inputs `x`.
     pub fn raw_reward(&mut self, x: ndarray::ArrayView2<'_, f64>) -> Vec<f64> {
+        let form = self.cfg.reward_form;
         self.disc
             .logits(x)
             .into_iter()
-            .map(|z| -log_sigmoid(z))
+            .map(|z| form.reward(z))
             .collect()
     }
 }
@@ -190,35 +218,41 @@ pub(crate) fn sample_indices(
 
 impl RewardSource for GailReward {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
+        let absorbing = self.cfg.absorbing;
+        let mut x = std::mem::take(&mut self.learner_x);
         state_action_inputs(
             &self.norm,
             batch.obs,
             batch.acts,
             self.n_actions,
-            &mut self.x_l,
+            absorbing,
+            &mut x,
         );
+        if absorbing {
+            x = with_absorbing_rows(x.view(), count(batch.terminated));
+        }
         let m = self.cfg.demo_batch_size;
         let mut pool = Vec::new();
         let mut bl = Array2::zeros((0, 0));
         let mut bt = Array2::zeros((0, 0));
         for _ in 0..self.cfg.n_disc_updates_per_round {
-            let il = sample_indices(&mut self.rng, self.x_l.nrows(), m, &mut pool);
+            let il = sample_indices(&mut self.rng, x.nrows(), m, &mut pool);
             let it = sample_indices(&mut self.rng, self.expert_x.nrows(), m, &mut pool);
-            gather(&self.x_l, &il, &mut bl);
+            gather(&x, &il, &mut bl);
             gather(&self.expert_x, &it, &mut bt);
             self.last = self.disc.step(bl.view(), bt.view());
         }
-        let x = std::mem::take(&mut self.x_l);
-        let r = self.raw_reward(x.view());
-        self.x_l = x;
+        let r = self.raw_reward(x.slice(ndarray::s![..out.len(), ..]));
         out.copy_from_slice(&r);
-        if self.cfg.normalize_reward {
-            self.reward_norm.apply(out);
-        } else {
-            for v in out.iter_mut() {
-                *v = v.min(self.cfg.reward_clip);
-            }
-        }
+        let r_abs = absorbing.then(|| self.raw_reward(absorbing_input(x.ncols()).view())[0]);
+        self.r_abs = self
+            .reward_norm
+            .finish(self.cfg.normalize_reward, out, r_abs);
+        self.learner_x = x;
+    }
+
+    fn absorbing_reward(&self) -> Option<f64> {
+        self.r_abs
     }
 }
 
@@ -246,6 +280,13 @@ pub fn train_gail(
     cfg.validate()
         .map_err(|m| irl::Error::invalid(format!("GAIL settings: {m}")))?;
     let env = irl_gym::make(env_id).map_err(|e| irl::Error::invalid(e.to_string()))?;
+    if expert.obs.ncols() != env.obs_dim() {
+        return Err(irl::Error::invalid(format!(
+            "GAIL: demonstrations of width {}, but {env_id}'s observations have width {}",
+            expert.obs.ncols(),
+            env.obs_dim()
+        )));
+    }
     let mut reward = GailReward::new(cfg.clone(), expert, &env.action_space(), seed);
     let trained = train_generator(
         env_id,

@@ -10,7 +10,16 @@
 //! Convention (the lecture's): the discriminator's logit z gives D = σ(z) = p(learner | s, a),
 //! so it is trained to say "learner" on the policy's samples and "teacher" on the
 //! demonstrations, and GAIL's reward −log D is high where D takes the policy for the teacher.
+//!
+//! Episode ends ([`absorbing`]): a reward of fixed sign is a bonus (−log D > 0) or a penalty
+//! (log(1 − D) < 0) for every step survived, which alone decides whether the generator ends
+//! episodes early — right on CartPole, wrong on Acrobot and MountainCar. So by default a
+//! terminated episode goes on in an absorbing state that the discriminator sees like any other
+//! (Kostrikov et al. 2019, §4): the generator bootstraps a terminal step from the absorbing
+//! state's learned reward, every episode is then of infinite length, and the sign of the
+//! reward no longer rewards or punishes ending.
 
+pub mod absorbing;
 pub mod airl;
 pub mod bc;
 pub mod discriminator;
@@ -21,7 +30,7 @@ use ndarray::{Array2, ArrayView2};
 
 use irl::demos::{Actions, Trajectories};
 use irl::{Error, Result};
-use irl_gym::Space;
+use irl_gym::{Env, Space};
 
 use crate::policy::ObsNormalizer;
 
@@ -36,7 +45,8 @@ pub struct ExpertData {
     pub acts: Array2<f64>,
     /// `(n, obs_dim)` the observation the step reached.
     pub next_obs: Array2<f64>,
-    /// Whether s' is terminal (the last step of a trajectory flagged terminal).
+    /// Whether s' is a true termination: the last step of a trajectory flagged `terminal`
+    /// that did not end at the time limit (see [`expert_data`]).
     pub terminal: Vec<bool>,
     /// Number of trajectories.
     pub n_traj: usize,
@@ -50,6 +60,10 @@ impl ExpertData {
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.terminal.is_empty()
+    }
+    /// Number of trajectories that ended by termination.
+    pub fn n_terminated(&self) -> usize {
+        self.terminal.iter().filter(|t| **t).count()
     }
 
     /// Mean and std (√(var + 1e-8), as `RunningObsNorm::frozen`) of the observations: the
@@ -77,11 +91,14 @@ impl ExpertData {
 /// The demonstrations of `demos` as transitions, after checking them against the simulator's
 /// observation space (width) and action space (kind, width, range). Errors are
 /// [`Error::Invalid`] naming the file, the key and the first offending row.
-pub fn expert_data(
-    demos: &Trajectories,
-    obs_space: &Space,
-    act_space: &Space,
-) -> Result<ExpertData> {
+///
+/// Terminations: imitation (like Stable-Baselines3's `done`) flags `terminal` on every episode
+/// that ended, time-limit ends included, while `irl rollout` flags only true terminations. A
+/// flagged trajectory counts as terminated when it is shorter than the environment's time
+/// limit or its final observation satisfies the environment's termination test
+/// ([`Env::terminates_at`]); otherwise it was truncated, and it gets no absorbing state.
+pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
+    let (obs_space, act_space) = (&env.observation_space(), &env.action_space());
     let src = demos.source();
     let obs_dim = obs_space.dim();
     let first = demos
@@ -158,7 +175,10 @@ pub fn expert_data(
                 .slice_mut(ndarray::s![k..k + t, ..])
                 .assign(&demos.act_rows(i).expect("continuous actions")),
         }
-        if t > 0 && demos.terminal()[i] {
+        if t > 0
+            && demos.terminal()[i]
+            && (t < env.max_episode_steps() || env.terminates_at(&o.row(t).to_vec()))
+        {
             terminal[k + t - 1] = true;
         }
         k += t;
@@ -224,6 +244,53 @@ pub fn discriminator_loss(
     (loss, right as f64 / (z_l.len() + z_t.len()).max(1) as f64)
 }
 
+/// How the generator's reward is made from the discriminator's logit z (D = σ(z) =
+/// p(learner | s, a)), and what each form does on its own to the length of episodes when
+/// there are no absorbing states:
+/// - `-log-d`: r = −log D ≥ 0, the lecture's GAIL reward: a bonus for every step survived;
+/// - `log-1-d`: r = log(1 − D) ≤ 0, the original GAN generator's: a penalty for every step;
+/// - `logit`: r = log(1 − D) − log D = −z, of either sign (AIRL's f − log π): the
+///   discriminator's log-odds of the teacher.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RewardForm {
+    NegLogD,
+    Log1mD,
+    Logit,
+}
+
+impl std::str::FromStr for RewardForm {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        RewardForm::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| format!("unknown reward form `{s}` (known: -log-d, log-1-d, logit)"))
+    }
+}
+
+impl RewardForm {
+    /// Every form.
+    pub const ALL: [RewardForm; 3] = [RewardForm::NegLogD, RewardForm::Log1mD, RewardForm::Logit];
+
+    /// The reward of logit z.
+    pub fn reward(self, z: f64) -> f64 {
+        match self {
+            RewardForm::NegLogD => -log_sigmoid(z),
+            RewardForm::Log1mD => log_sigmoid(-z),
+            RewardForm::Logit => -z,
+        }
+    }
+
+    /// The name used by `--reward-form` and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardForm::NegLogD => "-log-d",
+            RewardForm::Log1mD => "log-1-d",
+            RewardForm::Logit => "logit",
+        }
+    }
+}
+
 /// Running normalisation of rewards: with `center`, standardised by the mean and std of all
 /// rewards seen so far (imitation's `NormalizedRewardNet`); without, divided by their root
 /// mean square (so r ↦ r / √E[r²]), then clipped. Not centring keeps the sign of GAIL's
@@ -264,33 +331,63 @@ impl RewardNorm {
         self.mean += delta * n / tot;
         self.var = (self.var * self.count + v * n + delta * delta * self.count * n / tot) / tot;
         self.count = tot;
+        for x in r.iter_mut() {
+            *x = self.transform(*x);
+        }
+    }
+
+    /// `x` standardised by the statistics so far (not folded into them), then clipped.
+    pub fn transform(&self, x: f64) -> f64 {
         let (shift, s) = if self.center {
             (self.mean, (self.var + 1e-8).sqrt())
         } else {
             (0.0, (self.var + self.mean * self.mean + 1e-8).sqrt())
         };
-        for x in r.iter_mut() {
-            *x = ((*x - shift) / s).clamp(-self.clip, self.clip);
+        ((x - shift) / s).clamp(-self.clip, self.clip)
+    }
+
+    /// The generator's rewards from raw ones: standardised (`normalize`, folding `out` into the
+    /// statistics) or only clipped to ±clip; `absorbing`, the absorbing state's raw reward,
+    /// gets the same transform (without being folded in) and is returned.
+    pub fn finish(
+        &mut self,
+        normalize: bool,
+        out: &mut [f64],
+        absorbing: Option<f64>,
+    ) -> Option<f64> {
+        if normalize {
+            self.apply(out);
+            absorbing.map(|r| self.transform(r))
+        } else {
+            let c = self.clip;
+            for v in out.iter_mut() {
+                *v = v.clamp(-c, c);
+            }
+            absorbing.map(|r| r.clamp(-c, c))
         }
     }
 }
 
 /// Discriminator inputs for a batch: normalised observations, then the action (one-hot for
-/// `n_actions` discrete actions, else as is) — imitation's `BasicRewardNet(s, a)`.
+/// `n_actions` discrete actions, else as is) — imitation's `BasicRewardNet(s, a)` — and, with
+/// `absorbing`, a last column 0 (the absorbing-state indicator, see [`absorbing`]).
 pub fn state_action_inputs(
     norm: &ObsNormalizer,
     obs: ArrayView2<'_, f64>,
     acts: ArrayView2<'_, f64>,
     n_actions: Option<usize>,
+    absorbing: bool,
     out: &mut Array2<f64>,
 ) {
     let (n, d) = obs.dim();
-    let w = d + n_actions.unwrap_or(acts.ncols());
+    let wa = n_actions.unwrap_or(acts.ncols());
+    let w = d + wa + usize::from(absorbing);
     if out.dim() != (n, w) {
         *out = Array2::zeros((n, w));
     }
     norm.apply_into(obs, out.slice_mut(ndarray::s![.., ..d]));
-    let mut tail = out.slice_mut(ndarray::s![.., d..]);
+    out.slice_mut(ndarray::s![.., d + wa..]).fill(0.0);
+    let mut tail = out.slice_mut(ndarray::s![.., d..d + wa]);
     match n_actions {
         Some(k) => {
             tail.fill(0.0);

@@ -49,6 +49,8 @@ pub struct RewardScaler {
     returns: Vec<f64>,
     rms: RunningMeanStd,
     clip: f64,
+    /// The divisor of the last `scale`.
+    last_std: f64,
 }
 
 impl RewardScaler {
@@ -58,7 +60,13 @@ impl RewardScaler {
             returns: vec![0.0; n_envs],
             rms: RunningMeanStd::new(1),
             clip: 10.0,
+            last_std: 1.0,
         }
+    }
+
+    /// A reward scaled as the last `scale` scaled its rewards (not folded into the statistics).
+    pub fn scale_one(&self, r: f64) -> f64 {
+        (r / self.last_std).clamp(-self.clip, self.clip)
     }
 
     /// Scale one vector step's rewards in place (`done[i]`: episode i ended at this step,
@@ -72,6 +80,7 @@ impl RewardScaler {
         for r in rewards.iter_mut() {
             *r = (*r / s).clamp(-self.clip, self.clip);
         }
+        self.last_std = s;
         for (ret, &d) in self.returns.iter_mut().zip(done) {
             if d {
                 *ret = 0.0;

@@ -7,8 +7,10 @@
 //!
 //! Episode boundaries: the vector env resets in the same step that ends an episode (and gives
 //! the true final observation), so no stored step straddles two episodes. A *terminated* step
-//! has no future; a *truncated* one (time limit) still has one, worth V(final obs): it is added
-//! to that step's reward as γ·V(s_final) (as SB3), and GAE is cut there in both cases.
+//! has no future, unless the reward source has an absorbing state (then its future is worth
+//! V(s_a) = r(s_a)/(1 − γ)); a *truncated* one (time limit) still has one, worth V(final
+//! obs). Either future is added to that step's reward as γ·V (as SB3 does for truncation), and
+//! GAE is cut there in every case.
 
 use ndarray::{Array2, ArrayView2, Axis};
 use rand::SeedableRng;
@@ -16,6 +18,7 @@ use rand_chacha::ChaCha8Rng;
 
 use irl_gym::{Actions, Space, VecEnv, VecStep};
 
+use crate::adversarial::absorbing::absorbing_value;
 use crate::nn::Workspace;
 use crate::policy::{ActionSpace, Policy, RunningObsNorm, ValueNet};
 use crate::rl::normalize::RewardScaler;
@@ -51,6 +54,12 @@ impl TransitionBatch<'_> {
 /// transitions; writes one reward per transition into `out`.
 pub trait RewardSource {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]);
+    /// The reward per step of the absorbing state that terminated episodes go on in, in the
+    /// units of `rewards`' output and as of its last call (`None`: a terminated episode has
+    /// no future, as in the simulator). See `adversarial::absorbing`.
+    fn absorbing_reward(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// The simulator's own reward.
@@ -124,7 +133,8 @@ pub struct RolloutBuffer {
     pub rewards: Vec<f64>,
     pub terminated: Vec<bool>,
     pub truncated: Vec<bool>,
-    /// V(final obs) where the episode was truncated (not terminated), else 0.
+    /// V(final obs) where the episode was truncated (not terminated), V(s_a) where it
+    /// terminated into the reward source's absorbing state, else 0.
     pub bootstrap: Vec<f64>,
     /// V of the observations after the last step, per env.
     pub last_values: Vec<f64>,
@@ -363,10 +373,21 @@ impl Collector {
             .zip(&buf.truncated)
             .map(|(a, b)| *a || *b)
             .collect();
-        if let Some(sc) = &mut self.reward_scaler {
-            for t in 0..buf.n_steps {
-                let rows = t * n..(t + 1) * n;
-                sc.scale(&mut buf.rewards[rows.clone()], &dones[rows]);
+        // The absorbing state's reward takes the scaling of the step that enters it.
+        let r_abs = reward.absorbing_reward();
+        for t in 0..buf.n_steps {
+            let rows = t * n..(t + 1) * n;
+            let ra = match &mut self.reward_scaler {
+                Some(sc) => {
+                    sc.scale(&mut buf.rewards[rows.clone()], &dones[rows.clone()]);
+                    r_abs.map(|r| sc.scale_one(r))
+                }
+                None => r_abs,
+            };
+            if let Some(ra) = ra {
+                for k in rows.filter(|&k| buf.terminated[k]) {
+                    buf.bootstrap[k] = absorbing_value(ra, gamma);
+                }
             }
         }
         for (r, b) in buf.rewards.iter_mut().zip(&buf.bootstrap) {

@@ -1,0 +1,196 @@
+//! Absorbing states (Kostrikov et al. 2019): which demonstrations terminate (a time-limit end
+//! flagged `terminal`, as imitation writes it, is a truncation), the same absorbing rows for
+//! the expert's and the learner's discriminator samples, the generator's bootstrap from the
+//! absorbing reward, and a short GAIL run on Acrobot, whose episodes end on success.
+
+use irl::demos::{Actions, Observations, Trajectories};
+use irl_deep::adversarial::absorbing::absorbing_value;
+use irl_deep::adversarial::airl::Transitions;
+use irl_deep::adversarial::expert_data;
+use irl_deep::adversarial::gail::{GailConfig, GailReward, train_gail};
+use irl_deep::policy::{Policy, ValueNet};
+use irl_deep::rl::rollout::action_space_of;
+use irl_deep::rl::{Collector, RewardSource, RolloutBuffer, TransitionBatch, run_episodes};
+use irl_gym::make;
+use ndarray::{Array2, s};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// CartPole trajectories of the given lengths and `terminal` flags; the last observation of
+/// trajectory i has pole angle `last_theta[i]`.
+fn cartpole_demos(lengths: &[usize], terminal: &[bool], last_theta: &[f64]) -> Trajectories {
+    let mut obs = Vec::new();
+    for (&t, &th) in lengths.iter().zip(last_theta) {
+        for k in 0..=t {
+            let theta = if k == t { th } else { 0.01 };
+            obs.extend_from_slice(&[0.0, 0.1, theta, -0.1]);
+        }
+    }
+    let rows = obs.len() / 4;
+    let acts = (0..lengths.iter().sum::<usize>()).map(|i| i % 2).collect();
+    Trajectories::new(
+        Observations::Vectors(Array2::from_shape_vec((rows, 4), obs).unwrap()),
+        Actions::Discrete(acts),
+        lengths,
+        terminal.to_vec(),
+        None,
+    )
+    .unwrap()
+}
+
+/// Terminated: flagged and shorter than the time limit (500), or flagged and ending in a state
+/// where the pole has fallen. Truncated: flagged at the time limit with the pole up (imitation's
+/// `terminal` for a time-limit end), or not flagged at all.
+#[test]
+fn truncation_is_not_termination() {
+    let env = make("CartPole-v1").unwrap();
+    let demos = cartpole_demos(
+        &[500, 30, 500, 40],
+        &[true, true, true, false],
+        &[0.05, 0.25, 0.3, 0.25],
+    );
+    let e = expert_data(&demos, env.as_ref()).unwrap();
+    let ends: Vec<usize> = (0..e.len()).filter(|&k| e.terminal[k]).collect();
+    assert_eq!(ends, vec![500 + 30 - 1, 500 + 30 + 500 - 1]);
+    assert_eq!(e.n_terminated(), 2);
+}
+
+/// The learner's batch and the demonstrations get the same treatment: one absorbing row (all
+/// 0 but the indicator) per termination, none for a truncation, for GAIL's inputs and AIRL's
+/// transitions alike.
+#[test]
+fn expert_and_learner_samples_get_the_same_absorbing_rows() {
+    let env = make("CartPole-v1").unwrap();
+    let demos = cartpole_demos(&[20, 500], &[true, true], &[0.3, 0.0]);
+    let expert = expert_data(&demos, env.as_ref()).unwrap();
+    let mut gail = GailReward::new(
+        GailConfig::trpo("CartPole-v1"),
+        &expert,
+        &env.action_space(),
+        0,
+    );
+    // Inputs: 4 observation columns, 2 one-hot actions, the indicator.
+    assert_eq!(gail.expert_x.dim(), (520 + 1, 7));
+    let abs = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+    assert_eq!(gail.expert_x.row(520).to_vec(), abs);
+    assert!(gail.expert_x.slice(s![..520, 6]).iter().all(|&v| v == 0.0));
+
+    let n = 6;
+    let obs = Array2::from_shape_fn((n, 4), |(i, j)| 0.01 * (i + j) as f64);
+    let acts = Array2::from_shape_fn((n, 1), |(i, _)| (i % 2) as f64);
+    let zeros = vec![0.0; n];
+    let terminated = [false, true, false, false, false, false];
+    let truncated = [false, false, false, true, false, false];
+    let batch = TransitionBatch {
+        obs: obs.view(),
+        acts: acts.view(),
+        next_obs: obs.view(),
+        env_rewards: &zeros,
+        terminated: &terminated,
+        truncated: &truncated,
+    };
+    let mut out = vec![0.0; n];
+    gail.rewards(&batch, &mut out);
+    assert_eq!(gail.learner_x.nrows(), n + 1);
+    assert_eq!(gail.learner_x.row(n).to_vec(), abs);
+    let r_abs = gail.absorbing_reward().expect("absorbing reward");
+    assert!(r_abs.is_finite() && r_abs >= 0.0, "{r_abs}");
+
+    // Without absorbing states: no indicator, no extra rows, no absorbing reward.
+    let cfg = GailConfig {
+        absorbing: false,
+        ..GailConfig::trpo("CartPole-v1")
+    };
+    let mut plain = GailReward::new(cfg, &expert, &env.action_space(), 0);
+    assert_eq!(plain.expert_x.dim(), (520, 6));
+    plain.rewards(&batch, &mut out);
+    assert_eq!(plain.learner_x.nrows(), n);
+    assert_eq!(plain.absorbing_reward(), None);
+
+    // AIRL: a terminated step leads to s_a, and an (s_a, s_a) transition follows.
+    let norm = expert.obs_normalizer();
+    let t = Transitions::new(&norm, obs.view(), obs.view(), &terminated, true);
+    assert_eq!((t.len(), t.n_absorbing), (n + 1, 1));
+    let abs5 = [0.0, 0.0, 0.0, 0.0, 1.0];
+    assert_eq!(t.s_next.row(1).to_vec(), abs5);
+    assert_eq!(t.s.row(n).to_vec(), abs5);
+    assert_eq!(t.s_next.row(n).to_vec(), abs5);
+    assert_ne!(t.s_next.row(3).to_vec(), abs5, "a truncation goes on");
+    assert!(
+        t.terminal.iter().all(|&f| !f),
+        "h(s_a) is learned, not zeroed"
+    );
+    let te = Transitions::new(
+        &norm,
+        expert.obs.view(),
+        expert.next_obs.view(),
+        &expert.terminal,
+        true,
+    );
+    assert_eq!((te.len(), te.n_absorbing), (521, 1));
+    assert_eq!(te.s.row(520).to_vec(), abs5);
+    assert_eq!(te.s_next.row(19).to_vec(), abs5);
+    assert_eq!(te.s_next.row(519).slice(s![4]).into_scalar(), &0.0);
+}
+
+/// A reward source with reward 0 everywhere and absorbing reward 1.
+struct Absorbing1;
+impl RewardSource for Absorbing1 {
+    fn rewards(&mut self, _b: &TransitionBatch<'_>, out: &mut [f64]) {
+        out.fill(0.0);
+    }
+    fn absorbing_reward(&self) -> Option<f64> {
+        Some(1.0)
+    }
+}
+
+/// The generator sees a terminal step's future as γ·r(s_a)/(1 − γ); a truncated step's as
+/// γ·V(final observation); every other step's reward is the source's.
+#[test]
+fn terminal_steps_bootstrap_from_the_absorbing_reward() {
+    let (n_envs, n_steps, gamma) = (4, 200, 0.9);
+    // Acrobot's 500-step limit is never reached here; CartPole's short episodes terminate.
+    let mut col = Collector::new("CartPole-v1", n_envs, 3, false, None).unwrap();
+    let d = col.venv.obs_dim();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let space = action_space_of(&col.venv.action_space());
+    let policy = Policy::new(d, space, &[8], 0.0, &mut rng);
+    let value = ValueNet::new(d, &[8], &mut rng);
+    let mut buf = RolloutBuffer::new(n_steps, n_envs, d, 1);
+    col.collect(&policy, &value, &mut Absorbing1, gamma, 0.95, &mut buf)
+        .unwrap();
+    let v_abs = absorbing_value(1.0, gamma);
+    assert!((v_abs - 10.0).abs() < 1e-12);
+    let mut ends = 0;
+    for k in 0..buf.len() {
+        if buf.terminated[k] {
+            ends += 1;
+            assert!((buf.rewards[k] - gamma * v_abs).abs() < 1e-12, "{k}");
+            // GAE cut there: the return is that reward alone.
+            assert!((buf.returns[k] - buf.rewards[k]).abs() < 1e-12);
+        } else if !buf.truncated[k] {
+            assert_eq!(buf.rewards[k], 0.0);
+        }
+    }
+    assert!(ends > 10, "only {ends} terminations");
+}
+
+/// Acrobot's episodes end when the task is done, so a reward that only paid for surviving
+/// would teach the generator to never finish (the random policy's −498). With absorbing
+/// states, 60k steps from 10 Stable-Baselines3 demonstrations (−71.8) already swing up.
+#[test]
+fn gail_learns_acrobot_where_ending_is_success() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/sb3/Acrobot-v1.npz"
+    );
+    let demos = Trajectories::read(std::path::Path::new(path)).unwrap();
+    let env = make("Acrobot-v1").unwrap();
+    let expert = expert_data(&demos, env.as_ref()).unwrap();
+    assert_eq!(expert.n_terminated(), 10);
+    let cfg = GailConfig::trpo("Acrobot-v1");
+    let fit = train_gail("Acrobot-v1", &expert, &cfg, 60_000, 0, &irl::NoProgress).unwrap();
+    let eps = run_episodes(&fit.trained.policy, "Acrobot-v1", 20, 5, true).unwrap();
+    let (mean, _) = eps.mean_std_return();
+    assert!(mean > -150.0, "mean return {mean}");
+}
