@@ -45,8 +45,30 @@ enum Verb {
     Tour(cmd::tour::Args),
 }
 
+/// Parse the command line; a usage error is one line on stderr and exit 2 (help and version
+/// print as clap prints them).
+fn parse() -> Cli {
+    use clap::error::ErrorKind;
+    match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) => {
+            e.exit()
+        }
+        Err(e) if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+        Err(e) => {
+            let text = e.render().to_string();
+            let first = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("error: bad usage");
+            eprintln!("irl: {}", first.trim_start_matches("error: "));
+            std::process::exit(2);
+        }
+    }
+}
+
 fn main() {
-    let cli = Cli::parse();
+    let cli = parse();
     let ui = ui::Ui::new(cli.quiet);
     let result = match cli.verb {
         Verb::Env(a) => cmd::env::run(a, &ui),

@@ -331,3 +331,153 @@ fn bad_demonstrations_and_flags_exit_2_without_output() {
     assert_eq!(o2.status.code(), Some(2));
     assert!(!out.exists(), "nothing written on bad input");
 }
+
+/// `--reward-out` writes the learned reward; `irl train --reward` trains on it (or on a
+/// constant), reproducibly; a reward of another task, a bad constant and bc's missing reward
+/// are refused with exit 2, one line, nothing written.
+#[test]
+fn learned_rewards_are_files_that_train_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let demos = dir.path().join("d.npz");
+    write_cartpole_demos(&demos, 2);
+    let d = s(&demos);
+    for algo in ["gail", "airl"] {
+        let pol = dir.path().join(format!("{algo}.safetensors"));
+        let rew = dir.path().join(format!("{algo}-reward.safetensors"));
+        let line = ok(&[
+            "learn",
+            algo,
+            "--env",
+            "CartPole-v1",
+            "--demos",
+            d,
+            "--steps",
+            "2048",
+            "--seed",
+            "1",
+            "--out",
+            s(&pol),
+            "--reward-out",
+            s(&rew),
+            "--quiet",
+        ]);
+        assert_eq!(line["reward_out"], s(&rew));
+        let mut runs = Vec::new();
+        for k in 0..2 {
+            let out = dir.path().join(format!("{algo}-re{k}.safetensors"));
+            let line = ok(&[
+                "train",
+                "ppo",
+                "--env",
+                "CartPole-v1",
+                "--reward",
+                s(&rew),
+                "--steps",
+                "1024",
+                "--seed",
+                "2",
+                "--out",
+                s(&out),
+                "--quiet",
+            ]);
+            assert_eq!(line["reward"], s(&rew));
+            runs.push(std::fs::read(&out).unwrap());
+        }
+        assert_eq!(runs[0], runs[1], "{algo}: same seed, same bytes");
+        let out = dir.path().join("other.safetensors");
+        bad(
+            &[
+                "train",
+                "ppo",
+                "--env",
+                "Acrobot-v1",
+                "--reward",
+                s(&rew),
+                "--steps",
+                "1024",
+                "--out",
+                s(&out),
+            ],
+            "does not fit Acrobot-v1",
+        );
+        assert!(!out.exists());
+    }
+    let out = dir.path().join("c.safetensors");
+    for spec in ["constant:abc", "constant:inf", "nonexistent.safetensors"] {
+        let o = irl(&[
+            "train",
+            "ppo",
+            "--env",
+            "CartPole-v1",
+            "--reward",
+            spec,
+            "--steps",
+            "1024",
+            "--out",
+            s(&out),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{spec}");
+        assert_eq!(String::from_utf8_lossy(&o.stderr).trim().lines().count(), 1);
+        assert!(!out.exists());
+    }
+    // A policy file is not a reward file.
+    let pol = dir.path().join("gail.safetensors");
+    bad(
+        &[
+            "train",
+            "ppo",
+            "--env",
+            "CartPole-v1",
+            "--reward",
+            s(&pol),
+            "--steps",
+            "1024",
+            "--out",
+            s(&out),
+        ],
+        "expected `irl-reward/1`",
+    );
+    ok(&[
+        "train",
+        "ppo",
+        "--env",
+        "CartPole-v1",
+        "--reward",
+        "constant:-1",
+        "--steps",
+        "1024",
+        "--out",
+        s(&out),
+        "--quiet",
+    ]);
+    bad(
+        &[
+            "learn",
+            "bc",
+            "--env",
+            "CartPole-v1",
+            "--demos",
+            d,
+            "--out",
+            s(&pol),
+            "--reward-out",
+            s(&out),
+        ],
+        "bc learns no reward",
+    );
+    bad(
+        &[
+            "learn",
+            "gail",
+            "--env",
+            "CartPole-v1",
+            "--demos",
+            d,
+            "--reward-form",
+            "sqrt",
+            "--out",
+            s(&pol),
+        ],
+        "sqrt",
+    );
+}

@@ -3,6 +3,7 @@
 pub mod adversarial;
 pub mod deep_maxent;
 pub mod gae;
+pub mod netfile;
 pub mod nn;
 pub mod policy;
 pub mod rl;

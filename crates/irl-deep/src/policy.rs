@@ -16,15 +16,18 @@
 //! same after a round trip. numpy users get float64 arrays (`.astype(np.float32)` if they want
 //! torch's default dtype). [`Policy::load`] also accepts F32 files.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use irl::{Error, Result};
 use ndarray::{Array1, Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis};
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
-use safetensors::{Dtype, SafeTensors};
 
+pub use crate::netfile::Metadata;
+use crate::netfile::{
+    json_list, mlp_blobs, normalizer_blobs, open, read_mlp, read_normalizer, read_tensor,
+    vector_blob, write_file,
+};
 use crate::nn::{Init, Mlp, Workspace};
 
 /// Inputs are clipped to ±this after normalisation (spec §5, as SB3's VecNormalize).
@@ -764,14 +767,6 @@ impl ValueNet {
 // ---------------------------------------------------------------------------------------------
 // File
 
-/// Metadata key → value of a policy file's `__metadata__`.
-pub type Metadata = BTreeMap<String, String>;
-
-fn json_list<T: std::fmt::Display>(xs: &[T]) -> String {
-    let items: Vec<String> = xs.iter().map(|x| x.to_string()).collect();
-    format!("[{}]", items.join(","))
-}
-
 /// A bound as JSON: a number, or `null` for ±inf (JSON has no infinity).
 fn json_bounds(xs: &[f64]) -> String {
     let items: Vec<String> = xs
@@ -787,37 +782,18 @@ fn json_bounds(xs: &[f64]) -> String {
     format!("[{}]", items.join(","))
 }
 
-fn f64_bytes(xs: &[f64]) -> Vec<u8> {
-    xs.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
 impl Policy {
     /// Write the policy file (spec §5) at `path`, atomically. Metadata: `env`, `action`
     /// (`discrete` | `continuous`), `activation` (`tanh`), `hidden` (JSON list of widths),
     /// `obs_dim`, `n_actions` or `act_dim`, `action_low` / `action_high` (JSON lists, `null`
     /// for unbounded), `dtype` (`F64`), `format` (`irl-policy/1`), plus `extra`.
     pub fn save(&self, path: &Path, env: &str, extra: &[(&str, &str)]) -> Result<()> {
-        let mut blobs: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
-        for i in 0..self.net.n_layers() {
-            let w = self.net.weight(i);
-            blobs.push((
-                format!("layers.{i}.weight"),
-                vec![w.nrows(), w.ncols()],
-                f64_bytes(&self.net.params()[self.net.weight_range(i)]),
-            ));
-            let b = &self.net.params()[self.net.bias_range(i)];
-            blobs.push((format!("layers.{i}.bias"), vec![b.len()], f64_bytes(b)));
-        }
+        let mut blobs = mlp_blobs(&self.net, "layers");
         if !self.space.is_discrete() {
-            blobs.push((
-                "log_std".into(),
-                vec![self.log_std.len()],
-                f64_bytes(&self.log_std),
-            ));
+            blobs.push(vector_blob("log_std", &self.log_std));
         }
         if let Some(n) = &self.normalizer {
-            blobs.push(("obs_mean".into(), vec![n.mean.len()], f64_bytes(&n.mean)));
-            blobs.push(("obs_std".into(), vec![n.std.len()], f64_bytes(&n.std)));
+            blobs.extend(normalizer_blobs(n));
         }
         let mut meta: Metadata = Metadata::new();
         meta.insert("env".into(), env.into());
@@ -842,11 +818,7 @@ impl Policy {
         for (k, v) in extra {
             meta.insert((*k).into(), (*v).into());
         }
-        let bytes = serialize_sorted(blobs, &meta);
-        irl::io::atomic_write(path, |w| {
-            use std::io::Write;
-            w.write_all(&bytes).map_err(|e| Error::io(path, e))
-        })
+        write_file(path, blobs, &meta)
     }
 
     /// Read a policy file (spec §5) written by [`Policy::save`] or by anyone following the
@@ -854,114 +826,13 @@ impl Policy {
     /// an [`Error::Invalid`] naming the file and the tensor or key.
     pub fn load(path: &Path) -> Result<(Policy, Metadata)> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let p = path.display();
-        let st = SafeTensors::deserialize(&bytes)
-            .map_err(|e| Error::invalid(format!("{p}: not a safetensors file: {e}")))?;
-        let (_, header) = SafeTensors::read_metadata(&bytes)
-            .map_err(|e| Error::invalid(format!("{p}: not a safetensors file: {e}")))?;
-        let meta: Metadata = header
-            .metadata()
-            .clone()
-            .unwrap_or_default()
-            .into_iter()
-            .collect();
-        let get = |name: &str| -> Result<Option<(Vec<usize>, Vec<f64>)>> {
-            let t = match st.tensor(name) {
-                Ok(t) => t,
-                Err(_) => return Ok(None),
-            };
-            let data: Vec<f64> = match t.dtype() {
-                Dtype::F64 => t
-                    .data()
-                    .chunks_exact(8)
-                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-                    .collect(),
-                Dtype::F32 => t
-                    .data()
-                    .chunks_exact(4)
-                    .map(|c| f32::from_le_bytes(c.try_into().unwrap()) as f64)
-                    .collect(),
-                d => {
-                    return Err(Error::invalid(format!(
-                        "{p}: tensor `{name}` has dtype {d:?}, expected F32 or F64"
-                    )));
-                }
-            };
-            if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-                return Err(Error::invalid(format!(
-                    "{p}: tensor `{name}` entry {i} (flat index) is {}, expected a finite number",
-                    data[i]
-                )));
-            }
-            Ok(Some((t.shape().to_vec(), data)))
-        };
+        let p = path.display().to_string();
+        let (st, meta) = open(&bytes, &p)?;
+        let get = |name: &str| read_tensor(&st, name, &p);
         let need = |name: &str| -> Result<(Vec<usize>, Vec<f64>)> {
             get(name)?.ok_or_else(|| Error::invalid(format!("{p}: missing tensor `{name}`")))
         };
-        // Layers 0..L−1, contiguous.
-        let mut layers = Vec::new();
-        while st
-            .tensor(&format!("layers.{}.weight", layers.len()))
-            .is_ok()
-        {
-            let i = layers.len();
-            let (ws, w) = need(&format!("layers.{i}.weight"))?;
-            let (bs, b) = need(&format!("layers.{i}.bias"))?;
-            if ws.len() != 2 {
-                return Err(Error::invalid(format!(
-                    "{p}: tensor `layers.{i}.weight` has shape {ws:?}, expected (out, in)"
-                )));
-            }
-            if bs != [ws[0]] {
-                return Err(Error::invalid(format!(
-                    "{p}: tensor `layers.{i}.bias` has shape {bs:?}, expected ({},)",
-                    ws[0]
-                )));
-            }
-            let prev = layers
-                .last()
-                .map(|(s, _, _): &(Vec<usize>, Vec<f64>, Vec<f64>)| s[0]);
-            if let Some(prev) = prev
-                && prev != ws[1]
-            {
-                return Err(Error::invalid(format!(
-                    "{p}: tensor `layers.{i}.weight` has {} inputs, expected {prev} (the outputs of layer {})",
-                    ws[1],
-                    i - 1
-                )));
-            }
-            if ws.contains(&0) {
-                return Err(Error::invalid(format!(
-                    "{p}: tensor `layers.{i}.weight` has an empty shape {ws:?}"
-                )));
-            }
-            layers.push((ws, w, b));
-        }
-        if layers.is_empty() {
-            return Err(Error::invalid(format!(
-                "{p}: missing tensor `layers.0.weight`"
-            )));
-        }
-        for name in st.names() {
-            if let Some(rest) = name.strip_prefix("layers.") {
-                let idx = rest.split('.').next().and_then(|s| s.parse::<usize>().ok());
-                if idx.is_none_or(|i| i >= layers.len()) {
-                    return Err(Error::invalid(format!(
-                        "{p}: tensor `{name}` does not follow layers 0..{} (a gap in the layer numbers?)",
-                        layers.len() - 1
-                    )));
-                }
-            }
-        }
-        let mut sizes = vec![layers[0].0[1]];
-        sizes.extend(layers.iter().map(|(s, _, _)| s[0]));
-        let mut net = Mlp::zeros(&sizes);
-        let mut flat = Vec::with_capacity(net.n_params());
-        for (_, w, b) in &layers {
-            flat.extend_from_slice(w);
-            flat.extend_from_slice(b);
-        }
-        net.set_params(&flat);
+        let net = read_mlp(&st, "layers", &p)?;
         let n_out = net.n_out();
         let obs_dim = net.n_in();
         if let Some(act) = meta.get("activation")
@@ -1007,69 +878,12 @@ impl Policy {
                 )));
             }
         };
-        let normalizer = match (get("obs_mean")?, get("obs_std")?) {
-            (None, None) => None,
-            (Some((ms, mean)), Some((ss, std))) => {
-                for (name, s) in [("obs_mean", &ms), ("obs_std", &ss)] {
-                    if s.as_slice() != [obs_dim] {
-                        return Err(Error::invalid(format!(
-                            "{p}: tensor `{name}` has shape {s:?}, expected ({obs_dim},) (the first layer's inputs)"
-                        )));
-                    }
-                }
-                if let Some(i) = std.iter().position(|&s| s <= 0.0) {
-                    return Err(Error::invalid(format!(
-                        "{p}: tensor `obs_std` entry {i} is {}, expected a positive number",
-                        std[i]
-                    )));
-                }
-                Some(ObsNormalizer { mean, std })
-            }
-            (Some(_), None) => {
-                return Err(Error::invalid(format!(
-                    "{p}: tensor `obs_mean` without `obs_std`"
-                )));
-            }
-            (None, Some(_)) => {
-                return Err(Error::invalid(format!(
-                    "{p}: tensor `obs_std` without `obs_mean`"
-                )));
-            }
-        };
+        let normalizer = read_normalizer(&st, obs_dim, &p)?;
         let mut pol = Policy::from_parts(net, space, 0.0);
         pol.log_std = log_std;
         pol.normalizer = normalizer;
         Ok((pol, meta))
     }
-}
-
-/// The safetensors bytes with a reproducible header: safetensors' own `serialize` takes the
-/// metadata as a `HashMap`, whose order changes from run to run. Here the header's keys are
-/// sorted (`__metadata__` first, then tensors by name, data in that order), the header padded
-/// with spaces to a multiple of 8 bytes, as the format asks. All tensors are F64.
-fn serialize_sorted(mut blobs: Vec<(String, Vec<usize>, Vec<u8>)>, meta: &Metadata) -> Vec<u8> {
-    use serde_json::{Map, Value, json};
-    blobs.sort_by(|a, b| a.0.cmp(&b.0));
-    let mut header = Map::new();
-    header.insert("__metadata__".into(), json!(meta));
-    let mut offset = 0usize;
-    for (name, shape, data) in &blobs {
-        header.insert(
-            name.clone(),
-            json!({"dtype": "F64", "shape": shape, "data_offsets": [offset, offset + data.len()]}),
-        );
-        offset += data.len();
-    }
-    // serde_json's Map is a BTreeMap (no `preserve_order` feature): keys come out sorted.
-    let mut head = serde_json::to_vec(&Value::Object(header)).expect("JSON of strings and numbers");
-    head.resize(head.len().next_multiple_of(8), b' ');
-    let mut out = Vec::with_capacity(8 + head.len() + offset);
-    out.extend((head.len() as u64).to_le_bytes());
-    out.extend(head);
-    for (_, _, data) in &blobs {
-        out.extend_from_slice(data);
-    }
-    out
 }
 
 /// Parse a JSON list of numbers / nulls (null = `default`) of length `n`.

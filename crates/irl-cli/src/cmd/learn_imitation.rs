@@ -68,6 +68,10 @@ pub struct Args {
     /// Output policy file (.safetensors).
     #[arg(long)]
     out: PathBuf,
+    /// Also write the learned reward (gail: the discriminator with its reward form; airl: g
+    /// and h) as a reward file (.safetensors) for `irl train --reward`.
+    #[arg(long)]
+    reward_out: Option<PathBuf>,
     /// The generator's policy optimiser (gail, airl), with its per-environment defaults.
     #[arg(long, value_enum, default_value_t = GenAlgo::Trpo)]
     generator: GenAlgo,
@@ -193,6 +197,12 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> Result<()> {
         "demo_transitions": expert.len(),
         "demo_mean_return": demo_return.is_finite().then_some(demo_return),
     });
+    if args.reward_out.is_some() && matches!(algo, Algo::Bc) {
+        return Err(bad_input(
+            "--reward-out: bc learns no reward (gail and airl do)",
+        ));
+    }
+    let mut learned = None;
     let (policy, extra): (_, Vec<(String, String)>) = match algo {
         Algo::Bc => {
             let hidden: Vec<usize> = args
@@ -263,6 +273,7 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> Result<()> {
                 cfg.validate()
                     .map_err(|m| bad_input(format!("gail settings: {m}")))?;
                 let fit = train_gail(env_id, &expert, &cfg, args.steps, args.seed, &bar)?;
+                learned = Some(fit.reward.learned(env_id));
                 (fit.trained, fit.reward.last, format!("{cfg:?}"))
             } else {
                 let cfg = AirlConfig {
@@ -282,6 +293,7 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> Result<()> {
                 cfg.validate()
                     .map_err(|m| bad_input(format!("airl settings: {m}")))?;
                 let fit = train_airl(env_id, &expert, &cfg, args.steps, args.seed, &bar)?;
+                learned = Some(fit.reward.learned(env_id, &env.action_space()));
                 (fit.trained, fit.reward.last, format!("{cfg:?}"))
             };
             bar.finish();
@@ -315,6 +327,10 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> Result<()> {
     let mut meta: Vec<(&str, &str)> = vec![("algo", name), ("seed", &seed)];
     meta.extend(extra.iter().map(|(k, v)| (k.as_str(), v.as_str())));
     policy.save(&args.out, env_id, &meta)?;
+    if let (Some(path), Some(r)) = (&args.reward_out, &learned) {
+        r.save(path, &meta)?;
+        line["reward_out"] = serde_json::json!(path.display().to_string());
+    }
     line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
     line["out"] = serde_json::json!(args.out.display().to_string());
     println!("{line}");

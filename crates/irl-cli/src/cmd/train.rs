@@ -13,7 +13,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use irl_deep::rl::{EnvReward, PpoConfig, Trained, TrpoConfig, train_ppo, train_trpo};
+use irl_deep::adversarial::reward_file::{LearnedReward, LearnedRewardSource};
+use irl_deep::rl::{
+    ConstantReward, EnvReward, PpoConfig, RewardSource, Trained, TrpoConfig, train_ppo, train_trpo,
+};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
@@ -63,6 +66,35 @@ pub struct Args {
     /// Print the effective hyper-parameters (TOML) and exit.
     #[arg(long)]
     show_config: bool,
+    /// Train on this reward instead of the simulator's (still reported as the return): a
+    /// learned reward file (`irl learn gail|airl --reward-out`) or `constant:C`.
+    #[arg(long)]
+    reward: Option<String>,
+}
+
+/// The reward to train on: the simulator's, a constant, or a learned reward file.
+fn reward_source(spec: Option<&str>, env: &str) -> Result<Box<dyn RewardSource>> {
+    let Some(spec) = spec else {
+        return Ok(Box::new(EnvReward));
+    };
+    if let Some(c) = spec.strip_prefix("constant:") {
+        let c: f64 = c
+            .trim()
+            .parse()
+            .ok()
+            .filter(|c: &f64| c.is_finite())
+            .ok_or_else(|| {
+                bad_input(format!(
+                    "--reward {spec}: expected constant:C with C a finite number"
+                ))
+            })?;
+        return Ok(Box::new(ConstantReward(c)));
+    }
+    let path = std::path::Path::new(spec);
+    let learned = LearnedReward::load(path)?;
+    let sim = irl_gym::make(env).map_err(|e| bad_input(e.to_string()))?;
+    learned.check_fits(sim.as_ref(), path)?;
+    Ok(Box::new(LearnedRewardSource::new(learned)))
 }
 
 /// `defaults`, overridden by the file's keys, then by the `--set` pairs.
@@ -179,17 +211,18 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         print!("{settings}");
         return Ok(());
     }
+    let mut reward = reward_source(args.reward.as_deref(), env)?;
     let out = args.out.expect("clap requires --out");
     let start = Instant::now();
     let bar = ui.bar(args.steps, &format!("train {algo}"));
     let trained: Trained = match args.algo {
         Algo::Ppo => {
             let c: PpoConfig = toml::from_str(&settings)?;
-            train_ppo(env, &c, args.steps, args.seed, &mut EnvReward, &bar)?
+            train_ppo(env, &c, args.steps, args.seed, reward.as_mut(), &bar)?
         }
         Algo::Trpo => {
             let c: TrpoConfig = toml::from_str(&settings)?;
-            train_trpo(env, &c, args.steps, args.seed, &mut EnvReward, &bar)?
+            train_trpo(env, &c, args.steps, args.seed, reward.as_mut(), &bar)?
         }
     };
     bar.finish();
@@ -203,6 +236,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
             ("seed", &seed),
             ("steps", &steps),
             ("config", &settings),
+            ("reward", args.reward.as_deref().unwrap_or("env")),
         ],
     )?;
     let last100 = {
@@ -217,6 +251,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let line = serde_json::json!({
         "algo": algo,
         "env": env,
+        "reward": args.reward.as_deref().unwrap_or("env"),
         "steps": trained.steps,
         "episodes": trained.episode_returns.len(),
         "train_mean_return_last100": last100,

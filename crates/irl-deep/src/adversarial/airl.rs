@@ -25,7 +25,8 @@ use irl::{Progress, Result};
 use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows};
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
-use crate::adversarial::{ExpertData, RewardForm, RewardNorm, discriminator_loss};
+use crate::adversarial::reward_file::{LearnedReward, RewardModel};
+use crate::adversarial::{ExpertData, RewardForm, RewardNorm, discriminator_loss, state_inputs};
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ObsNormalizer, Policy};
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
@@ -301,17 +302,7 @@ impl Transitions {
         terminated: &[bool],
         absorbing: bool,
     ) -> Self {
-        let inputs = |o: ArrayView2<'_, f64>| {
-            let x = norm.apply(o);
-            if absorbing {
-                // The indicator column, 0 on observed states.
-                let mut w = Array2::zeros((x.nrows(), x.ncols() + 1));
-                w.slice_mut(ndarray::s![.., ..x.ncols()]).assign(&x);
-                w
-            } else {
-                x
-            }
-        };
+        let inputs = |o: ArrayView2<'_, f64>| state_inputs(norm, o, absorbing);
         if !absorbing {
             return Transitions {
                 s: inputs(obs),
@@ -401,15 +392,26 @@ impl AirlReward {
 
     /// The learned state-only reward g(s) on raw observations.
     pub fn state_reward(&mut self, obs: ArrayView2<'_, f64>) -> Vec<f64> {
-        let x = self.norm.apply(obs);
-        let x = if self.cfg.absorbing {
-            let mut w = Array2::zeros((x.nrows(), x.ncols() + 1));
-            w.slice_mut(ndarray::s![.., ..x.ncols()]).assign(&x);
-            w
-        } else {
-            x
-        };
+        let x = state_inputs(&self.norm, obs, self.cfg.absorbing);
         self.disc.g.predict(x.view()).column(0).to_vec()
+    }
+}
+
+impl AirlReward {
+    /// The learned reward as a file's contents ([`LearnedReward`]) for `env`: g(s), with h.
+    pub fn learned(&self, env: &str, act_space: &irl_gym::Space) -> LearnedReward {
+        LearnedReward {
+            env: env.into(),
+            model: RewardModel::Shaped {
+                g: self.disc.g.clone(),
+                h: self.disc.h.clone(),
+            },
+            norm: self.norm.clone(),
+            n_actions: act_space.n(),
+            act_dim: act_space.dim(),
+            absorbing: self.cfg.absorbing,
+            gamma: self.disc.gamma,
+        }
     }
 }
 

@@ -27,6 +27,7 @@ use irl_gym::Space;
 use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows};
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
+use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{ExpertData, RewardForm, RewardNorm, state_action_inputs};
 use crate::policy::ObsNormalizer;
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
@@ -123,6 +124,7 @@ pub struct GailReward {
     pub disc: Discriminator,
     norm: ObsNormalizer,
     n_actions: Option<usize>,
+    act_dim: usize,
     /// The demonstrations' discriminator inputs, then one absorbing row per terminated
     /// trajectory (with `absorbing`).
     pub expert_x: Array2<f64>,
@@ -170,6 +172,7 @@ impl GailReward {
             disc,
             norm,
             n_actions,
+            act_dim: act_space.dim(),
             expert_x,
             rng,
             learner_x: Array2::zeros((0, 0)),
@@ -186,6 +189,24 @@ impl GailReward {
             .into_iter()
             .map(|z| form.reward(z))
             .collect()
+    }
+}
+
+impl GailReward {
+    /// The learned reward as a file's contents ([`LearnedReward`]) for `env`.
+    pub fn learned(&self, env: &str) -> LearnedReward {
+        LearnedReward {
+            env: env.into(),
+            model: RewardModel::Discriminator {
+                net: self.disc.net.clone(),
+                form: self.cfg.reward_form,
+            },
+            norm: self.norm.clone(),
+            n_actions: self.n_actions,
+            act_dim: self.act_dim,
+            absorbing: self.cfg.absorbing,
+            gamma: self.cfg.generator.gamma(),
+        }
     }
 }
 

@@ -25,6 +25,7 @@ pub mod bc;
 pub mod discriminator;
 pub mod gail;
 pub mod generator;
+pub mod reward_file;
 
 use ndarray::{Array2, ArrayView2};
 
@@ -366,6 +367,19 @@ impl RewardNorm {
             absorbing.map(|r| r.clamp(-c, c))
         }
     }
+}
+
+/// State-only inputs (AIRL's g and h): normalised observations and, with `absorbing`, the
+/// indicator column 0.
+pub fn state_inputs(
+    norm: &ObsNormalizer,
+    obs: ArrayView2<'_, f64>,
+    absorbing: bool,
+) -> Array2<f64> {
+    let none = Array2::zeros((obs.nrows(), 0));
+    let mut out = Array2::zeros((0, 0));
+    state_action_inputs(norm, obs, none.view(), None, absorbing, &mut out);
+    out
 }
 
 /// Discriminator inputs for a batch: normalised observations, then the action (one-hot for

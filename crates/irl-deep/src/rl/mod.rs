@@ -28,7 +28,9 @@ pub mod trpo;
 pub use config::{PpoConfig, TrpoConfig};
 pub use episodes::{EpisodeSet, run_episodes};
 pub use ppo::{Ppo, train_ppo};
-pub use rollout::{Collector, EnvReward, RewardSource, RolloutBuffer, TransitionBatch};
+pub use rollout::{
+    Collector, ConstantReward, EnvReward, RewardSource, RolloutBuffer, TransitionBatch,
+};
 pub use trpo::{Trpo, train_trpo};
 
 use irl::{Error, Progress};

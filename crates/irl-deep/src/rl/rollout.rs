@@ -71,6 +71,16 @@ impl RewardSource for EnvReward {
     }
 }
 
+/// The same reward at every step (the controls of fixed sign: +1 pays for surviving, −1 for
+/// ending early); a terminated episode has no future.
+pub struct ConstantReward(pub f64);
+
+impl RewardSource for ConstantReward {
+    fn rewards(&mut self, _batch: &TransitionBatch<'_>, out: &mut [f64]) {
+        out.fill(self.0);
+    }
+}
+
 impl<F: FnMut(&TransitionBatch<'_>, &mut [f64])> RewardSource for F {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
         self(batch, out)

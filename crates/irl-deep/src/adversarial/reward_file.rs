@@ -1,0 +1,296 @@
+//! Learned rewards as files, to be optimised again (the lecture's "learn a reward for
+//! downstream tasks"): `irl learn gail|airl --reward-out R.safetensors` writes one, `irl train
+//! ppo|trpo --reward R.safetensors` trains a fresh policy on it.
+//!
+//! What is written is the reward the generator was trained on, before its running scaling:
+//! - GAIL: the discriminator's logit z(s, a) and the reward form (r = −log σ(z), log σ(−z) or
+//!   −z, see [`RewardForm`]);
+//! - AIRL: the state-only g(s), Fu et al.'s disentangled reward (the one that transfers to new
+//!   dynamics), with the shaping potential h(s) beside it for inspection.
+//!
+//! Layout (interfaces §5b): tensors `reward.{i}.weight` / `reward.{i}.bias` (the logit net or
+//! g), `potential.{i}.*` (AIRL's h), `obs_mean` / `obs_std` (the inputs are
+//! clip((obs − mean)/std, −10, 10), then for GAIL the action, one-hot when discrete, then, with
+//! absorbing states, a 0 column: the absorbing state's input is that column alone set to 1).
+//! Metadata: `format` `irl-reward/1`, `env`, `learner` (`gail` | `airl`), `reward_form`,
+//! `absorbing` (`true` | `false`), `gamma`, `obs_dim`, `n_actions` or `act_dim`.
+
+use std::path::Path;
+
+use ndarray::{Array2, ArrayView2};
+
+use irl::{Error, Result};
+
+use crate::adversarial::absorbing::absorbing_input;
+use crate::adversarial::{RewardForm, RewardNorm, state_action_inputs, state_inputs};
+use crate::netfile::{
+    Metadata, mlp_blobs, normalizer_blobs, open, read_mlp, read_normalizer, write_file,
+};
+use crate::nn::Mlp;
+use crate::policy::ObsNormalizer;
+use crate::rl::{RewardSource, TransitionBatch};
+
+/// The network a learned reward is computed from.
+#[derive(Clone, Debug)]
+pub enum RewardModel {
+    /// GAIL: the discriminator's logit over (s, a); the reward is `form` of it.
+    Discriminator { net: Mlp, form: RewardForm },
+    /// AIRL: the state-only reward g(s) and the shaping potential h(s).
+    Shaped { g: Mlp, h: Mlp },
+}
+
+/// A learned reward, as written by `--reward-out`.
+#[derive(Clone, Debug)]
+pub struct LearnedReward {
+    /// The environment it was learned on.
+    pub env: String,
+    pub model: RewardModel,
+    /// The input normaliser (the demonstrations' statistics).
+    pub norm: ObsNormalizer,
+    /// Number of discrete actions (one-hot inputs), or `None` for continuous ones.
+    pub n_actions: Option<usize>,
+    /// Width of a continuous action.
+    pub act_dim: usize,
+    /// Whether the inputs carry the absorbing-state indicator.
+    pub absorbing: bool,
+    /// The generator's discount during learning (AIRL's shaping used it).
+    pub gamma: f64,
+}
+
+impl LearnedReward {
+    /// The raw reward of each transition: GAIL form(z(s, a)), AIRL g(s).
+    pub fn reward(&self, obs: ArrayView2<'_, f64>, acts: ArrayView2<'_, f64>) -> Vec<f64> {
+        match &self.model {
+            RewardModel::Discriminator { net, form } => {
+                let mut x = Array2::zeros((0, 0));
+                state_action_inputs(
+                    &self.norm,
+                    obs,
+                    acts,
+                    self.n_actions,
+                    self.absorbing,
+                    &mut x,
+                );
+                net.predict(x.view())
+                    .column(0)
+                    .iter()
+                    .map(|&z| form.reward(z))
+                    .collect()
+            }
+            RewardModel::Shaped { g, .. } => {
+                let x = state_inputs(&self.norm, obs, self.absorbing);
+                g.predict(x.view()).column(0).to_vec()
+            }
+        }
+    }
+
+    /// The absorbing state's raw reward (with absorbing states).
+    pub fn absorbing_reward(&self) -> Option<f64> {
+        if !self.absorbing {
+            return None;
+        }
+        Some(match &self.model {
+            RewardModel::Discriminator { net, form } => {
+                form.reward(net.predict(absorbing_input(net.n_in()).view())[[0, 0]])
+            }
+            RewardModel::Shaped { g, .. } => g.predict(absorbing_input(g.n_in()).view())[[0, 0]],
+        })
+    }
+
+    fn learner(&self) -> &'static str {
+        match self.model {
+            RewardModel::Discriminator { .. } => "gail",
+            RewardModel::Shaped { .. } => "airl",
+        }
+    }
+
+    /// Write the file (layout in the module doc) at `path`, atomically; `extra` metadata too.
+    pub fn save(&self, path: &Path, extra: &[(&str, &str)]) -> Result<()> {
+        let mut blobs = normalizer_blobs(&self.norm);
+        let mut meta = Metadata::new();
+        let form = match &self.model {
+            RewardModel::Discriminator { net, form } => {
+                blobs.extend(mlp_blobs(net, "reward"));
+                form.name()
+            }
+            RewardModel::Shaped { g, h } => {
+                blobs.extend(mlp_blobs(g, "reward"));
+                blobs.extend(mlp_blobs(h, "potential"));
+                "g"
+            }
+        };
+        meta.insert("format".into(), "irl-reward/1".into());
+        meta.insert("env".into(), self.env.clone());
+        meta.insert("learner".into(), self.learner().into());
+        meta.insert("reward_form".into(), form.into());
+        meta.insert("absorbing".into(), self.absorbing.to_string());
+        meta.insert("gamma".into(), format!("{:?}", self.gamma));
+        meta.insert("obs_dim".into(), self.norm.mean.len().to_string());
+        match self.n_actions {
+            Some(n) => meta.insert("n_actions".into(), n.to_string()),
+            None => meta.insert("act_dim".into(), self.act_dim.to_string()),
+        };
+        for (k, v) in extra {
+            meta.insert((*k).into(), (*v).into());
+        }
+        write_file(path, blobs, &meta)
+    }
+
+    /// Read a reward file. Every problem is an [`Error::Invalid`] naming the file and the key
+    /// or tensor.
+    pub fn load(path: &Path) -> Result<LearnedReward> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let p = path.display().to_string();
+        let (st, meta) = open(&bytes, &p)?;
+        let key = |k: &str| -> Result<&String> {
+            meta.get(k)
+                .ok_or_else(|| Error::invalid(format!("{p}: metadata key `{k}` missing (not a reward file of `irl learn gail|airl --reward-out`?)")))
+        };
+        if key("format")? != "irl-reward/1" {
+            return Err(Error::invalid(format!(
+                "{p}: metadata `format` is `{}`, expected `irl-reward/1`",
+                key("format")?
+            )));
+        }
+        let count = |k: &str| -> Result<usize> {
+            key(k)?
+                .parse::<usize>()
+                .ok()
+                .filter(|&n| n > 0)
+                .ok_or_else(|| {
+                    Error::invalid(format!(
+                        "{p}: metadata `{k}` is `{}`, expected a positive integer",
+                        meta[k]
+                    ))
+                })
+        };
+        let absorbing = match key("absorbing")?.as_str() {
+            "true" => true,
+            "false" => false,
+            v => {
+                return Err(Error::invalid(format!(
+                    "{p}: metadata `absorbing` is `{v}`, expected `true` or `false`"
+                )));
+            }
+        };
+        let gamma: f64 = key("gamma")?
+            .parse()
+            .ok()
+            .filter(|g: &f64| (0.0..1.0).contains(g) || (*g == 1.0 && !absorbing))
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "{p}: metadata `gamma` is `{}`, expected a discount in [0, 1)",
+                    meta["gamma"]
+                ))
+            })?;
+        let obs_dim = count("obs_dim")?;
+        let (n_actions, act_dim) = if meta.contains_key("n_actions") {
+            (Some(count("n_actions")?), 1)
+        } else {
+            (None, count("act_dim")?)
+        };
+        let norm = read_normalizer(&st, obs_dim, &p)?.ok_or_else(|| {
+            Error::invalid(format!("{p}: missing tensors `obs_mean` / `obs_std`"))
+        })?;
+        let reward = read_mlp(&st, "reward", &p)?;
+        let extra = usize::from(absorbing);
+        let (model, width) = match key("learner")?.as_str() {
+            "gail" => {
+                let form: RewardForm = key("reward_form")?
+                    .parse()
+                    .map_err(|m| Error::invalid(format!("{p}: metadata `reward_form`: {m}")))?;
+                let width = obs_dim + n_actions.unwrap_or(act_dim) + extra;
+                (RewardModel::Discriminator { net: reward, form }, width)
+            }
+            "airl" => {
+                let h = read_mlp(&st, "potential", &p)?;
+                if h.n_in() != reward.n_in() {
+                    return Err(Error::invalid(format!(
+                        "{p}: tensor `potential.0.weight` has {} inputs, expected {} (those of `reward.0.weight`)",
+                        h.n_in(),
+                        reward.n_in()
+                    )));
+                }
+                (RewardModel::Shaped { g: reward, h }, obs_dim + extra)
+            }
+            v => {
+                return Err(Error::invalid(format!(
+                    "{p}: metadata `learner` is `{v}`, expected `gail` or `airl`"
+                )));
+            }
+        };
+        let net = match &model {
+            RewardModel::Discriminator { net, .. } => net,
+            RewardModel::Shaped { g, .. } => g,
+        };
+        if net.n_in() != width || net.n_out() != 1 {
+            return Err(Error::invalid(format!(
+                "{p}: tensor `reward.0.weight` has {} inputs and the last layer {} outputs, expected {width} inputs (obs_dim, action, absorbing indicator) and 1 output",
+                net.n_in(),
+                net.n_out()
+            )));
+        }
+        Ok(LearnedReward {
+            env: key("env")?.clone(),
+            model,
+            norm,
+            n_actions,
+            act_dim,
+            absorbing,
+            gamma,
+        })
+    }
+
+    /// Check that the reward fits an environment's spaces (`irl train --reward` on another
+    /// task): same observation width and action kind and width.
+    pub fn check_fits(&self, env: &dyn irl_gym::Env, path: &Path) -> Result<()> {
+        let p = path.display();
+        let fits = self.norm.mean.len() == env.obs_dim()
+            && match env.action_space() {
+                irl_gym::Space::Discrete { n } => self.n_actions == Some(n),
+                irl_gym::Space::Box { low, .. } => {
+                    self.n_actions.is_none() && self.act_dim == low.len()
+                }
+            };
+        if fits {
+            Ok(())
+        } else {
+            Err(Error::invalid(format!(
+                "{p}: a reward learned on {} (observations of width {}), which does not fit {}'s spaces",
+                self.env,
+                self.norm.mean.len(),
+                env.id()
+            )))
+        }
+    }
+}
+
+/// A learned reward as an RL reward source: the file's raw reward scaled by its running root
+/// mean square and clipped (as during adversarial training), the absorbing state's reward
+/// scaled alike.
+pub struct LearnedRewardSource {
+    pub reward: LearnedReward,
+    norm: RewardNorm,
+    r_abs: Option<f64>,
+}
+
+impl LearnedRewardSource {
+    pub fn new(reward: LearnedReward) -> Self {
+        LearnedRewardSource {
+            reward,
+            norm: RewardNorm::new(10.0, false),
+            r_abs: None,
+        }
+    }
+}
+
+impl RewardSource for LearnedRewardSource {
+    fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
+        out.copy_from_slice(&self.reward.reward(batch.obs, batch.acts));
+        let r_abs = self.reward.absorbing_reward();
+        self.r_abs = self.norm.finish(true, out, r_abs);
+    }
+    fn absorbing_reward(&self) -> Option<f64> {
+        self.r_abs
+    }
+}
