@@ -1,0 +1,168 @@
+#!/usr/bin/env python3
+"""Imitation table: `irl learn {gail,airl,bc}` on SB3 experts' demonstrations, scored in Gymnasium.
+
+For every task × algo × seed it runs
+
+    irl learn ALGO --env ID --demos DEMOS/ID.npz --seed S [--steps N] --out P.safetensors --quiet
+
+(bc takes no --steps; `/` in an id becomes `_` in file names), records the wall-clock seconds and
+the JSON line the command prints, then runs the saved policy in Gymnasium itself with numpy
+alone (the loader of tools/eval_policy_gymnasium.py) for --episodes episodes from reset seeds
+--eval-seed, --eval-seed + 1, .... Returns are scaled by DEMOS/summary.json (written by
+tools/make_sb3_demos.py): random policy 0, expert 1.
+
+The algo `const+1` / `const-1` is a control: `irl train ppo --env ID --reward constant:1` (or
+`constant:-1`) with the same steps and seed, no demonstrations.
+
+    python bench/imitation_table.py --demos /work/venvs/demos --tasks CartPole-v1 \
+        --algos gail,airl,bc --seeds 0,1,2 [--steps CartPole-v1=300000] [--jobs 1] \
+        [--extra "--generator ppo"] [--irl target/release/irl] [--out results.json]
+
+Writes --out (a JSON list of rows, one per run) and a markdown table beside it (.md), and
+prints the table. Needs numpy, gymnasium, safetensors (and seals for the seals/ ids).
+"""
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+from eval_policy_gymnasium import act, load  # noqa: E402
+
+STEPS = {
+    "CartPole-v1": 300_000,
+    "Acrobot-v1": 1_000_000,
+    "MountainCar-v0": 1_000_000,
+    "Pendulum-v1": 1_000_000,
+    "seals/CartPole-v0": 300_000,
+    "seals/MountainCar-v0": 1_000_000,
+}
+
+
+def safe(task):
+    return task.replace("/", "_")
+
+
+def command(a, task, algo, seed, policy):
+    if algo.startswith("const"):
+        sign = algo[len("const"):]  # "+1" / "-1"
+        cmd = [a.irl, "train", "ppo", "--env", task, "--reward", f"constant:{sign.lstrip('+')}"]
+    else:
+        cmd = [a.irl, "learn", algo, "--env", task, "--demos", str(a.demos / f"{safe(task)}.npz")]
+    cmd += ["--seed", str(seed)]
+    if algo != "bc":
+        cmd += ["--steps", str(a.steps[task])]
+    return cmd + ["--out", str(policy), "--quiet"] + shlex.split(a.extra)
+
+
+def evaluate(policy, task, episodes, seed0):
+    if task.startswith("seals/"):
+        import seals  # noqa: F401  (registers the seals/ ids)
+    meta, tensors, layers = load(str(policy))
+    env = gym.make(task)
+    returns = []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=seed0 + ep)
+        total, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, _ = env.step(act(obs, meta, tensors, layers, env.action_space))
+            total += float(r)
+            done = term or trunc
+        returns.append(total)
+    return returns
+
+
+def one_run(a, summary, task, algo, seed):
+    policy = a.policies / f"{safe(task)}_{algo}_s{seed}.safetensors"
+    cmd = command(a, task, algo, seed, policy)
+    row = dict(task=task, algo=algo, seed=seed, steps=None if algo == "bc" else a.steps[task],
+               cmd=shlex.join(cmd))
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    row["seconds"] = round(time.perf_counter() - t0, 2)
+    row["rc"] = r.returncode
+    lines = [ln for ln in r.stdout.splitlines() if ln.startswith("{")]
+    row["line"] = json.loads(lines[-1]) if lines else None
+    if r.returncode != 0:
+        err = [ln for ln in r.stderr.strip().splitlines() if ln.strip()] or [""]
+        row["error"] = next((ln for ln in err if ln.lower().startswith("error")), err[-1])
+        print(f"FAILED {row['cmd']}: {row['error']}", file=sys.stderr, flush=True)
+        return row
+    rets = evaluate(policy, task, a.episodes, a.eval_seed)
+    lo, hi = summary[task]["random_mean_return"], summary[task]["expert_mean_return"]
+    row["mean_return"] = float(np.mean(rets))
+    row["std_return"] = float(np.std(rets))
+    row["scaled"] = (row["mean_return"] - lo) / (hi - lo)
+    row["returns"] = rets
+    print(f"{task} {algo} seed {seed}: return {row['mean_return']:.1f}, scaled "
+          f"{row['scaled']:.3f}, {row['seconds']} s", file=sys.stderr, flush=True)
+    return row
+
+
+def table(rows, summary):
+    out = ["| task | algo | scaled return (mean) | per seed | return (mean) | expert / random | seconds (mean) |",
+           "| --- | --- | --- | --- | --- | --- | --- |"]
+    keys = list(dict.fromkeys((r["task"], r["algo"]) for r in rows))
+    for task, algo in keys:
+        rs = [r for r in rows if r["task"] == task and r["algo"] == algo]
+        ok = [r for r in rs if "scaled" in r]
+        per_seed = ", ".join(f"{r['scaled']:.2f}" if "scaled" in r else "failed" for r in rs)
+        scaled = f"{np.mean([r['scaled'] for r in ok]):.2f}" if ok else "—"
+        ret = f"{np.mean([r['mean_return'] for r in ok]):.1f}" if ok else "—"
+        s = summary[task]
+        ref = f"{s['expert_mean_return']:.1f} / {s['random_mean_return']:.1f}"
+        secs = f"{np.mean([r['seconds'] for r in rs]):.2f}"
+        out.append(f"| {task} | {algo} | {scaled} | {per_seed} | {ret} | {ref} | {secs} |")
+    return "\n".join(out)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--demos", type=Path, required=True, help="tools/make_sb3_demos.py's --out")
+    p.add_argument("--irl", default="target/release/irl")
+    p.add_argument("--tasks", default=",".join(STEPS), help="comma-separated Gymnasium ids")
+    p.add_argument("--algos", default="gail,airl,bc", help="gail, airl, bc, const+1, const-1")
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--steps", action="append", default=[], metavar="ID=N",
+                   help="generator steps for one task (repeatable); defaults: "
+                   + ", ".join(f"{k}={v}" for k, v in STEPS.items()))
+    p.add_argument("--jobs", type=int, default=1, help="runs in parallel")
+    p.add_argument("--extra", default="", help="arguments appended to every irl command")
+    p.add_argument("--episodes", type=int, default=50)
+    p.add_argument("--eval-seed", type=int, default=3000, help="first reset seed of evaluation")
+    p.add_argument("--out", type=Path, default=Path("results.json"))
+    p.add_argument("--policies", type=Path, default=None,
+                   help="where policies go (default: OUT without suffix + _policies/)")
+    a = p.parse_args()
+    a.demos = a.demos.resolve()
+    a.steps = {**STEPS, **{k: int(float(v)) for k, v in (s.split("=", 1) for s in a.steps)}}
+    tasks = [t for t in a.tasks.split(",") if t]
+    algos = [x for x in a.algos.split(",") if x]
+    seeds = [int(s) for s in a.seeds.split(",") if s]
+    for x in algos:
+        if x not in ("gail", "airl", "bc", "const+1", "const-1"):
+            sys.exit(f"unknown algo {x!r}")
+    summary = json.loads((a.demos / "summary.json").read_text())
+    for t in tasks:
+        if t not in summary or t not in a.steps:
+            sys.exit(f"{t}: not in {a.demos / 'summary.json'} or has no default --steps")
+    a.policies = a.policies or a.out.with_name(a.out.stem + "_policies")
+    a.policies.mkdir(parents=True, exist_ok=True)
+    runs = [(t, x, s) for t in tasks for x in algos for s in seeds]
+    with ThreadPoolExecutor(max_workers=a.jobs) as pool:
+        rows = list(pool.map(lambda r: one_run(a, summary, *r), runs))
+    a.out.write_text(json.dumps(rows, indent=1) + "\n")
+    md = table(rows, summary)
+    a.out.with_suffix(".md").write_text(md + "\n")
+    print(md)
+
+
+if __name__ == "__main__":
+    main()

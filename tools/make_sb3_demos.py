@@ -1,0 +1,290 @@
+#!/usr/bin/env python3
+"""Demonstrations from experts trained OUTSIDE irl: Stable-Baselines3 on Gymnasium.
+
+This is how our users make demonstrations, so these files test `irl learn` on data it did not
+write itself. Per task: train one SB3 (or sb3-contrib) expert with tuned hyper-parameters
+(seed 0; cached under OUT/experts/, so a re-run skips training), roll out 10 episodes with the
+expert's deterministic action from reset seeds 1000..1009, and save them in imitation's npz
+layout (imitation's pre-1.0 `types.save`, which `imitation.data.serialize.load` still reads):
+
+    obs       float32 (N + n_traj, obs_dim)  each episode's T+1 observations, concatenated; the
+                                             last one is the true final observation
+    acts      int64 (N,) or float32 (N, act_dim)  actions as passed to the env (clipped to
+                                             the bounds for continuous actions)
+    indices   int64 (n_traj - 1,)            cumulative action counts, without the last
+    terminal  bool (n_traj,)                 True for every episode that ended, as imitation's
+                                             rollout code sets it from SB3's `done` (which
+                                             includes time-limit truncation)
+    rews      float32 (N,)
+    infos     int64 zeros (N,)               imitation writes a pickled object array of dicts;
+                                             irl's reader skips `infos` and its writer stores
+                                             int64 zeros (crates/irl/src/demos.rs), which
+                                             loads without pickle; we do the same
+
+written with `np.savez_compressed`, to OUT/<task id with / replaced by _>.npz. OUT/summary.json
+records per task the expert's mean/std return over those 10 episodes, a uniform-random
+policy's mean return over 100 episodes (seeds 2000..2099), the episode lengths, and how many
+episodes ended by termination vs truncation.
+
+    /work/venvs/peers/bin/python tools/make_sb3_demos.py --out DIR [--tasks CartPole-v1 ...]
+
+Needs gymnasium, stable-baselines3, sb3-contrib (only for TQC), seals (for the seals/ ids),
+torch. Torch runs on the CPU with one thread.
+
+Hyper-parameters: rl-baselines3-zoo (DLR-RM/rl-baselines3-zoo,
+hyperparams/{ppo,dqn,sac}.yml); the seals/ tasks follow the zoo-trained seals experts that
+imitation uses (the HumanCompatibleAI/ppo-seals-* model cards on the HuggingFace hub).
+"""
+import os
+
+os.environ.setdefault("CUDA_VISIBLE_DEVICES", "")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import functools  # noqa: E402
+import json  # noqa: E402
+import operator  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+torch.set_num_threads(1)
+
+from stable_baselines3 import DQN, PPO, SAC  # noqa: E402
+from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
+from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
+
+DEMO_SEEDS = range(1000, 1010)
+RANDOM_SEEDS = range(2000, 2100)
+TRAIN_SEED = 0
+
+
+def lin(v):
+    """The zoo's `lin_v`: a linear schedule from v down to 0 (of SB3's progress_remaining).
+    A partial rather than a lambda, so that its repr (in the cache's fingerprint) is stable."""
+    return functools.partial(operator.mul, v)
+
+
+# One entry per task: algo, env steps, vectorised envs, VecNormalize settings (None: none) and
+# the algorithm's keyword arguments, copied from the zoo (the entry named in each comment).
+TASKS = {
+    # zoo ppo.yml CartPole-v1 (tuned)
+    "CartPole-v1": dict(
+        algo="ppo", steps=100_000, n_envs=8, normalize=None,
+        kwargs=dict(n_steps=32, batch_size=256, gae_lambda=0.8, gamma=0.98, n_epochs=20,
+                    ent_coef=0.0, learning_rate=lin(1e-3), clip_range=lin(0.2)),
+    ),
+    # zoo dqn.yml Acrobot-v1 (tuned). The zoo's PPO entry wants 1e6 steps; DQN needs 1e5.
+    "Acrobot-v1": dict(
+        algo="dqn", steps=100_000, n_envs=1, normalize=None,
+        kwargs=dict(learning_rate=6.3e-4, batch_size=128, buffer_size=50_000, learning_starts=0,
+                    gamma=0.99, target_update_interval=250, train_freq=4, gradient_steps=-1,
+                    exploration_fraction=0.12, exploration_final_eps=0.1,
+                    policy_kwargs=dict(net_arch=[256, 256])),
+    ),
+    # zoo ppo.yml MountainCar-v0, with its VecNormalize (observations and rewards). The zoo's
+    # DQN entry (1.2e5 steps) is cheaper but reached only -160 here (5 of 10 episodes timed out).
+    "MountainCar-v0": dict(
+        algo="ppo", steps=1_000_000, n_envs=16, normalize=dict(norm_obs=True, norm_reward=True),
+        kwargs=dict(n_steps=16, gae_lambda=0.98, gamma=0.99, n_epochs=4, ent_coef=0.0),
+    ),
+    # zoo sac.yml Pendulum-v1: 20k steps, learning rate 1e-3, SB3 defaults otherwise.
+    "Pendulum-v1": dict(
+        algo="sac", steps=20_000, n_envs=1, normalize=None,
+        kwargs=dict(learning_rate=1e-3),
+    ),
+    # HumanCompatibleAI/ppo-seals-CartPole-v0 (zoo-trained, the expert imitation uses).
+    "seals/CartPole-v0": dict(
+        algo="ppo", steps=100_000, n_envs=8, normalize=None,
+        kwargs=dict(batch_size=256, clip_range=0.4, ent_coef=0.008508727919228772,
+                    gae_lambda=0.9, gamma=0.9999, learning_rate=0.0012403278189645594,
+                    max_grad_norm=0.8, n_epochs=10, n_steps=512, vf_coef=0.489343896591493,
+                    policy_kwargs=dict(activation_fn=torch.nn.ReLU,
+                                       net_arch=dict(pi=[64, 64], vf=[64, 64]))),
+    ),
+    # HumanCompatibleAI/ppo-seals-MountainCar-v0: reward normalisation, and imitation's
+    # NormalizeFeaturesExtractor (running observation normalisation inside the policy), which
+    # we replace by VecNormalize's observation normalisation (imitation is not a dependency).
+    "seals/MountainCar-v0": dict(
+        algo="ppo", steps=1_000_000, n_envs=16, normalize=dict(norm_obs=True, norm_reward=True,
+                                                                 gamma=0.99),
+        kwargs=dict(batch_size=512, clip_range=0.2, ent_coef=6.4940755116195606e-06,
+                    gae_lambda=0.98, gamma=0.99, learning_rate=0.0004476103728105138,
+                    max_grad_norm=1.0, n_epochs=20, n_steps=256, vf_coef=0.25988158989488963,
+                    policy_kwargs=dict(activation_fn=torch.nn.Tanh,
+                                       net_arch=dict(pi=[64, 64], vf=[64, 64]))),
+    ),
+}
+
+ALGOS = {"ppo": PPO, "dqn": DQN, "sac": SAC}
+
+
+def algo_class(name):
+    if name == "tqc":
+        from sb3_contrib import TQC
+        return TQC
+    return ALGOS[name]
+
+
+def safe(task):
+    return task.replace("/", "_")
+
+
+def make_env(task):
+    if task.startswith("seals/"):
+        import seals  # noqa: F401  (registers the seals/ ids)
+    return gym.make(task)
+
+
+class Expert:
+    """A trained model with its (frozen) observation normaliser, if any."""
+
+    def __init__(self, model, vecnorm):
+        self.model, self.vecnorm = model, vecnorm
+
+    def act(self, obs):
+        x = self.vecnorm.normalize_obs(obs) if self.vecnorm is not None else obs
+        a, _ = self.model.predict(x, deterministic=True)
+        return a
+
+
+def fingerprint(spec):
+    return json.dumps(spec, default=repr, sort_keys=True)
+
+
+def train_or_load(task, spec, cache):
+    """Train the expert (seed 0) or load it from `cache` (if trained with the same spec);
+    returns (Expert, info dict)."""
+    cache.mkdir(parents=True, exist_ok=True)
+    stem = cache / safe(task)
+    model_path, norm_path, info_path = (Path(f"{stem}.zip"), Path(f"{stem}_vecnormalize.pkl"),
+                                        Path(f"{stem}.json"))
+    cls = algo_class(spec["algo"])
+    info = json.loads(info_path.read_text()) if info_path.exists() else {}
+    if model_path.exists() and info.get("spec") == fingerprint(spec):
+        model = cls.load(model_path, device="cpu")
+        vecnorm = None
+        if spec["normalize"] is not None:
+            vecnorm = VecNormalize.load(str(norm_path), make_vec_env(lambda: make_env(task), 1))
+            vecnorm.training = False
+        info["cached"] = True
+        return Expert(model, vecnorm), info
+
+    if task.startswith("seals/"):
+        import seals  # noqa: F401
+    venv = make_vec_env(task, n_envs=spec["n_envs"], seed=TRAIN_SEED)
+    if spec["normalize"] is not None:
+        venv = VecNormalize(venv, **spec["normalize"])
+    model = cls("MlpPolicy", venv, seed=TRAIN_SEED, device="cpu", verbose=0, **spec["kwargs"])
+    t0, c0 = time.time(), time.process_time()
+    model.learn(total_timesteps=spec["steps"])
+    info = dict(algo=spec["algo"], steps=spec["steps"], n_envs=spec["n_envs"],
+                normalize=spec["normalize"], train_wall_s=round(time.time() - t0, 1),
+                train_cpu_s=round(time.process_time() - c0, 1), spec=fingerprint(spec))
+    model.save(model_path)
+    vecnorm = None
+    if spec["normalize"] is not None:
+        venv.save(str(norm_path))
+        vecnorm = venv
+        vecnorm.training = False
+    info_path.write_text(json.dumps(info, indent=1))
+    info["cached"] = False
+    return Expert(model, vecnorm), info
+
+
+def run_episode(env, seed, policy):
+    """One episode from `env.reset(seed=seed)`; returns obs, acts, rews, terminated, truncated."""
+    obs, _ = env.reset(seed=seed)
+    observations, actions, rewards = [obs], [], []
+    box = isinstance(env.action_space, gym.spaces.Box)
+    while True:
+        a = policy(obs)
+        if box:
+            a = np.clip(np.asarray(a, dtype=env.action_space.dtype), env.action_space.low,
+                        env.action_space.high)
+        else:
+            a = int(a)
+        obs, r, term, trunc, _ = env.step(a)
+        observations.append(obs)
+        actions.append(a)
+        rewards.append(float(r))
+        if term or trunc:
+            return observations, actions, rewards, bool(term), bool(trunc)
+
+
+def save_npz(path, episodes, box):
+    obs = np.concatenate([np.asarray(e[0], dtype=np.float32) for e in episodes])
+    if box:
+        acts = np.concatenate([np.asarray(e[1], dtype=np.float32).reshape(len(e[1]), -1)
+                               for e in episodes])
+    else:
+        acts = np.concatenate([np.asarray(e[1], dtype=np.int64) for e in episodes])
+    lengths = [len(e[1]) for e in episodes]
+    arrays = dict(
+        obs=obs.reshape(len(obs), -1),
+        acts=acts,
+        indices=np.cumsum(lengths[:-1]).astype(np.int64),
+        terminal=np.array([e[3] or e[4] for e in episodes], dtype=bool),
+        rews=np.concatenate([np.asarray(e[2], dtype=np.float32) for e in episodes]),
+        infos=np.zeros(sum(lengths), dtype=np.int64),
+    )
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **arrays)
+
+
+def random_returns(task):
+    env = make_env(task)
+    out = []
+    for s in RANDOM_SEEDS:
+        env.action_space.seed(s)
+        _, _, rews, _, _ = run_episode(env, s, lambda _obs: env.action_space.sample())
+        out.append(sum(rews))
+    return out
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", required=True, type=Path)
+    p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    a = p.parse_args()
+    a.out.mkdir(parents=True, exist_ok=True)
+    summary_path = a.out / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    for task in a.tasks:
+        spec = TASKS[task]
+        expert, info = train_or_load(task, spec, a.out / "experts")
+        print(f"{task}: {spec['algo']} expert "
+              f"({'cached' if info['cached'] else 'trained'}, {info['train_wall_s']} s)", flush=True)
+        env = make_env(task)
+        box = isinstance(env.action_space, gym.spaces.Box)
+        episodes = [run_episode(env, s, expert.act) for s in DEMO_SEEDS]
+        path = a.out / f"{safe(task)}.npz"
+        save_npz(path, episodes, box)
+        ret = np.array([sum(e[2]) for e in episodes])
+        rnd = np.array(random_returns(task))
+        summary[task] = dict(
+            file=path.name, bytes=path.stat().st_size,
+            expert=dict(algo=spec["algo"], train_steps=spec["steps"], seed=TRAIN_SEED,
+                        train_wall_s=info["train_wall_s"], train_cpu_s=info["train_cpu_s"]),
+            demo_seeds=[DEMO_SEEDS.start, DEMO_SEEDS.stop - 1],
+            expert_mean_return=float(ret.mean()), expert_std_return=float(ret.std()),
+            expert_returns=ret.tolist(),
+            episode_lengths=[len(e[1]) for e in episodes],
+            n_terminated=sum(e[3] for e in episodes),
+            n_truncated=sum(e[4] and not e[3] for e in episodes),
+            random_seeds=[RANDOM_SEEDS.start, RANDOM_SEEDS.stop - 1],
+            random_mean_return=float(rnd.mean()), random_std_return=float(rnd.std()),
+        )
+        s = summary[task]
+        print(f"  expert {s['expert_mean_return']:.1f} ± {s['expert_std_return']:.1f}, random "
+              f"{s['random_mean_return']:.1f}; lengths {s['episode_lengths']}; terminated "
+              f"{s['n_terminated']}, truncated {s['n_truncated']}; {path} ({s['bytes']} bytes)",
+              flush=True)
+        summary_path.write_text(json.dumps(summary, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
