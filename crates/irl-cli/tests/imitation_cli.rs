@@ -300,7 +300,7 @@ fn bad_demonstrations_and_flags_exit_2_without_output() {
             "--out",
             o,
         ],
-        "--epochs",
+        "`epochs` must be at least 1",
     );
     bad(
         &[
@@ -463,7 +463,7 @@ fn learned_rewards_are_files_that_train_again() {
             "--reward-out",
             s(&out),
         ],
-        "bc learns no reward",
+        "--reward-out",
     );
     bad(
         &[
@@ -480,4 +480,105 @@ fn learned_rewards_are_files_that_train_again() {
         ],
         "sqrt",
     );
+}
+
+/// The balancing rule of `write_cartpole_demos` as a policy file: one linear layer whose logit
+/// difference is the rule's score.
+fn write_rule_policy(path: &Path) {
+    use irl_deep::nn::Mlp;
+    use irl_deep::policy::{ActionSpace, Policy};
+    let mut net = Mlp::zeros(&[4, 2]);
+    let mut p = vec![0.0; net.n_params()];
+    // weight (2, 4) row-major, then bias (2,)
+    p[4..8].copy_from_slice(&[0.1, 0.5, 10.0, 2.0]);
+    net.set_params(&p);
+    Policy::from_parts(net, ActionSpace::Discrete(2), 0.0)
+        .save(path, "CartPole-v1", &[])
+        .unwrap();
+}
+
+/// DAgger with an expert policy file: expert-level play from the learner's own states,
+/// reproducible bytes, and an expert of another task refused.
+#[test]
+fn dagger_learns_from_an_expert_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let expert = dir.path().join("expert.safetensors");
+    write_rule_policy(&expert);
+    let ev = ok(&[
+        "evaluate",
+        "--env",
+        "CartPole-v1",
+        "--policy",
+        s(&expert),
+        "--episodes",
+        "10",
+    ]);
+    assert_eq!(
+        ev["mean_return"].as_f64().unwrap(),
+        500.0,
+        "the rule balances"
+    );
+    let mut files = Vec::new();
+    for k in 0..2 {
+        let out = dir.path().join(format!("dagger{k}.safetensors"));
+        let line = ok(&[
+            "learn",
+            "dagger",
+            "--env",
+            "CartPole-v1",
+            "--expert",
+            s(&expert),
+            "--seed",
+            "0",
+            "--out",
+            s(&out),
+            "--quiet",
+        ]);
+        assert_eq!(line["rounds"], 10);
+        files.push(std::fs::read(&out).unwrap());
+    }
+    assert_eq!(files[0], files[1]);
+    let ev = ok(&[
+        "evaluate",
+        "--env",
+        "CartPole-v1",
+        "--policy",
+        s(&dir.path().join("dagger0.safetensors")),
+        "--episodes",
+        "50",
+        "--seed",
+        "5",
+    ]);
+    let m = ev["mean_return"].as_f64().unwrap();
+    assert!(m >= 475.0, "DAgger: {m}");
+    let out = dir.path().join("bad.safetensors");
+    bad(
+        &[
+            "learn",
+            "dagger",
+            "--env",
+            "Acrobot-v1",
+            "--expert",
+            s(&expert),
+            "--out",
+            s(&out),
+        ],
+        "do not fit Acrobot-v1",
+    );
+    bad(
+        &[
+            "learn",
+            "dagger",
+            "--env",
+            "CartPole-v1",
+            "--expert",
+            s(&expert),
+            "--rounds",
+            "0",
+            "--out",
+            s(&out),
+        ],
+        "`rounds` must be at least 1",
+    );
+    assert!(!out.exists());
 }

@@ -25,16 +25,17 @@ enum Algo {
     MaxMargin(learn_tabular::Args),
     /// Deep MaxEnt IRL: a neural reward over state features (Wulfmeier et al. 2015).
     DeepMaxent(learn_tabular::Args),
-    /// GAIL (Ho & Ermon 2016): discriminator, reward −log D, TRPO generator.
-    Gail(learn_imitation::Args),
-    /// AIRL (Fu et al. 2018): a reward-shaped discriminator.
-    Airl(learn_imitation::Args),
+    /// GAIL (Ho & Ermon 2016): discriminator, reward −log D, TRPO generator, absorbing states.
+    Gail(learn_imitation::GailArgs),
+    /// AIRL (Fu et al. 2018): a reward-shaped discriminator, absorbing states.
+    Airl(learn_imitation::AdversarialArgs),
     /// Behaviour cloning: maximum likelihood of the demonstrated actions.
-    Bc(learn_imitation::Args),
+    Bc(learn_imitation::BcArgs),
+    /// DAgger (Ross et al. 2011): BC on the learner's own states, labelled by an expert policy.
+    Dagger(learn_imitation::DaggerArgs),
 }
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
-    use learn_imitation::Algo as I;
     use learn_tabular::Algo as T;
     match args.algo {
         Algo::Maxent(a) => learn_tabular::run(T::Maxent, a, ui),
@@ -42,8 +43,9 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
         Algo::Projection(a) => learn_tabular::run(T::Projection, a, ui),
         Algo::MaxMargin(a) => learn_tabular::run(T::MaxMargin, a, ui),
         Algo::DeepMaxent(a) => learn_tabular::run(T::DeepMaxent, a, ui),
-        Algo::Gail(a) => learn_imitation::run(I::Gail, a, ui),
-        Algo::Airl(a) => learn_imitation::run(I::Airl, a, ui),
-        Algo::Bc(a) => learn_imitation::run(I::Bc, a, ui),
+        Algo::Gail(a) => learn_imitation::run_gail(a, ui),
+        Algo::Airl(a) => learn_imitation::run_airl(a, ui),
+        Algo::Bc(a) => learn_imitation::run_bc(a, ui),
+        Algo::Dagger(a) => learn_imitation::run_dagger(a, ui),
     }
 }

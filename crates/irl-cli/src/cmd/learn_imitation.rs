@@ -1,11 +1,17 @@
-//! `irl learn gail|airl|bc --env ID --demos D.npz --steps N --seed S --out P.safetensors`:
-//! a policy from demonstrations on a simulator (bc: `--epochs` instead of `--steps`).
+//! `irl learn gail|airl|bc|dagger --env ID --demos D.npz --seed S --out P.safetensors`: a
+//! policy from demonstrations on a simulator.
+//!
+//! Each learner has its own flags (`irl learn gail --help` lists GAIL's), and all take
+//! `--config file.toml` / `--set key=value` over the keys of their settings struct
+//! (`GailConfig`, `AirlConfig`, `BcConfig`, `DaggerConfig`; the generator's PPO / TRPO keys
+//! under `[generator]`, or `--set generator.KEY=VALUE`); `--show-config` prints them. A flag
+//! such as `--disc-lr` is a shorthand for its `--set`, applied last.
 //!
 //! The demonstrations (interfaces §3: `irl rollout`'s files or imitation's npz) are checked
 //! against the environment's spaces first (observation width, action kind / range): a
 //! mismatch exits 2 with one line. Output: the policy file (§5; metadata also records algo,
-//! seed, steps or epochs and the settings) and one JSON line on stdout with the training
-//! statistics.
+//! seed, steps or epochs and the settings), for gail and airl optionally the reward file
+//! (`--reward-out`, §5b), and one JSON line on stdout with the training statistics.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -14,29 +20,158 @@ use anyhow::Result;
 use irl::demos::Trajectories;
 use irl_deep::adversarial::airl::{AirlConfig, train_airl};
 use irl_deep::adversarial::bc::{BcConfig, train_bc};
+use irl_deep::adversarial::dagger::{DaggerConfig, train_dagger};
 use irl_deep::adversarial::gail::{GailConfig, train_gail};
-use irl_deep::adversarial::{Generator, RewardForm, expert_data};
-use irl_deep::rl::Trained;
+use irl_deep::adversarial::{ExpertData, Generator, RewardForm, expert_data};
+use irl_deep::policy::Policy;
 use irl_deep::rl::rollout::action_space_of;
+use irl_deep::rl::{PpoConfig, TrpoConfig};
 
+use super::settings::{Layers, layers, merge, split_generator};
 use crate::ui::{Ui, bad_input};
 
-/// Imitation on a simulator.
-#[derive(Clone, Copy, Debug)]
-pub enum Algo {
-    Gail,
-    Airl,
-    Bc,
+/// What every learner on a simulator takes.
+#[derive(clap::Args)]
+pub struct Common {
+    /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
+    /// Pendulum-v1, or seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0.
+    #[arg(long)]
+    env: String,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output policy file (.safetensors).
+    #[arg(long, required_unless_present = "show_config")]
+    out: Option<PathBuf>,
+    /// TOML file of settings (the learner's keys; the generator's under `[generator]`).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one setting, `key=value` with a TOML value (repeatable; `generator.KEY` for
+    /// the generator's).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Print the effective settings (TOML) and exit.
+    #[arg(long)]
+    show_config: bool,
 }
 
-impl Algo {
-    fn name(self) -> &'static str {
-        match self {
-            Algo::Gail => "gail",
-            Algo::Airl => "airl",
-            Algo::Bc => "bc",
-        }
-    }
+/// GAIL's and AIRL's flags.
+#[derive(clap::Args)]
+pub struct AdversarialArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Demonstrations (.npz, imitation's layout: obs, acts, indices, terminal).
+    #[arg(long)]
+    demos: PathBuf,
+    /// Environment steps of the generator (rounded up to whole rollouts).
+    #[arg(long, default_value_t = 300_000)]
+    steps: u64,
+    /// The generator's policy optimiser, with its per-environment defaults.
+    #[arg(long, value_enum, default_value_t = GenAlgo::Trpo)]
+    generator: GenAlgo,
+    /// Entropy bonus of the generator (`--set generator.ent_coef=…`).
+    #[arg(long)]
+    ent_coef: Option<f64>,
+    /// Discriminator minibatch steps per round (`n_disc_updates_per_round`).
+    #[arg(long)]
+    disc_updates: Option<usize>,
+    /// Teacher (and learner) samples per discriminator step (`demo_batch_size`).
+    #[arg(long)]
+    demo_batch_size: Option<usize>,
+    /// Adam's learning rate of the discriminator (`disc_lr`).
+    #[arg(long)]
+    disc_lr: Option<f64>,
+    /// Use the raw discriminator reward (clipped) instead of scaling it (`normalize_reward`).
+    #[arg(long)]
+    no_reward_norm: bool,
+    /// Also subtract the reward's running mean when scaling it (`center_reward`).
+    #[arg(long)]
+    center_reward: bool,
+    /// The generator's reward from D = p(learner | s, a): `-log-d` (the lecture's, ≥ 0),
+    /// `log-1-d` (≤ 0) or `logit` (log(1 − D) − log D). Default: gail -log-d, airl logit.
+    #[arg(long, value_parser = parse_form)]
+    reward_form: Option<RewardForm>,
+    /// Let a terminal step have no future, as in the simulator, instead of going on in an
+    /// absorbing state whose reward the discriminator learns. Without absorbing states the
+    /// reward's fixed sign decides whether ending episodes early pays.
+    #[arg(long)]
+    no_absorbing: bool,
+    /// Also write the learned reward (gail: the discriminator with its reward form; airl: g
+    /// and h) as a reward file (.safetensors) for `irl train --reward`.
+    #[arg(long)]
+    reward_out: Option<PathBuf>,
+}
+
+/// GAIL's flags: the adversarial ones and the discriminator's weight decay.
+#[derive(clap::Args)]
+pub struct GailArgs {
+    #[command(flatten)]
+    adv: AdversarialArgs,
+    /// L2 weight decay of the discriminator (`disc_weight_decay`).
+    #[arg(long)]
+    disc_weight_decay: Option<f64>,
+}
+
+/// BC's flags (also DAgger's learner).
+#[derive(clap::Args)]
+pub struct BcFlags {
+    /// Minibatch size (`batch_size`).
+    #[arg(long)]
+    batch_size: Option<usize>,
+    /// Adam's learning rate (`learning_rate`).
+    #[arg(long)]
+    lr: Option<f64>,
+    /// Entropy bonus weight (`ent_weight`).
+    #[arg(long)]
+    ent_weight: Option<f64>,
+    /// L2 penalty weight (`l2_weight`).
+    #[arg(long)]
+    l2_weight: Option<f64>,
+    /// Hidden widths of the policy, comma-separated (`hidden`).
+    #[arg(long)]
+    hidden: Option<String>,
+}
+
+/// Behaviour cloning's flags.
+#[derive(clap::Args)]
+pub struct BcArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Demonstrations (.npz, imitation's layout).
+    #[arg(long)]
+    demos: PathBuf,
+    /// Passes over the demonstrations (`epochs`).
+    #[arg(long)]
+    epochs: Option<usize>,
+    #[command(flatten)]
+    bc: BcFlags,
+}
+
+/// DAgger's flags.
+#[derive(clap::Args)]
+pub struct DaggerArgs {
+    #[command(flatten)]
+    common: Common,
+    /// The expert that labels the visited states (a policy file, §5).
+    #[arg(long)]
+    expert: PathBuf,
+    /// Demonstrations to start the data set with (optional).
+    #[arg(long)]
+    demos: Option<PathBuf>,
+    /// Rounds of roll out, label, retrain (`rounds`).
+    #[arg(long)]
+    rounds: Option<usize>,
+    /// Episodes per round (`episodes_per_round`).
+    #[arg(long)]
+    episodes_per_round: Option<usize>,
+    /// Rounds over which the expert's share β falls from 1 to 0 (`beta_rampdown`).
+    #[arg(long)]
+    beta_rampdown: Option<usize>,
+    /// BC epochs per round on the aggregated data (`epochs_per_round`).
+    #[arg(long)]
+    epochs_per_round: Option<usize>,
+    #[command(flatten)]
+    bc: BcFlags,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -47,104 +182,76 @@ pub enum GenAlgo {
     Ppo,
 }
 
-#[derive(clap::Args)]
-pub struct Args {
-    /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
-    /// Pendulum-v1, or seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0.
-    #[arg(long)]
-    env: String,
-    /// Demonstrations (.npz, imitation's layout: obs, acts, indices, terminal).
-    #[arg(long)]
-    demos: PathBuf,
-    /// Environment steps of the generator (gail, airl; rounded up to whole rollouts).
-    #[arg(long, default_value_t = 300_000)]
-    steps: u64,
-    /// Passes over the demonstrations (bc).
-    #[arg(long, default_value_t = 10)]
-    epochs: usize,
-    /// Seed of every random draw.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Output policy file (.safetensors).
-    #[arg(long)]
-    out: PathBuf,
-    /// Also write the learned reward (gail: the discriminator with its reward form; airl: g
-    /// and h) as a reward file (.safetensors) for `irl train --reward`.
-    #[arg(long)]
-    reward_out: Option<PathBuf>,
-    /// The generator's policy optimiser (gail, airl), with its per-environment defaults.
-    #[arg(long, value_enum, default_value_t = GenAlgo::Trpo)]
-    generator: GenAlgo,
-    /// Entropy bonus of the generator (default: the generator's per-environment setting).
-    #[arg(long)]
-    ent_coef: Option<f64>,
-    /// Discriminator minibatch steps per round (gail, airl).
-    #[arg(long, default_value_t = 4)]
-    disc_updates: usize,
-    /// Teacher (and learner) samples per discriminator step (gail, airl).
-    #[arg(long, default_value_t = 1024)]
-    demo_batch_size: usize,
-    /// Adam's learning rate of the discriminator (gail, airl).
-    #[arg(long, default_value_t = 1e-3)]
-    disc_lr: f64,
-    /// L2 weight decay of GAIL's discriminator.
-    #[arg(long, default_value_t = 0.0)]
-    disc_weight_decay: f64,
-    /// Use the raw discriminator reward (clipped) instead of standardising it.
-    #[arg(long)]
-    no_reward_norm: bool,
-    /// Also subtract the reward's running mean when standardising it (imitation's way; by
-    /// default it is only scaled by its root mean square).
-    #[arg(long)]
-    center_reward: bool,
-    /// The generator's reward from D = p(learner | s, a): `-log-d` (the lecture's, ≥ 0),
-    /// `log-1-d` (≤ 0) or `logit` (log(1 − D) − log D). Default: gail -log-d, airl logit.
-    #[arg(long, value_parser = parse_form)]
-    reward_form: Option<RewardForm>,
-    /// Let a terminal step have no future, as in the simulator, instead of going on in an
-    /// absorbing state whose reward the discriminator learns (gail, airl). Without absorbing
-    /// states the reward's fixed sign decides whether ending episodes early pays.
-    #[arg(long)]
-    no_absorbing: bool,
-    /// Minibatch size (bc).
-    #[arg(long, default_value_t = 32)]
-    batch_size: usize,
-    /// Adam's learning rate (bc).
-    #[arg(long, default_value_t = 1e-3)]
-    lr: f64,
-    /// Entropy bonus weight (bc).
-    #[arg(long, default_value_t = 1e-3)]
-    ent_weight: f64,
-    /// L2 penalty weight (bc).
-    #[arg(long, default_value_t = 0.0)]
-    l2_weight: f64,
-    /// Hidden widths of the policy (bc), comma-separated.
-    #[arg(long, default_value = "32,32")]
-    hidden: String,
-}
-
 fn parse_form(s: &str) -> std::result::Result<RewardForm, String> {
     s.parse()
 }
 
-fn generator(args: &Args) -> Generator {
-    use irl_deep::rl::{PpoConfig, TrpoConfig};
-    match args.generator {
-        GenAlgo::Trpo => {
-            let mut c = TrpoConfig::for_env(&args.env);
-            if let Some(e) = args.ent_coef {
-                c.ent_coef = e;
+/// A flag given as a shorthand of `--set key=value`.
+fn flag<T: Into<toml::Value>>(layers: &mut Layers, key: &str, flag: &str, v: Option<T>) {
+    if let Some(v) = v {
+        let mut t = toml::Table::new();
+        t.insert(key.into(), v.into());
+        layers.push((t, format!("--{flag}")));
+    }
+}
+
+fn bc_flags(layers: &mut Layers, f: &BcFlags, prefix: Option<&str>) -> Result<()> {
+    let hidden = match &f.hidden {
+        None => None,
+        Some(h) => Some(
+            h.split(',')
+                .map(|s| s.trim().parse::<i64>().ok().filter(|&w| w > 0))
+                .collect::<Option<Vec<i64>>>()
+                .ok_or_else(|| {
+                    bad_input(format!(
+                        "--hidden {h}: expected comma-separated positive widths"
+                    ))
+                })?,
+        ),
+    };
+    let mut own = Layers::new();
+    flag(
+        &mut own,
+        "batch_size",
+        "batch-size",
+        f.batch_size.map(|v| v as i64),
+    );
+    flag(&mut own, "learning_rate", "lr", f.lr);
+    flag(&mut own, "ent_weight", "ent-weight", f.ent_weight);
+    flag(&mut own, "l2_weight", "l2-weight", f.l2_weight);
+    flag(&mut own, "hidden", "hidden", hidden);
+    for (t, from) in own {
+        match prefix {
+            Some(p) => {
+                let mut outer = toml::Table::new();
+                outer.insert(p.into(), toml::Value::Table(t));
+                layers.push((outer, from));
             }
-            Generator::Trpo(c)
-        }
-        GenAlgo::Ppo => {
-            let mut c = PpoConfig::for_env(&args.env);
-            if let Some(e) = args.ent_coef {
-                c.ent_coef = e;
-            }
-            Generator::Ppo(c)
+            None => layers.push((t, from)),
         }
     }
+    Ok(())
+}
+
+/// The environment, checked against the known ids.
+fn environment(id: &str) -> Result<Box<dyn irl_gym::Env>> {
+    if !irl_gym::ENV_IDS.contains(&id) {
+        return Err(bad_input(format!(
+            "--env {id}: unknown environment (known: {})",
+            irl_gym::ENV_IDS.join(", ")
+        )));
+    }
+    irl_gym::make(id).map_err(|e| bad_input(e.to_string()))
+}
+
+fn demos_of(path: &std::path::Path, env: &dyn irl_gym::Env) -> Result<(ExpertData, f64)> {
+    let demos = Trajectories::read(path)?;
+    let expert = expert_data(&demos, env)?;
+    let ret = demos
+        .rewards()
+        .map(|r| r.iter().sum::<f64>() / expert.n_traj as f64)
+        .unwrap_or(f64::NAN);
+    Ok((expert, ret))
 }
 
 fn mean_last(r: &[f64], k: usize) -> serde_json::Value {
@@ -156,183 +263,307 @@ fn mean_last(r: &[f64], k: usize) -> serde_json::Value {
     }
 }
 
-pub fn run(algo: Algo, args: Args, ui: &Ui) -> Result<()> {
-    let env_id = args.env.as_str();
-    if !irl_gym::ENV_IDS.contains(&env_id) {
-        return Err(bad_input(format!(
-            "--env {env_id}: unknown environment (known: {})",
-            irl_gym::ENV_IDS.join(", ")
-        )));
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// Write the policy (with the run's metadata) and print the JSON line.
+fn finish(
+    policy: &Policy,
+    common: &Common,
+    algo: &str,
+    extra: Vec<(&str, String)>,
+    mut line: serde_json::Value,
+    start: Instant,
+) -> Result<()> {
+    let out = common.out.as_ref().expect("clap requires --out");
+    let seed = common.seed.to_string();
+    let mut meta: Vec<(&str, &str)> = vec![("algo", algo), ("seed", &seed)];
+    meta.extend(extra.iter().map(|(k, v)| (*k, v.as_str())));
+    policy.save(out, &common.env, &meta)?;
+    line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
+    line["out"] = serde_json::json!(out.display().to_string());
+    println!("{line}");
+    Ok(())
+}
+
+/// The generator's settings: the environment's tuned ones, then the `[generator]` layers.
+fn generator(args: &AdversarialArgs, mut layers: Layers) -> Result<Generator> {
+    flag(&mut layers, "ent_coef", "ent-coef", args.ent_coef);
+    let id = &args.common.env;
+    Ok(match args.generator {
+        GenAlgo::Trpo => Generator::Trpo(merge(&TrpoConfig::for_env(id), layers, "generator")?),
+        GenAlgo::Ppo => Generator::Ppo(merge(&PpoConfig::for_env(id), layers, "generator")?),
+    })
+}
+
+fn adversarial_layers(a: &AdversarialArgs, own: &mut Layers) {
+    flag(
+        own,
+        "n_disc_updates_per_round",
+        "disc-updates",
+        a.disc_updates.map(|v| v as i64),
+    );
+    flag(
+        own,
+        "demo_batch_size",
+        "demo-batch-size",
+        a.demo_batch_size.map(|v| v as i64),
+    );
+    flag(own, "disc_lr", "disc-lr", a.disc_lr);
+    flag(
+        own,
+        "normalize_reward",
+        "no-reward-norm",
+        a.no_reward_norm.then_some(false),
+    );
+    flag(
+        own,
+        "center_reward",
+        "center-reward",
+        a.center_reward.then_some(true),
+    );
+    flag(
+        own,
+        "reward_form",
+        "reward-form",
+        a.reward_form.map(|f| f.name()),
+    );
+    flag(
+        own,
+        "absorbing",
+        "no-absorbing",
+        a.no_absorbing.then_some(false),
+    );
+}
+
+/// The settings as TOML: the learner's, then the generator's under `[generator]`.
+fn settings_toml<C: serde::Serialize>(cfg: &C, generator: &Generator) -> Result<String> {
+    let g = match generator {
+        Generator::Trpo(c) => toml::to_string(c)?,
+        Generator::Ppo(c) => toml::to_string(c)?,
+    };
+    Ok(format!("{}\n[generator]\n{g}", toml::to_string(cfg)?))
+}
+
+pub fn run_gail(args: GailArgs, ui: &Ui) -> Result<()> {
+    let a = &args.adv;
+    let env = environment(&a.common.env)?;
+    let (mut own, gen_layers) =
+        split_generator(layers(a.common.config.as_deref(), &a.common.set, "gail")?);
+    adversarial_layers(a, &mut own);
+    flag(
+        &mut own,
+        "disc_weight_decay",
+        "disc-weight-decay",
+        args.disc_weight_decay,
+    );
+    let generator = generator(a, gen_layers)?;
+    let cfg = GailConfig {
+        generator,
+        ..merge(&GailConfig::trpo(&a.common.env), own, "gail")?
+    };
+    cfg.validate()
+        .map_err(|m| bad_input(format!("gail settings: {m}")))?;
+    run_adversarial(a, env.as_ref(), ui, Learner::Gail(cfg))
+}
+
+pub fn run_airl(args: AdversarialArgs, ui: &Ui) -> Result<()> {
+    let env = environment(&args.common.env)?;
+    let (mut own, gen_layers) = split_generator(layers(
+        args.common.config.as_deref(),
+        &args.common.set,
+        "airl",
+    )?);
+    adversarial_layers(&args, &mut own);
+    let generator = generator(&args, gen_layers)?;
+    let cfg = AirlConfig {
+        generator,
+        ..merge(&AirlConfig::trpo(&args.common.env), own, "airl")?
+    };
+    cfg.validate()
+        .map_err(|m| bad_input(format!("airl settings: {m}")))?;
+    run_adversarial(&args, env.as_ref(), ui, Learner::Airl(cfg))
+}
+
+enum Learner {
+    Gail(GailConfig),
+    Airl(AirlConfig),
+}
+
+fn run_adversarial(
+    a: &AdversarialArgs,
+    env: &dyn irl_gym::Env,
+    ui: &Ui,
+    learner: Learner,
+) -> Result<()> {
+    let (name, settings) = match &learner {
+        Learner::Gail(c) => ("gail", settings_toml(c, &c.generator)?),
+        Learner::Airl(c) => ("airl", settings_toml(c, &c.generator)?),
+    };
+    if a.common.show_config {
+        print!("{settings}");
+        return Ok(());
     }
-    if !matches!(algo, Algo::Bc) && args.steps == 0 {
+    if a.steps == 0 {
         return Err(bad_input("--steps must be at least 1"));
     }
-    if matches!(algo, Algo::Bc) && args.epochs == 0 {
-        return Err(bad_input("--epochs must be at least 1"));
-    }
-    if args.disc_updates == 0 || args.demo_batch_size == 0 {
-        return Err(bad_input(
-            "--disc-updates and --demo-batch-size must be at least 1",
-        ));
-    }
-    if let Some(e) = args.ent_coef
-        && !e.is_finite()
-    {
-        return Err(bad_input("--ent-coef must be finite"));
-    }
-    let env = irl_gym::make(env_id).map_err(|e| bad_input(e.to_string()))?;
-    let demos = Trajectories::read(&args.demos)?;
-    let expert = expert_data(&demos, env.as_ref())?;
-    let name = algo.name();
-    let demo_return = demos
-        .rewards()
-        .map(|r| r.iter().sum::<f64>() / expert.n_traj as f64)
-        .unwrap_or(f64::NAN);
-    let seed = args.seed.to_string();
+    let env_id = a.common.env.as_str();
+    let (expert, demo_return) = demos_of(&a.demos, env)?;
     let start = Instant::now();
+    let bar = ui.bar(a.steps, &format!("learn {name}"));
+    let (trained, disc, learned) = match &learner {
+        Learner::Gail(cfg) => {
+            let fit = train_gail(env_id, &expert, cfg, a.steps, a.common.seed, &bar)?;
+            (fit.trained, fit.reward.last, fit.reward.learned(env_id))
+        }
+        Learner::Airl(cfg) => {
+            let fit = train_airl(env_id, &expert, cfg, a.steps, a.common.seed, &bar)?;
+            let learned = fit.reward.learned(env_id, &env.action_space());
+            (fit.trained, fit.reward.last, learned)
+        }
+    };
+    bar.finish();
+    // First point of the learning curve (mean of the last 100 training episodes, true
+    // reward) at or above 95% of the demonstrations' mean return.
+    let target = 0.95 * demo_return;
+    let to_95 = demo_return
+        .is_finite()
+        .then(|| {
+            trained
+                .curve
+                .iter()
+                .find(|(_, m)| *m >= target)
+                .map(|p| p.0)
+        })
+        .flatten();
     let mut line = serde_json::json!({
         "algo": name,
         "env": env_id,
         "demo_trajectories": expert.n_traj,
         "demo_transitions": expert.len(),
-        "demo_mean_return": demo_return.is_finite().then_some(demo_return),
+        "demo_terminated": expert.n_terminated(),
+        "demo_mean_return": finite(demo_return),
+        "steps": trained.steps,
+        "episodes": trained.episode_returns.len(),
+        "train_mean_return_last100": mean_last(&trained.episode_returns, 100),
+        "steps_to_95pct_demo_return": to_95,
+        "disc_loss": disc.0,
+        "disc_accuracy": disc.1,
     });
-    if args.reward_out.is_some() && matches!(algo, Algo::Bc) {
-        return Err(bad_input(
-            "--reward-out: bc learns no reward (gail and airl do)",
-        ));
-    }
-    let mut learned = None;
-    let (policy, extra): (_, Vec<(String, String)>) = match algo {
-        Algo::Bc => {
-            let hidden: Vec<usize> = args
-                .hidden
-                .split(',')
-                .map(|s| s.trim().parse::<usize>())
-                .collect::<std::result::Result<_, _>>()
-                .map_err(|_| {
-                    bad_input(format!(
-                        "--hidden {}: expected comma-separated positive widths",
-                        args.hidden
-                    ))
-                })?;
-            let cfg = BcConfig {
-                batch_size: args.batch_size,
-                epochs: args.epochs,
-                learning_rate: args.lr,
-                ent_weight: args.ent_weight,
-                l2_weight: args.l2_weight,
-                hidden,
-                ..BcConfig::default()
-            };
-            cfg.validate()
-                .map_err(|m| bad_input(format!("bc settings: {m}")))?;
-            let bar = ui.bar(0, "learn bc");
-            let fit = train_bc(
-                &expert,
-                action_space_of(&env.action_space()),
-                &cfg,
-                args.seed,
-                &bar,
-            )?;
-            bar.finish();
-            let last = fit.epochs.last().copied();
-            line["epochs"] = serde_json::json!(args.epochs);
-            line["updates"] = serde_json::json!(fit.updates);
-            line["final_loss"] = serde_json::json!(last.map(|e| e.loss));
-            line["final_neglogp"] = serde_json::json!(last.map(|e| e.neglogp));
-            let settings = format!("{cfg:?}");
-            (
-                fit.policy,
-                vec![
-                    ("epochs".into(), args.epochs.to_string()),
-                    ("config".into(), settings),
-                ],
-            )
-        }
-        Algo::Gail | Algo::Airl => {
-            let gen_cfg = generator(&args);
-            let bar = ui.bar(args.steps, &format!("learn {name}"));
-            let (trained, disc, settings): (Trained, (f64, f64), String) = if let Algo::Gail = algo
-            {
-                let cfg = GailConfig {
-                    generator: gen_cfg,
-                    n_disc_updates_per_round: args.disc_updates,
-                    demo_batch_size: args.demo_batch_size,
-                    disc_lr: args.disc_lr,
-                    disc_weight_decay: args.disc_weight_decay,
-                    normalize_reward: !args.no_reward_norm,
-                    center_reward: args.center_reward,
-                    absorbing: !args.no_absorbing,
-                    ..GailConfig::trpo(env_id)
-                };
-                let cfg = GailConfig {
-                    reward_form: args.reward_form.unwrap_or(cfg.reward_form),
-                    ..cfg
-                };
-                cfg.validate()
-                    .map_err(|m| bad_input(format!("gail settings: {m}")))?;
-                let fit = train_gail(env_id, &expert, &cfg, args.steps, args.seed, &bar)?;
-                learned = Some(fit.reward.learned(env_id));
-                (fit.trained, fit.reward.last, format!("{cfg:?}"))
-            } else {
-                let cfg = AirlConfig {
-                    generator: gen_cfg,
-                    n_disc_updates_per_round: args.disc_updates,
-                    demo_batch_size: args.demo_batch_size,
-                    disc_lr: args.disc_lr,
-                    normalize_reward: !args.no_reward_norm,
-                    center_reward: args.center_reward,
-                    absorbing: !args.no_absorbing,
-                    ..AirlConfig::trpo(env_id)
-                };
-                let cfg = AirlConfig {
-                    reward_form: args.reward_form.unwrap_or(cfg.reward_form),
-                    ..cfg
-                };
-                cfg.validate()
-                    .map_err(|m| bad_input(format!("airl settings: {m}")))?;
-                let fit = train_airl(env_id, &expert, &cfg, args.steps, args.seed, &bar)?;
-                learned = Some(fit.reward.learned(env_id, &env.action_space()));
-                (fit.trained, fit.reward.last, format!("{cfg:?}"))
-            };
-            bar.finish();
-            line["steps"] = serde_json::json!(trained.steps);
-            line["episodes"] = serde_json::json!(trained.episode_returns.len());
-            line["train_mean_return_last100"] = mean_last(&trained.episode_returns, 100);
-            // First point of the learning curve (mean of the last 100 training episodes,
-            // true reward) at or above 95% of the demonstrations' mean return.
-            let target = 0.95 * demo_return;
-            line["steps_to_95pct_demo_return"] = serde_json::json!(
-                demo_return
-                    .is_finite()
-                    .then(|| trained
-                        .curve
-                        .iter()
-                        .find(|(_, m)| *m >= target)
-                        .map(|p| p.0))
-                    .flatten()
-            );
-            line["disc_loss"] = serde_json::json!(disc.0);
-            line["disc_accuracy"] = serde_json::json!(disc.1);
-            (
-                trained.policy,
-                vec![
-                    ("steps".into(), trained.steps.to_string()),
-                    ("config".into(), settings),
-                ],
-            )
-        }
-    };
-    let mut meta: Vec<(&str, &str)> = vec![("algo", name), ("seed", &seed)];
-    meta.extend(extra.iter().map(|(k, v)| (k.as_str(), v.as_str())));
-    policy.save(&args.out, env_id, &meta)?;
-    if let (Some(path), Some(r)) = (&args.reward_out, &learned) {
-        r.save(path, &meta)?;
+    let steps = trained.steps.to_string();
+    let meta = vec![("steps", steps), ("config", settings)];
+    if let Some(path) = &a.reward_out {
+        let seed = a.common.seed.to_string();
+        let mut m: Vec<(&str, &str)> = vec![("algo", name), ("seed", &seed)];
+        m.extend(meta.iter().map(|(k, v)| (*k, v.as_str())));
+        learned.save(path, &m)?;
         line["reward_out"] = serde_json::json!(path.display().to_string());
     }
-    line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
-    line["out"] = serde_json::json!(args.out.display().to_string());
-    println!("{line}");
-    Ok(())
+    finish(&trained.policy, &a.common, name, meta, line, start)
+}
+
+pub fn run_bc(args: BcArgs, ui: &Ui) -> Result<()> {
+    let env = environment(&args.common.env)?;
+    let mut own = layers(args.common.config.as_deref(), &args.common.set, "bc")?;
+    flag(&mut own, "epochs", "epochs", args.epochs.map(|v| v as i64));
+    bc_flags(&mut own, &args.bc, None)?;
+    let cfg: BcConfig = merge(&BcConfig::default(), own, "bc")?;
+    cfg.validate()
+        .map_err(|m| bad_input(format!("bc settings: {m}")))?;
+    if args.common.show_config {
+        print!("{}", toml::to_string(&cfg)?);
+        return Ok(());
+    }
+    let (expert, demo_return) = demos_of(&args.demos, env.as_ref())?;
+    let start = Instant::now();
+    let bar = ui.bar(0, "learn bc");
+    let fit = train_bc(
+        &expert,
+        action_space_of(&env.action_space()),
+        &cfg,
+        args.common.seed,
+        &bar,
+    )?;
+    bar.finish();
+    let last = fit.epochs.last().copied();
+    let line = serde_json::json!({
+        "algo": "bc",
+        "env": args.common.env,
+        "demo_trajectories": expert.n_traj,
+        "demo_transitions": expert.len(),
+        "demo_mean_return": finite(demo_return),
+        "epochs": cfg.epochs,
+        "updates": fit.updates,
+        "final_loss": last.map(|e| e.loss),
+        "final_neglogp": last.map(|e| e.neglogp),
+    });
+    let meta = vec![
+        ("epochs", cfg.epochs.to_string()),
+        ("config", toml::to_string(&cfg)?),
+    ];
+    finish(&fit.policy, &args.common, "bc", meta, line, start)
+}
+
+pub fn run_dagger(args: DaggerArgs, ui: &Ui) -> Result<()> {
+    let env = environment(&args.common.env)?;
+    let mut own = layers(args.common.config.as_deref(), &args.common.set, "dagger")?;
+    flag(&mut own, "rounds", "rounds", args.rounds.map(|v| v as i64));
+    flag(
+        &mut own,
+        "episodes_per_round",
+        "episodes-per-round",
+        args.episodes_per_round.map(|v| v as i64),
+    );
+    flag(
+        &mut own,
+        "beta_rampdown",
+        "beta-rampdown",
+        args.beta_rampdown.map(|v| v as i64),
+    );
+    flag(
+        &mut own,
+        "epochs_per_round",
+        "epochs-per-round",
+        args.epochs_per_round.map(|v| v as i64),
+    );
+    bc_flags(&mut own, &args.bc, Some("bc"))?;
+    let cfg: DaggerConfig = merge(&DaggerConfig::default(), own, "dagger")?;
+    cfg.validate()
+        .map_err(|m| bad_input(format!("dagger settings: {m}")))?;
+    if args.common.show_config {
+        print!("{}", toml::to_string(&cfg)?);
+        return Ok(());
+    }
+    let (expert, _) = Policy::load(&args.expert)?;
+    let demos = match &args.demos {
+        Some(p) => Some(demos_of(p, env.as_ref())?.0),
+        None => None,
+    };
+    let start = Instant::now();
+    let bar = ui.bar(cfg.rounds as u64, "learn dagger");
+    let fit = train_dagger(
+        &args.common.env,
+        &expert,
+        demos.as_ref(),
+        &cfg,
+        args.common.seed,
+        &bar,
+    )?;
+    bar.finish();
+    let last = fit.rounds.last().copied();
+    let line = serde_json::json!({
+        "algo": "dagger",
+        "env": args.common.env,
+        "rounds": fit.rounds.len(),
+        "steps": fit.steps,
+        "samples": last.map(|r| r.samples),
+        "last_round_mean_return": last.map(|r| r.mean_return),
+        "final_loss": last.and_then(|r| finite(r.loss)),
+    });
+    let meta = vec![
+        ("steps", fit.steps.to_string()),
+        ("config", toml::to_string(&cfg)?),
+    ];
+    finish(&fit.policy, &args.common, "dagger", meta, line, start)
 }

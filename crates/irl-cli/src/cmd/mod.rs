@@ -10,6 +10,7 @@ pub mod learn_tabular;
 pub mod plan;
 pub mod plot;
 pub mod rollout;
+pub mod settings;
 pub mod simulate;
 pub mod tour;
 pub mod train;

@@ -12,14 +12,13 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use irl_deep::adversarial::reward_file::{LearnedReward, LearnedRewardSource};
 use irl_deep::rl::{
     ConstantReward, EnvReward, PpoConfig, RewardSource, Trained, TrpoConfig, train_ppo, train_trpo,
 };
-use serde::Serialize;
-use serde::de::DeserializeOwned;
 
+use super::settings::merged;
 use crate::ui::{Ui, bad_input};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -95,83 +94,6 @@ fn reward_source(spec: Option<&str>, env: &str) -> Result<Box<dyn RewardSource>>
     let sim = irl_gym::make(env).map_err(|e| bad_input(e.to_string()))?;
     learned.check_fits(sim.as_ref(), path)?;
     Ok(Box::new(LearnedRewardSource::new(learned)))
-}
-
-/// `defaults`, overridden by the file's keys, then by the `--set` pairs.
-fn merged<C: Serialize + DeserializeOwned>(
-    defaults: &C,
-    file: Option<&PathBuf>,
-    sets: &[String],
-    what: &str,
-) -> Result<C> {
-    let base = toml::Table::try_from(defaults).context("serialising the defaults")?;
-    let mut table = base.clone();
-    // The user's keys in order, with where each came from (for the error message).
-    let mut user_keys: Vec<(String, String)> = Vec::new();
-    if let Some(path) = file {
-        let text = std::fs::read_to_string(path).map_err(|e| irl::Error::io(path, e))?;
-        let user: toml::Table = toml::from_str(&text).map_err(|e| {
-            bad_input(format!(
-                "{}: not a TOML table of settings: {}",
-                path.display(),
-                one_line(&e.to_string())
-            ))
-        })?;
-        // Accept the settings at the top level or under a `[ppo]` / `[trpo]` table.
-        let user = match user.get(what) {
-            Some(toml::Value::Table(t)) if user.len() == 1 => t.clone(),
-            _ => user,
-        };
-        for (k, v) in user {
-            user_keys.push((k.clone(), path.display().to_string()));
-            table.insert(k, v);
-        }
-    }
-    for s in sets {
-        let (k, v) = s
-            .split_once('=')
-            .ok_or_else(|| bad_input(format!("--set {s}: expected KEY=VALUE")))?;
-        let k = k.trim();
-        let parsed: toml::Table = toml::from_str(&format!("{k} = {v}"))
-            .or_else(|_| toml::from_str(&format!("{k} = {:?}", v.trim())))
-            .map_err(|e| {
-                bad_input(format!(
-                    "--set {s}: not a TOML value: {}",
-                    one_line(&e.to_string())
-                ))
-            })?;
-        for k in parsed.keys() {
-            user_keys.push((k.clone(), format!("--set {s}")));
-        }
-        table.extend(parsed);
-    }
-    let parse = |t: &toml::Table| -> std::result::Result<C, String> {
-        let text = toml::to_string(t).map_err(|e| e.to_string())?;
-        toml::from_str::<C>(&text).map_err(|e| one_line(&e.to_string()))
-    };
-    parse(&table).map_err(|e| {
-        // Name the first user key that fails on its own.
-        for (k, from) in &user_keys {
-            let mut t = base.clone();
-            if let Some(v) = table.get(k) {
-                t.insert(k.clone(), v.clone());
-            }
-            if let Err(e1) = parse(&t) {
-                return bad_input(format!("{from}: {what} setting `{k}`: {e1}"));
-            }
-        }
-        bad_input(format!("{what} settings: {e}"))
-    })
-}
-
-/// A multi-line parser message as one line (the detail is the last non-empty line).
-fn one_line(e: &str) -> String {
-    let lines: Vec<&str> = e.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
-    match lines.as_slice() {
-        [] => String::new(),
-        [one] => one.to_string(),
-        [first, .., last] => format!("{first}: {last}"),
-    }
 }
 
 pub fn run(args: Args, ui: &Ui) -> Result<()> {

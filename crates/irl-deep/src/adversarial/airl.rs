@@ -32,8 +32,10 @@ use crate::policy::{ObsNormalizer, Policy};
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 
 /// AIRL's settings (imitation's `AIRL` / `BasicShapedRewardNet` defaults where it has them).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct AirlConfig {
+    #[serde(skip)]
     pub generator: Generator,
     /// Hidden widths of g(s) (imitation: 32) and of h(s) (imitation: 32, 32).
     pub reward_hidden: Vec<usize>,
@@ -65,7 +67,7 @@ impl AirlConfig {
             ..Self::base()
         }
     }
-    fn base() -> Self {
+    pub(crate) fn base() -> Self {
         AirlConfig {
             generator: Generator::Trpo(TrpoConfig::default()),
             reward_hidden: vec![32],
@@ -542,4 +544,11 @@ pub fn train_airl(
         progress,
     )?;
     Ok(AirlFit { trained, reward })
+}
+
+impl Default for AirlConfig {
+    /// The settings without a task's tuning (a TRPO generator with sb3-contrib's defaults).
+    fn default() -> Self {
+        Self::base()
+    }
 }

@@ -19,7 +19,8 @@ use crate::nn::{Adam, AdamConfig};
 use crate::policy::{ActionSpace, Policy};
 
 /// BC's settings (imitation 1.0's defaults).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BcConfig {
     /// Minibatch size.
     pub batch_size: usize,
@@ -122,6 +123,112 @@ pub fn bc_loss_and_grad(
     }
 }
 
+/// A BC learner that can go on learning as its data grows (DAgger): the policy with its Adam
+/// state and minibatch stream.
+pub struct Bc {
+    pub cfg: BcConfig,
+    pub policy: Policy,
+    adam: Adam,
+    rng: ChaCha8Rng,
+    theta: Vec<f64>,
+    /// Minibatch gradient steps taken.
+    pub updates: usize,
+}
+
+impl Bc {
+    /// A fresh policy over `obs_dim` inputs (already normalised) and `space`.
+    pub fn new(obs_dim: usize, space: ActionSpace, cfg: &BcConfig, seed: u64) -> Result<Self> {
+        cfg.validate()
+            .map_err(|m| Error::invalid(format!("BC settings: {m}")))?;
+        let mut init = ChaCha8Rng::seed_from_u64(seed);
+        init.set_stream((1 << 32) + 1);
+        let policy = Policy::new(obs_dim, space, &cfg.hidden, cfg.log_std_init, &mut init);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream((1 << 32) + 2);
+        let adam = Adam::new(
+            policy.n_params(),
+            AdamConfig {
+                lr: cfg.learning_rate,
+                ..AdamConfig::default()
+            },
+        );
+        Ok(Bc {
+            cfg: cfg.clone(),
+            theta: policy.params(),
+            policy,
+            adam,
+            rng,
+            updates: 0,
+        })
+    }
+
+    /// `epochs` passes of shuffled minibatches over inputs `x` and actions `acts`; the log of
+    /// each epoch.
+    pub fn fit(
+        &mut self,
+        x: ndarray::ArrayView2<'_, f64>,
+        acts: ndarray::ArrayView2<'_, f64>,
+        epochs: usize,
+        progress: &dyn Progress,
+    ) -> Result<Vec<BcEpoch>> {
+        let n = x.nrows();
+        let mb = self.cfg.batch_size.min(n).max(1);
+        let mut idx: Vec<usize> = (0..n).collect();
+        let mut xb = Array2::<f64>::zeros((mb, x.ncols()));
+        let mut ab = Array2::<f64>::zeros((mb, acts.ncols()));
+        let mut grad = vec![0.0; self.policy.n_params()];
+        let mut log = Vec::with_capacity(epochs);
+        for epoch in 0..epochs {
+            for i in (1..n).rev() {
+                let j = self.rng.random_range(0..=i);
+                idx.swap(i, j);
+            }
+            let mut sum = BcEpoch {
+                loss: 0.0,
+                neglogp: 0.0,
+                entropy: 0.0,
+            };
+            let mut k = 0usize;
+            for chunk in idx.chunks(mb) {
+                let m = chunk.len();
+                for (r, &i) in chunk.iter().enumerate() {
+                    xb.row_mut(r).assign(&x.row(i));
+                    ab.row_mut(r).assign(&acts.row(i));
+                }
+                let s = bc_loss_and_grad(
+                    &self.policy,
+                    xb.slice(ndarray::s![..m, ..]),
+                    ab.slice(ndarray::s![..m, ..]),
+                    &self.cfg,
+                    &mut grad,
+                );
+                if !s.loss.is_finite() {
+                    return Err(Error::Numeric(format!(
+                        "BC diverged in epoch {epoch} (non-finite loss); try a smaller learning rate"
+                    )));
+                }
+                self.adam.step(&mut self.theta, &mut grad);
+                self.policy.set_params(&self.theta);
+                sum.loss += s.loss;
+                sum.neglogp += s.neglogp;
+                sum.entropy += s.entropy;
+                k += 1;
+                self.updates += 1;
+                progress.inc(1);
+            }
+            let kf = k as f64;
+            let e = BcEpoch {
+                loss: sum.loss / kf,
+                neglogp: sum.neglogp / kf,
+                entropy: sum.entropy / kf,
+            };
+            progress.message(&format!("epoch {} loss {:.4}", epoch + 1, e.loss));
+            log.push(e);
+        }
+        Ok(log)
+    }
+}
+
 /// Clone the demonstrations `expert` into a policy over `space`.
 pub fn train_bc(
     expert: &ExpertData,
@@ -130,84 +237,17 @@ pub fn train_bc(
     seed: u64,
     progress: &dyn Progress,
 ) -> Result<BcFit> {
-    cfg.validate()
-        .map_err(|m| Error::invalid(format!("BC settings: {m}")))?;
     let norm = expert.obs_normalizer();
     let x = norm.apply(expert.obs.view());
-    let n = x.nrows();
-    let mut init = ChaCha8Rng::seed_from_u64(seed);
-    init.set_stream((1 << 32) + 1);
-    let mut policy = Policy::new(x.ncols(), space, &cfg.hidden, cfg.log_std_init, &mut init);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream((1 << 32) + 2);
-    let mut adam = Adam::new(
-        policy.n_params(),
-        AdamConfig {
-            lr: cfg.learning_rate,
-            ..AdamConfig::default()
-        },
-    );
-    let mb = cfg.batch_size.min(n);
-    let per_epoch = n.div_ceil(mb) as u64;
-    progress.set_len(per_epoch * cfg.epochs as u64);
-    let mut idx: Vec<usize> = (0..n).collect();
-    let mut xb = Array2::<f64>::zeros((mb, x.ncols()));
-    let mut ab = Array2::<f64>::zeros((mb, expert.acts.ncols()));
-    let mut grad = vec![0.0; policy.n_params()];
-    let mut theta = policy.params();
-    let mut log = Vec::with_capacity(cfg.epochs);
-    let mut updates = 0;
-    for epoch in 0..cfg.epochs {
-        for i in (1..n).rev() {
-            let j = rng.random_range(0..=i);
-            idx.swap(i, j);
-        }
-        let mut sum = BcEpoch {
-            loss: 0.0,
-            neglogp: 0.0,
-            entropy: 0.0,
-        };
-        let mut k = 0usize;
-        for chunk in idx.chunks(mb) {
-            let m = chunk.len();
-            for (r, &i) in chunk.iter().enumerate() {
-                xb.row_mut(r).assign(&x.row(i));
-                ab.row_mut(r).assign(&expert.acts.row(i));
-            }
-            let s = bc_loss_and_grad(
-                &policy,
-                xb.slice(ndarray::s![..m, ..]),
-                ab.slice(ndarray::s![..m, ..]),
-                cfg,
-                &mut grad,
-            );
-            if !s.loss.is_finite() {
-                return Err(Error::Numeric(format!(
-                    "BC diverged in epoch {epoch} (non-finite loss); try a smaller learning rate"
-                )));
-            }
-            adam.step(&mut theta, &mut grad);
-            policy.set_params(&theta);
-            sum.loss += s.loss;
-            sum.neglogp += s.neglogp;
-            sum.entropy += s.entropy;
-            k += 1;
-            updates += 1;
-            progress.inc(1);
-        }
-        let kf = k as f64;
-        let e = BcEpoch {
-            loss: sum.loss / kf,
-            neglogp: sum.neglogp / kf,
-            entropy: sum.entropy / kf,
-        };
-        progress.message(&format!("epoch {} loss {:.4}", epoch + 1, e.loss));
-        log.push(e);
-    }
+    let mut bc = Bc::new(x.ncols(), space, cfg, seed)?;
+    let mb = cfg.batch_size.min(x.nrows()).max(1);
+    progress.set_len(x.nrows().div_ceil(mb) as u64 * cfg.epochs as u64);
+    let epochs = bc.fit(x.view(), expert.acts.view(), cfg.epochs, progress)?;
+    let mut policy = bc.policy;
     policy.set_normalizer(Some(norm));
     Ok(BcFit {
         policy,
-        epochs: log,
-        updates,
+        epochs,
+        updates: bc.updates,
     })
 }

@@ -33,9 +33,11 @@ use crate::policy::ObsNormalizer;
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 
 /// GAIL's settings (imitation's `GAIL` / `BasicRewardNet` defaults where it has them).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct GailConfig {
     /// The generator and its settings (TRPO as in the paper; PPO as imitation).
+    #[serde(skip)]
     pub generator: Generator,
     /// Hidden widths of the discriminator (imitation: 32, 32).
     pub disc_hidden: Vec<usize>,
@@ -78,7 +80,7 @@ impl GailConfig {
         }
     }
 
-    fn base() -> Self {
+    pub(crate) fn base() -> Self {
         GailConfig {
             generator: Generator::Trpo(TrpoConfig::default()),
             disc_hidden: vec![32, 32],
@@ -318,4 +320,11 @@ pub fn train_gail(
         progress,
     )?;
     Ok(GailFit { trained, reward })
+}
+
+impl Default for GailConfig {
+    /// The settings without a task's tuning (a TRPO generator with sb3-contrib's defaults).
+    fn default() -> Self {
+        Self::base()
+    }
 }

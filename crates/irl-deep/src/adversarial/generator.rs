@@ -22,6 +22,13 @@ pub enum Generator {
     Ppo(PpoConfig),
 }
 
+impl Default for Generator {
+    /// TRPO, as in Ho & Ermon, with sb3-contrib's defaults.
+    fn default() -> Self {
+        Generator::Trpo(TrpoConfig::default())
+    }
+}
+
 impl Generator {
     /// Environment steps per round (one rollout, one discriminator phase, one policy step).
     pub fn steps_per_round(&self) -> usize {

@@ -22,6 +22,7 @@
 pub mod absorbing;
 pub mod airl;
 pub mod bc;
+pub mod dagger;
 pub mod discriminator;
 pub mod gail;
 pub mod generator;
@@ -67,26 +68,31 @@ impl ExpertData {
         self.terminal.iter().filter(|t| **t).count()
     }
 
-    /// Mean and std (√(var + 1e-8), as `RunningObsNorm::frozen`) of the observations: the
-    /// frozen input normaliser of BC's policy and of the discriminators.
+    /// The frozen input normaliser of BC's policy and of the discriminators: the
+    /// observations' statistics ([`obs_normalizer_of`]).
     pub fn obs_normalizer(&self) -> ObsNormalizer {
-        let n = self.obs.nrows().max(1) as f64;
-        let d = self.obs.ncols();
-        let mut mean = vec![0.0; d];
-        let mut var = vec![0.0; d];
-        for r in self.obs.rows() {
-            for j in 0..d {
-                mean[j] += r[j] / n;
-            }
-        }
-        for r in self.obs.rows() {
-            for j in 0..d {
-                var[j] += (r[j] - mean[j]).powi(2) / n;
-            }
-        }
-        let std = var.iter().map(|v| (v + 1e-8).sqrt()).collect();
-        ObsNormalizer { mean, std }
+        obs_normalizer_of(self.obs.view())
     }
+}
+
+/// Mean and std (√(var + 1e-8), as `RunningObsNorm::frozen`) of the rows of `obs`.
+pub fn obs_normalizer_of(obs: ArrayView2<'_, f64>) -> ObsNormalizer {
+    let n = obs.nrows().max(1) as f64;
+    let d = obs.ncols();
+    let mut mean = vec![0.0; d];
+    let mut var = vec![0.0; d];
+    for r in obs.rows() {
+        for j in 0..d {
+            mean[j] += r[j] / n;
+        }
+    }
+    for r in obs.rows() {
+        for j in 0..d {
+            var[j] += (r[j] - mean[j]).powi(2) / n;
+        }
+    }
+    let std = var.iter().map(|v| (v + 1e-8).sqrt()).collect();
+    ObsNormalizer { mean, std }
 }
 
 /// The demonstrations of `demos` as transitions, after checking them against the simulator's
@@ -252,10 +258,13 @@ pub fn discriminator_loss(
 /// - `log-1-d`: r = log(1 − D) ≤ 0, the original GAN generator's: a penalty for every step;
 /// - `logit`: r = log(1 − D) − log D = −z, of either sign (AIRL's f − log π): the
 ///   discriminator's log-odds of the teacher.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RewardForm {
+    #[serde(rename = "-log-d")]
     NegLogD,
+    #[serde(rename = "log-1-d")]
     Log1mD,
+    #[serde(rename = "logit")]
     Logit,
 }
 

@@ -76,29 +76,47 @@ pub fn run_episodes(
             policy.space()
         )));
     }
+    let discrete = policy.space().is_discrete();
+    run_episodes_with(env_id, episodes, seed, discrete, &|o, rng| {
+        let ov = ArrayView2::from_shape((1, o.len()), o).expect("obs row");
+        let a = if deterministic {
+            policy.act_deterministic(ov)
+        } else {
+            let (mut a, _) = policy.sample_actions(ov, rng);
+            policy.clip_actions(&mut a);
+            a
+        };
+        a.row(0).to_vec()
+    })
+}
+
+/// Run `episodes` episodes on `env_id` with actions from `act(observation, rng)` (the index as
+/// f64 when `discrete`; continuous actions as given to the simulator). Episode `e` resets from
+/// stream `e` of `seed` and `act` draws from stream `2³² + e`.
+pub fn run_episodes_with(
+    env_id: &str,
+    episodes: usize,
+    seed: u64,
+    discrete: bool,
+    act: &(dyn Fn(&[f64], &mut ChaCha8Rng) -> Vec<f64> + Sync),
+) -> Result<EpisodeSet> {
+    let obs_dim = make(env_id)
+        .map_err(|e| Error::invalid(e.to_string()))?
+        .obs_dim();
     let one = |e: usize| -> Result<Episode> {
         let mut env = make(env_id).map_err(|e| Error::invalid(e.to_string()))?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(e as u64);
         let mut act_rng = ChaCha8Rng::seed_from_u64(seed);
         act_rng.set_stream((1 << 32) + e as u64);
-        let ad = policy.act_dim();
         let mut o = vec![0.0; obs_dim];
         env.reset(&mut rng, &mut o);
         let mut obs = o.clone();
         let mut acts = Vec::new();
         let mut rews = Vec::new();
         let terminal = loop {
-            let ov = ArrayView2::from_shape((1, obs_dim), &o).expect("obs row");
-            let a = if deterministic {
-                policy.act_deterministic(ov)
-            } else {
-                let (mut a, _) = policy.sample_actions(ov, &mut act_rng);
-                policy.clip_actions(&mut a);
-                a
-            };
-            let a = a.row(0).to_vec();
-            let action = if policy.space().is_discrete() {
+            let a = act(&o, &mut act_rng);
+            let action = if discrete {
                 Action::Discrete(a[0] as i64)
             } else {
                 Action::Continuous(&a)
@@ -114,6 +132,7 @@ pub fn run_episodes(
             }
         };
         let t = rews.len();
+        let ad = acts.len() / t.max(1);
         Ok((
             Array2::from_shape_vec((t + 1, obs_dim), obs).expect("obs rows"),
             Array2::from_shape_vec((t, ad), acts).expect("act rows"),

@@ -26,7 +26,7 @@ pub mod rollout;
 pub mod trpo;
 
 pub use config::{PpoConfig, TrpoConfig};
-pub use episodes::{EpisodeSet, run_episodes};
+pub use episodes::{EpisodeSet, run_episodes, run_episodes_with};
 pub use ppo::{Ppo, train_ppo};
 pub use rollout::{
     Collector, ConstantReward, EnvReward, RewardSource, RolloutBuffer, TransitionBatch,
