@@ -582,3 +582,61 @@ fn dagger_learns_from_an_expert_policy() {
     );
     assert!(!out.exists());
 }
+
+/// `--log FILE.csv`: one row per round with the discriminator's diagnostics (gail), per update
+/// (train), per epoch (bc); `irl plot curve` draws a column of it.
+#[test]
+fn learning_curves_are_csv_files_that_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let demos = dir.path().join("d.npz");
+    write_cartpole_demos(&demos, 2);
+    let p = dir.path().join("p.safetensors");
+    let runs: [(&str, Vec<&str>); 3] = [
+        (
+            "gail",
+            vec!["learn", "gail", "--demos", s(&demos), "--steps", "3072"],
+        ),
+        ("train", vec!["train", "ppo", "--steps", "1024"]),
+        (
+            "bc",
+            vec!["learn", "bc", "--demos", s(&demos), "--epochs", "3"],
+        ),
+    ];
+    for (name, args) in runs {
+        let log = dir.path().join(format!("{name}.csv"));
+        let mut a = args.clone();
+        a.extend([
+            "--env",
+            "CartPole-v1",
+            "--out",
+            s(&p),
+            "--log",
+            s(&log),
+            "--quiet",
+        ]);
+        ok(&a);
+        let text = std::fs::read_to_string(&log).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let width = lines[0].split(',').count();
+        assert!(
+            lines[1..].iter().all(|l| l.split(',').count() == width),
+            "{name}"
+        );
+        match name {
+            "gail" => {
+                assert!(lines[0].ends_with("disc_loss,disc_acc_learner,disc_acc_expert"));
+                assert_eq!(lines.len(), 1 + 3, "3 rounds of 1024 steps");
+                let last: Vec<&str> = lines[3].split(',').collect();
+                assert_eq!(last[0], "3072");
+                let acc: f64 = last[width - 1].parse().unwrap();
+                assert!((0.0..=1.0).contains(&acc));
+            }
+            "bc" => assert_eq!(lines.len(), 1 + 3),
+            _ => assert!(lines.len() >= 2),
+        }
+        let png = dir.path().join(format!("{name}.png"));
+        let o = irl(&["plot", "curve", "--input", s(&log), "--out", s(&png)]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    }
+}

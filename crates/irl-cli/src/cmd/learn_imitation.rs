@@ -28,7 +28,9 @@ use irl_deep::rl::rollout::action_space_of;
 use irl_deep::rl::{PpoConfig, TrpoConfig};
 
 use super::settings::{Layers, layers, merge, split_generator};
+use super::write_csv;
 use crate::ui::{Ui, bad_input};
+use irl_deep::rl::LogRow;
 
 /// What every learner on a simulator takes.
 #[derive(clap::Args)]
@@ -53,6 +55,11 @@ pub struct Common {
     /// Print the effective settings (TOML) and exit.
     #[arg(long)]
     show_config: bool,
+    /// Write the learning curve as CSV (gail, airl: per round env steps, mean return of the
+    /// episodes finished, policy and discriminator diagnostics; bc: per epoch; dagger: per
+    /// round).
+    #[arg(long)]
+    log: Option<PathBuf>,
 }
 
 /// GAIL's and AIRL's flags.
@@ -424,6 +431,10 @@ fn run_adversarial(
         }
     };
     bar.finish();
+    if let Some(path) = &a.common.log {
+        let rows: Vec<String> = trained.log.iter().map(|r| r.csv()).collect();
+        write_csv(path, LogRow::HEADER, &rows)?;
+    }
     // First point of the learning curve (mean of the last 100 training episodes, true
     // reward) at or above 95% of the demonstrations' mean return.
     let target = 0.95 * demo_return;
@@ -486,6 +497,15 @@ pub fn run_bc(args: BcArgs, ui: &Ui) -> Result<()> {
         &bar,
     )?;
     bar.finish();
+    if let Some(path) = &args.common.log {
+        let rows: Vec<String> = fit
+            .epochs
+            .iter()
+            .enumerate()
+            .map(|(i, e)| format!("{},{},{},{}", i + 1, e.loss, e.neglogp, e.entropy))
+            .collect();
+        write_csv(path, "epoch,loss,neglogp,entropy", &rows)?;
+    }
     let last = fit.epochs.last().copied();
     let line = serde_json::json!({
         "algo": "bc",
@@ -551,6 +571,24 @@ pub fn run_dagger(args: DaggerArgs, ui: &Ui) -> Result<()> {
         &bar,
     )?;
     bar.finish();
+    if let Some(path) = &args.common.log {
+        let rows: Vec<String> = fit
+            .rounds
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                format!(
+                    "{},{},{},{},{}",
+                    i + 1,
+                    r.beta,
+                    r.samples,
+                    r.mean_return,
+                    r.loss
+                )
+            })
+            .collect();
+        write_csv(path, "round,beta,samples,mean_return,loss", &rows)?;
+    }
     let last = fit.rounds.last().copied();
     let line = serde_json::json!({
         "algo": "dagger",

@@ -45,11 +45,13 @@ enum What {
         #[arg(long)]
         out: PathBuf,
     },
-    /// A training curve: an (n,) array (y against index) or an (n, 2) array (x, y).
+    /// A training curve: an (n,) array (y against index) or an (n, 2) array (x, y) of an
+    /// `.npz`, or a column of a `--log` CSV against its first column (env steps, epoch, round).
     Curve {
-        /// An `.npz` file written by `irl learn` / `irl train`.
+        /// An `.npz` file written by `irl learn`, or a `.csv` written by `--log`.
         #[arg(long)]
         input: PathBuf,
+        /// The array (npz) or column (csv; default `mean_return`, else the second column).
         #[arg(long, default_value = "curve")]
         key: String,
         /// Label of the y axis (default: the key).
@@ -125,6 +127,21 @@ pub fn run(args: Args, _ui: &Ui) -> Result<()> {
             ylabel,
             out,
         } => {
+            if input.extension().is_some_and(|e| e == "csv") {
+                let (xname, key, points) = csv_curve(&input, &key)?;
+                let y = ylabel.unwrap_or_else(|| key.clone());
+                let s = Series {
+                    name: String::new(),
+                    points,
+                };
+                return curves(
+                    &format!("{}: {key}", display_name(&input)),
+                    &xname,
+                    &y,
+                    &[s],
+                    &out,
+                );
+            }
             let mut f = NpzIn::open(&input)?;
             let points: Vec<(f64, f64)> = if let Ok(y) = f.f64_array::<Ix1>(&key) {
                 y.iter().enumerate().map(|(i, &v)| (i as f64, v)).collect()
@@ -154,6 +171,66 @@ pub fn run(args: Args, _ui: &Ui) -> Result<()> {
             )
         }
     }
+}
+
+/// Column `key` of a `--log` CSV against its first column, rows with an empty field skipped;
+/// `curve` (the default key) means `mean_return` when there is one, else the second column.
+fn csv_curve(path: &Path, key: &str) -> Result<(String, String, Vec<(f64, f64)>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| irl::Error::io(path, e))?;
+    let mut lines = text.lines();
+    let p = path.display();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| bad_input(format!("{p}: empty file, expected a CSV header")))?
+        .split(',')
+        .collect();
+    let want = if key == "curve" {
+        if header.contains(&"mean_return") {
+            "mean_return"
+        } else {
+            header.get(1).copied().unwrap_or("")
+        }
+    } else {
+        key
+    };
+    let col = header.iter().position(|h| *h == want).filter(|&c| c > 0);
+    let col = col.ok_or_else(|| {
+        bad_input(format!(
+            "{p}: no column `{want}` to plot against `{}` (columns: {})",
+            header[0],
+            header.join(", ")
+        ))
+    })?;
+    let mut points = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |s: &str| s.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+        match (f.first().and_then(|s| num(s)), f.get(col)) {
+            (Some(_), Some(y)) if y.trim().is_empty() => {}
+            (Some(x), Some(y)) => {
+                let y = num(y).ok_or_else(|| {
+                    bad_input(format!(
+                        "{p}: line {}: column `{want}` is `{y}`, expected a number",
+                        i + 2
+                    ))
+                })?;
+                points.push((x, y));
+            }
+            _ => {
+                return Err(bad_input(format!(
+                    "{p}: line {}: expected {} comma-separated fields, the first a number",
+                    i + 2,
+                    header.len()
+                )));
+            }
+        }
+    }
+    if points.is_empty() {
+        return Err(bad_input(format!(
+            "{p}: column `{want}` has no numbers to plot"
+        )));
+    }
+    Ok((header[0].to_string(), want.to_string(), points))
 }
 
 fn grid_width(width: Option<usize>, n: usize, path: &Path) -> Result<usize> {

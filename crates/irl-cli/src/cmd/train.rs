@@ -69,6 +69,10 @@ pub struct Args {
     /// learned reward file (`irl learn gail|airl --reward-out`) or `constant:C`.
     #[arg(long)]
     reward: Option<String>,
+    /// Write the learning curve as CSV: per update env steps, episodes, mean return of the
+    /// episodes finished, and the update's diagnostics.
+    #[arg(long)]
+    log: Option<PathBuf>,
 }
 
 /// The reward to train on: the simulator's, a constant, or a learned reward file.
@@ -148,6 +152,10 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         }
     };
     bar.finish();
+    if let Some(path) = &args.log {
+        let rows: Vec<String> = trained.log.iter().map(|r| r.csv()).collect();
+        super::write_csv(path, irl_deep::rl::LogRow::HEADER, &rows)?;
+    }
     let seed = args.seed.to_string();
     let steps = trained.steps.to_string();
     trained.policy.save(

@@ -26,7 +26,9 @@ use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows}
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
-use crate::adversarial::{ExpertData, RewardForm, RewardNorm, discriminator_loss, state_inputs};
+use crate::adversarial::{
+    ExpertData, RewardForm, RewardNorm, discriminator_loss, side_accuracies, state_inputs,
+};
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ObsNormalizer, Policy};
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
@@ -118,6 +120,8 @@ pub struct ShapedDiscriminator {
     ws_g: Workspace,
     ws_h: Workspace,
     ws_h2: Workspace,
+    /// Accuracy on the learner's and the teacher's rows of the last loss evaluation.
+    pub last_accuracies: (f64, f64),
 }
 
 /// One batch of discriminator inputs: normalised s and s', terminal flags, log π(a|s).
@@ -155,6 +159,7 @@ impl ShapedDiscriminator {
             ws_g: Workspace::default(),
             ws_h: Workspace::default(),
             ws_h2: Workspace::default(),
+            last_accuracies: (f64::NAN, f64::NAN),
         }
     }
 
@@ -203,6 +208,7 @@ impl ShapedDiscriminator {
         let mut dl = vec![0.0; zs[0].len()];
         let mut dt = vec![0.0; zs[1].len()];
         let out = discriminator_loss(&zs[0], &zs[1], &mut dl, &mut dt);
+        self.last_accuracies = side_accuracies(&zs[0], &zs[1]);
         dzs.push(dl);
         dzs.push(dt);
         let ng = self.g.n_params();
@@ -514,6 +520,10 @@ impl AdversarialReward for AirlReward {
     }
     fn status(&self) -> String {
         format!("D loss {:.3} acc {:.2}", self.last.0, self.last.1)
+    }
+    fn disc_stats(&self) -> Option<(f64, f64, f64)> {
+        let (l, t) = self.disc.last_accuracies;
+        Some((self.last.0, l, t))
     }
 }
 

@@ -4,7 +4,7 @@
 use ndarray::{Array2, ArrayView2, Axis, concatenate};
 use rand::Rng;
 
-use crate::adversarial::discriminator_loss;
+use crate::adversarial::{discriminator_loss, side_accuracies};
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 
 /// An MLP logit with its optimiser and scratch buffers.
@@ -16,6 +16,8 @@ pub struct Discriminator {
     grad: Vec<f64>,
     /// L2 weight decay added to the cross-entropy (0 = none).
     pub weight_decay: f64,
+    /// Accuracy on the learner's and the teacher's rows of the last loss evaluation.
+    pub last_accuracies: (f64, f64),
 }
 
 impl Discriminator {
@@ -44,6 +46,7 @@ impl Discriminator {
             grad: vec![0.0; n],
             net,
             weight_decay,
+            last_accuracies: (f64::NAN, f64::NAN),
         }
     }
 
@@ -66,6 +69,7 @@ impl Discriminator {
         let mut dz = vec![0.0; z.len()];
         let (dl, dt) = dz.split_at_mut(nl);
         let (mut loss, acc) = discriminator_loss(&z[..nl], &z[nl..], dl, dt);
+        self.last_accuracies = side_accuracies(&z[..nl], &z[nl..]);
         let dout = Array2::from_shape_vec((z.len(), 1), dz).expect("column");
         self.net.vjp(&mut self.ws, dout.view(), grad, None);
         if self.weight_decay > 0.0 {

@@ -283,6 +283,10 @@ impl AdversarialReward for GailReward {
     fn status(&self) -> String {
         format!("D loss {:.3} acc {:.2}", self.last.0, self.last.1)
     }
+    fn disc_stats(&self) -> Option<(f64, f64, f64)> {
+        let (l, t) = self.disc.last_accuracies;
+        Some((self.last.0, l, t))
+    }
 }
 
 /// What a GAIL run produced: the generator's training and the discriminator.

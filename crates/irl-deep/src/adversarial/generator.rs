@@ -67,6 +67,11 @@ pub trait AdversarialReward: RewardSource {
     fn status(&self) -> String {
         String::new()
     }
+    /// The last discriminator step's loss and accuracies on the learner's and the
+    /// demonstrations' samples.
+    fn disc_stats(&self) -> Option<(f64, f64, f64)> {
+        None
+    }
 }
 
 enum Learner {
@@ -141,6 +146,7 @@ pub fn train_generator(
     let n_rounds = total_steps.div_ceil(per).max(1);
     progress.set_len(n_rounds * per);
     let mut curve = Vec::with_capacity(n_rounds as usize);
+    let mut log = Vec::with_capacity(n_rounds as usize);
     let mut last = UpdateStats::default();
     for k in 0..n_rounds {
         // 1. Roll out π_θ; the discriminator learns from the batch and rewards it.
@@ -166,7 +172,14 @@ pub fn train_generator(
                 "the generator diverged at round {k} (non-finite loss)"
             )));
         }
-        report(&collector, &mut curve, progress, 0);
+        report(
+            &collector,
+            &mut curve,
+            &mut log,
+            (last, reward.disc_stats()),
+            progress,
+            0,
+        );
         let status = reward.status();
         if let Some(m) = collector.recent_mean_return(100) {
             progress.message(&format!("return {m:.1} {status}"));
@@ -185,5 +198,6 @@ pub fn train_generator(
         episode_returns: collector.episode_returns,
         steps: collector.steps,
         last,
+        log,
     })
 }

@@ -204,6 +204,15 @@ pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
     })
 }
 
+/// The fractions of learner logits `z_l` above 0 and of teacher logits `z_t` below 0: the
+/// discriminator's accuracy on each side.
+pub fn side_accuracies(z_l: &[f64], z_t: &[f64]) -> (f64, f64) {
+    let frac = |z: &[f64], right: fn(f64) -> bool| {
+        z.iter().filter(|&&v| right(v)).count() as f64 / z.len().max(1) as f64
+    };
+    (frac(z_l, |v| v > 0.0), frac(z_t, |v| v < 0.0))
+}
+
 /// log σ(z) without overflow.
 pub fn log_sigmoid(z: f64) -> f64 {
     if z >= 0.0 {

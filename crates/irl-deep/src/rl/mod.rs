@@ -51,6 +51,57 @@ pub struct Trained {
     pub steps: u64,
     /// Statistics of the last update.
     pub last: UpdateStats,
+    /// The learning curve: one row per update.
+    pub log: Vec<LogRow>,
+}
+
+/// One row of a learning curve, after an update: what `--log FILE.csv` writes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LogRow {
+    /// Environment steps so far.
+    pub steps: u64,
+    /// Episodes finished so far.
+    pub episodes: usize,
+    /// Mean (simulator) return of the episodes finished since the previous row (NaN if none).
+    pub mean_return: f64,
+    /// The policy update's diagnostics.
+    pub update: UpdateStats,
+    /// The discriminator's (adversarial learners): loss, accuracy on the learner's samples and
+    /// on the demonstrations'.
+    pub disc: Option<(f64, f64, f64)>,
+}
+
+impl LogRow {
+    /// The CSV header of [`LogRow::csv`].
+    pub const HEADER: &'static str = "steps,episodes,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,step_fraction,disc_loss,disc_acc_learner,disc_acc_expert";
+
+    /// The row as CSV (empty fields for what does not apply).
+    pub fn csv(&self) -> String {
+        let f = |x: f64| {
+            if x.is_finite() {
+                format!("{x}")
+            } else {
+                String::new()
+            }
+        };
+        let u = &self.update;
+        let (dl, da, de) = self.disc.map_or(
+            (String::new(), String::new(), String::new()),
+            |(a, b, c)| (f(a), f(b), f(c)),
+        );
+        format!(
+            "{},{},{},{},{},{},{},{},{},{dl},{da},{de}",
+            self.steps,
+            self.episodes,
+            f(self.mean_return),
+            f(u.policy_loss),
+            f(u.value_loss),
+            f(u.entropy),
+            f(u.approx_kl),
+            f(u.clip_fraction),
+            f(u.step_fraction),
+        )
+    }
 }
 
 /// Diagnostics of one update (means over its minibatches).
@@ -83,13 +134,29 @@ pub(crate) fn gym_err(e: irl_gym::Error) -> Error {
     Error::invalid(e.to_string())
 }
 
-/// Record the learning curve and advance the progress bar by one update.
+/// Record the learning curve (and its log row) and advance the progress bar by one update.
 pub(crate) fn report(
     collector: &Collector,
     curve: &mut Vec<(u64, f64)>,
+    log: &mut Vec<LogRow>,
+    row: (UpdateStats, Option<(f64, f64, f64)>),
     progress: &dyn Progress,
     per: u64,
 ) {
+    let before = log.last().map_or(0, |r| r.episodes);
+    let now = collector.episode_returns.len();
+    let fresh = &collector.episode_returns[before..now];
+    log.push(LogRow {
+        steps: collector.steps,
+        episodes: now,
+        mean_return: if fresh.is_empty() {
+            f64::NAN
+        } else {
+            fresh.iter().sum::<f64>() / fresh.len() as f64
+        },
+        update: row.0,
+        disc: row.1,
+    });
     let mean = collector.recent_mean_return(100);
     if let Some(m) = mean {
         curve.push((collector.steps, m));

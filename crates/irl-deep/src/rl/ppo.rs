@@ -330,6 +330,7 @@ pub fn train_ppo(
     let n_updates = total_steps.div_ceil(per).max(1);
     progress.set_len(n_updates * per);
     let mut curve = Vec::with_capacity(n_updates as usize);
+    let mut log = Vec::with_capacity(n_updates as usize);
     let mut last = UpdateStats::default();
     for k in 0..n_updates {
         collector
@@ -348,7 +349,14 @@ pub fn train_ppo(
                 "PPO diverged at update {k} (non-finite loss); try a smaller learning_rate"
             )));
         }
-        report(&collector, &mut curve, progress, per);
+        report(
+            &collector,
+            &mut curve,
+            &mut log,
+            (last, None),
+            progress,
+            per,
+        );
     }
     let mut policy = ppo.policy;
     policy.set_normalizer(collector.obs_norm.as_ref().map(|r| r.frozen()));
@@ -359,5 +367,6 @@ pub fn train_ppo(
         episode_returns: collector.episode_returns,
         steps: collector.steps,
         last,
+        log,
     })
 }

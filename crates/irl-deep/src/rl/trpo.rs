@@ -240,6 +240,7 @@ pub fn train_trpo(
     let n_updates = total_steps.div_ceil(per).max(1);
     progress.set_len(n_updates * per);
     let mut curve = Vec::with_capacity(n_updates as usize);
+    let mut log = Vec::with_capacity(n_updates as usize);
     let mut last = UpdateStats::default();
     for k in 0..n_updates {
         collector
@@ -258,7 +259,14 @@ pub fn train_trpo(
                 "TRPO diverged at update {k} (non-finite loss)"
             )));
         }
-        report(&collector, &mut curve, progress, per);
+        report(
+            &collector,
+            &mut curve,
+            &mut log,
+            (last, None),
+            progress,
+            per,
+        );
     }
     let mut policy = trpo.policy;
     policy.set_normalizer(collector.obs_norm.as_ref().map(|r| r.frozen()));
@@ -269,5 +277,6 @@ pub fn train_trpo(
         episode_returns: collector.episode_returns,
         steps: collector.steps,
         last,
+        log,
     })
 }
