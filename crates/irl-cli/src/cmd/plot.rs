@@ -175,7 +175,10 @@ pub fn run(args: Args, _ui: &Ui) -> Result<()> {
 
 /// Column `key` of a `--log` CSV against its first column, rows with an empty field skipped;
 /// `curve` (the default key) means `mean_return` when there is one, else the second column.
-fn csv_curve(path: &Path, key: &str) -> Result<(String, String, Vec<(f64, f64)>)> {
+/// A curve read from a CSV: the x column's name, the y column's name, the points.
+type CsvCurve = (String, String, Vec<(f64, f64)>);
+
+fn csv_curve(path: &Path, key: &str) -> Result<CsvCurve> {
     let text = std::fs::read_to_string(path).map_err(|e| irl::Error::io(path, e))?;
     let mut lines = text.lines();
     let p = path.display();
