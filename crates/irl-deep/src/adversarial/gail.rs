@@ -29,7 +29,7 @@ use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{ExpertData, RewardForm, RewardNorm, state_action_inputs};
-use crate::policy::ObsNormalizer;
+use crate::policy::{ObsNormalizer, RunningObsNorm};
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 
 /// GAIL's settings (imitation's `GAIL` / `BasicRewardNet` defaults where it has them).
@@ -61,6 +61,12 @@ pub struct GailConfig {
     /// [`crate::adversarial::absorbing`]); off: a terminal step has no future (the fixed sign
     /// of the reward then decides whether ending early pays).
     pub absorbing: bool,
+    /// Standardise the discriminator's observation inputs by running statistics of the
+    /// demonstrations and of every rollout (imitation's `RunningNorm`) instead of the
+    /// demonstrations' alone, which clip every state far from them to the same corner (±10 σ)
+    /// where the generator's reward is flat. Off by default: not measured on every task yet
+    /// (seals/CartPole-v0, seed 1, 300k steps: 25 → 82; Acrobot-v1 unchanged).
+    pub running_input_norm: bool,
 }
 
 impl GailConfig {
@@ -93,6 +99,7 @@ impl GailConfig {
             reward_clip: 10.0,
             reward_form: RewardForm::NegLogD,
             absorbing: true,
+            running_input_norm: false,
         }
     }
 
@@ -130,6 +137,9 @@ pub struct GailReward {
     /// The demonstrations' discriminator inputs, then one absorbing row per terminated
     /// trajectory (with `absorbing`).
     pub expert_x: Array2<f64>,
+    expert: ExpertData,
+    /// The running statistics of the observation inputs (with `running_input_norm`).
+    obs_stats: Option<RunningObsNorm>,
     rng: ChaCha8Rng,
     reward_norm: RewardNorm,
     /// The last rollout's inputs, then one absorbing row per terminated step (with `absorbing`).
@@ -143,22 +153,17 @@ pub struct GailReward {
 impl GailReward {
     /// A fresh discriminator for `expert` on an environment with `act_space`.
     pub fn new(cfg: GailConfig, expert: &ExpertData, act_space: &Space, seed: u64) -> Self {
-        let norm = expert.obs_normalizer();
-        let n_actions = act_space.n();
-        let mut x = Array2::zeros((0, 0));
-        state_action_inputs(
-            &norm,
-            expert.obs.view(),
-            expert.acts.view(),
-            n_actions,
-            cfg.absorbing,
-            &mut x,
-        );
-        let expert_x = if cfg.absorbing {
-            with_absorbing_rows(x.view(), expert.n_terminated())
-        } else {
-            x
+        let obs_stats = cfg.running_input_norm.then(|| {
+            let mut r = RunningObsNorm::new(expert.obs.ncols());
+            r.update(expert.obs.view());
+            r
+        });
+        let norm = match &obs_stats {
+            Some(r) => r.frozen(),
+            None => expert.obs_normalizer(),
         };
+        let n_actions = act_space.n();
+        let expert_x = expert_inputs(&norm, expert, n_actions, cfg.absorbing);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream((1 << 32) + 16);
         let disc = Discriminator::new(
@@ -176,6 +181,8 @@ impl GailReward {
             n_actions,
             act_dim: act_space.dim(),
             expert_x,
+            expert: expert.clone(),
+            obs_stats,
             rng,
             learner_x: Array2::zeros((0, 0)),
             r_abs: None,
@@ -212,6 +219,30 @@ impl GailReward {
     }
 }
 
+/// The demonstrations' discriminator inputs under `norm`, then one absorbing row per
+/// terminated trajectory (with `absorbing`).
+fn expert_inputs(
+    norm: &ObsNormalizer,
+    expert: &ExpertData,
+    n_actions: Option<usize>,
+    absorbing: bool,
+) -> Array2<f64> {
+    let mut x = Array2::zeros((0, 0));
+    state_action_inputs(
+        norm,
+        expert.obs.view(),
+        expert.acts.view(),
+        n_actions,
+        absorbing,
+        &mut x,
+    );
+    if absorbing {
+        with_absorbing_rows(x.view(), expert.n_terminated())
+    } else {
+        x
+    }
+}
+
 /// Rows `idx` of `src` into `dst` (resized when needed).
 fn gather(src: &Array2<f64>, idx: &[usize], dst: &mut Array2<f64>) {
     if dst.dim() != (idx.len(), src.ncols()) {
@@ -242,6 +273,11 @@ pub(crate) fn sample_indices(
 impl RewardSource for GailReward {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
         let absorbing = self.cfg.absorbing;
+        if let Some(stats) = &mut self.obs_stats {
+            stats.update(batch.obs);
+            self.norm = stats.frozen();
+            self.expert_x = expert_inputs(&self.norm, &self.expert, self.n_actions, absorbing);
+        }
         let mut x = std::mem::take(&mut self.learner_x);
         state_action_inputs(
             &self.norm,
