@@ -11,6 +11,10 @@ alone (the loader of tools/eval_policy_gymnasium.py) for --episodes episodes fro
 --eval-seed, --eval-seed + 1, .... Returns are scaled by DEMOS/summary.json (written by
 tools/make_sb3_demos.py): random policy 0, expert 1.
 
+For gail, airl and the controls the run's `--log` curve gives the steps (and, pro rata, the
+seconds) at which the training episodes' mean return, over the last 10 updates, first reaches
+scaled 0.9.
+
 The algo `const+1` / `const-1` is a control: `irl train ppo --env ID --reward constant:1` (or
 `constant:-1`) with the same steps and seed, no demonstrations.
 
@@ -34,7 +38,7 @@ import gymnasium as gym
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
-from eval_policy_gymnasium import act, load  # noqa: E402
+from eval_policy_gymnasium import episode_returns  # noqa: E402
 
 STEPS = {
     "CartPole-v1": 300_000,
@@ -58,25 +62,25 @@ def command(a, task, algo, seed, policy):
         cmd = [a.irl, "learn", algo, "--env", task, "--demos", str(a.demos / f"{safe(task)}.npz")]
     cmd += ["--seed", str(seed)]
     if algo != "bc":
-        cmd += ["--steps", str(a.steps[task])]
+        cmd += ["--steps", str(a.steps[task]), "--log", str(policy.with_suffix(".csv"))]
     return cmd + ["--out", str(policy), "--quiet"] + shlex.split(a.extra)
 
 
-def evaluate(policy, task, episodes, seed0):
-    if task.startswith("seals/"):
-        import seals  # noqa: F401  (registers the seals/ ids)
-    meta, tensors, layers = load(str(policy))
-    env = gym.make(task)
-    returns = []
-    for ep in range(episodes):
-        obs, _ = env.reset(seed=seed0 + ep)
-        total, done = 0.0, False
-        while not done:
-            obs, r, term, trunc, _ = env.step(act(obs, meta, tensors, layers, env.action_space))
-            total += float(r)
-            done = term or trunc
-        returns.append(total)
-    return returns
+def steps_to(curve_csv, threshold):
+    """First env-step count of a `--log` curve at which the training episodes' mean return (the
+    stochastic policy's, mean over the last 10 rows' episodes) reaches `threshold`."""
+    try:
+        lines = Path(curve_csv).read_text().splitlines()
+    except OSError:
+        return None
+    cols = lines[0].split(",")
+    i, k = cols.index("steps"), cols.index("mean_return")
+    pts = [(int(f[i]), float(f[k])) for f in (ln.split(",") for ln in lines[1:]) if f[k]]
+    for j in range(len(pts)):
+        window = [r for _, r in pts[max(0, j - 9):j + 1]]
+        if np.mean(window) >= threshold:
+            return pts[j][0]
+    return None
 
 
 def one_run(a, summary, task, algo, seed):
@@ -95,20 +99,25 @@ def one_run(a, summary, task, algo, seed):
         row["error"] = next((ln for ln in err if ln.lower().startswith("error")), err[-1])
         print(f"FAILED {row['cmd']}: {row['error']}", file=sys.stderr, flush=True)
         return row
-    rets = evaluate(policy, task, a.episodes, a.eval_seed)
+    rets = episode_returns(str(policy), task, a.episodes, a.eval_seed)
     lo, hi = summary[task]["random_mean_return"], summary[task]["expert_mean_return"]
     row["mean_return"] = float(np.mean(rets))
     row["std_return"] = float(np.std(rets))
     row["scaled"] = (row["mean_return"] - lo) / (hi - lo)
     row["returns"] = rets
+    if algo != "bc" and row["line"]:
+        n = steps_to(policy.with_suffix(".csv"), lo + 0.9 * (hi - lo))
+        row["steps_to_0.9"] = n
+        total = row["line"].get("steps") or a.steps[task]
+        row["seconds_to_0.9"] = None if n is None else round(row["seconds"] * n / total, 2)
     print(f"{task} {algo} seed {seed}: return {row['mean_return']:.1f}, scaled "
           f"{row['scaled']:.3f}, {row['seconds']} s", file=sys.stderr, flush=True)
     return row
 
 
 def table(rows, summary):
-    out = ["| task | algo | scaled return (mean) | per seed | return (mean) | expert / random | seconds (mean) |",
-           "| --- | --- | --- | --- | --- | --- | --- |"]
+    out = ["| task | algo | scaled return (mean) | per seed | return (mean) | expert / random | seconds (mean) | steps / seconds to 0.9 (per seed) |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     keys = list(dict.fromkeys((r["task"], r["algo"]) for r in rows))
     for task, algo in keys:
         rs = [r for r in rows if r["task"] == task and r["algo"] == algo]
@@ -119,7 +128,10 @@ def table(rows, summary):
         s = summary[task]
         ref = f"{s['expert_mean_return']:.1f} / {s['random_mean_return']:.1f}"
         secs = f"{np.mean([r['seconds'] for r in rs]):.2f}"
-        out.append(f"| {task} | {algo} | {scaled} | {per_seed} | {ret} | {ref} | {secs} |")
+        to = ", ".join(
+            "—" if r.get("steps_to_0.9") is None else f"{r['steps_to_0.9'] // 1000}k / {r['seconds_to_0.9']:.0f} s"
+            for r in rs) if algo != "bc" else ""
+        out.append(f"| {task} | {algo} | {scaled} | {per_seed} | {ret} | {ref} | {secs} | {to} |")
     return "\n".join(out)
 
 

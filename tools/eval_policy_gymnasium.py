@@ -46,6 +46,24 @@ def act(obs, meta, tensors, layers, space):
     return np.clip(x, space.low, space.high).astype(space.dtype)
 
 
+def episode_returns(policy, env_id, episodes, seed0):
+    """Returns of `episodes` Gymnasium episodes of the policy file, reset seeds seed0, seed0 + 1, …"""
+    if env_id.startswith("seals/"):
+        import seals  # noqa: F401  (registers the seals/ ids)
+    meta, tensors, layers = load(policy)
+    env = gym.make(env_id)
+    returns = []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=seed0 + ep)
+        total, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, _ = env.step(act(obs, meta, tensors, layers, env.action_space))
+            total += float(r)
+            done = term or trunc
+        returns.append(total)
+    return returns
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("policy")
@@ -57,16 +75,7 @@ def main():
     env_id = a.env or meta.get("env")
     if not env_id:
         sys.exit(f"{a.policy}: no `env` in the metadata; pass --env")
-    env = gym.make(env_id)
-    returns = []
-    for ep in range(a.episodes):
-        obs, _ = env.reset(seed=a.seed + ep)
-        total, done = 0.0, False
-        while not done:
-            obs, r, term, trunc, _ = env.step(act(obs, meta, tensors, layers, env.action_space))
-            total += float(r)
-            done = term or trunc
-        returns.append(total)
+    returns = episode_returns(a.policy, env_id, a.episodes, a.seed)
     r = np.array(returns)
     print(json.dumps({"env": env_id, "episodes": a.episodes, "mean_return": float(r.mean()),
                       "std_return": float(r.std()), "returns": returns}))
