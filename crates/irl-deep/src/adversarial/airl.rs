@@ -30,7 +30,7 @@ use crate::adversarial::{
     ExpertData, RewardForm, RewardNorm, discriminator_loss, side_accuracies, state_inputs,
 };
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
-use crate::policy::{ObsNormalizer, Policy};
+use crate::policy::{ActionSpace, Dist, ObsNormalizer, Policy};
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 
 /// AIRL's settings (imitation's `AIRL` / `BasicShapedRewardNet` defaults where it has them).
@@ -362,7 +362,77 @@ fn log_probs(
         None => obs.to_owned(),
     };
     let mut ws = policy.workspace();
+    if let ActionSpace::Continuous { low, high } = policy.space() {
+        // The likelihood of the executed (clipped) action: the unclipped Gaussian density
+        // makes −log π (the generator's entropy term) grow with log σ for free once samples
+        // saturate at the bounds, and log π alone then separates learner from teacher.
+        if let Dist::Gaussian { mean, log_std } = policy.dist(x.view(), &mut ws) {
+            return clipped_gaussian_log_probs(mean.view(), &log_std, acts, low, high);
+        }
+    }
     policy.logp_entropy(x.view(), acts, &mut ws).0.to_vec()
+}
+
+/// ln Φ(z), the standard normal's log CDF, without underflow: erfc's relative accuracy holds
+/// until its exponential underflows; far below, the asymptotic series is exact to rounding.
+fn log_ndtr(z: f64) -> f64 {
+    if z > -30.0 {
+        (0.5 * erfc(-z / std::f64::consts::SQRT_2)).ln()
+    } else {
+        // Asymptotic series: Φ(z) ≈ φ(z)/(−z) · (1 − 1/z² + 3/z⁴ − 15/z⁶).
+        let z2 = z * z;
+        -0.5 * z2 - (-z).ln() - 0.5 * (2.0 * std::f64::consts::PI).ln()
+            + (1.0 - 1.0 / z2 + 3.0 / (z2 * z2) - 15.0 / (z2 * z2 * z2)).ln()
+    }
+}
+
+/// erfc(x) (Numerical Recipes' erfcc, relative error < 1.2e-7).
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let r = t
+        * (-z * z - 1.26551223
+            + t * (1.00002368
+                + t * (0.37409196
+                    + t * (0.09678418
+                        + t * (-0.18628806
+                            + t * (0.27886807
+                                + t * (-1.13520398
+                                    + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+            .exp();
+    if x >= 0.0 { r } else { 2.0 - r }
+}
+
+/// The log-likelihood of the actions the environment executes, clip(a, low, high), under
+/// the clipped Gaussian: the density inside the box, the mass beyond a bound at the bound.
+fn clipped_gaussian_log_probs(
+    mean: ArrayView2<'_, f64>,
+    log_std: &[f64],
+    acts: ArrayView2<'_, f64>,
+    low: &[f64],
+    high: &[f64],
+) -> Vec<f64> {
+    const LN_2PI: f64 = 1.8378770664093453;
+    (0..acts.nrows())
+        .map(|i| {
+            (0..acts.ncols())
+                .map(|j| {
+                    let (m, s) = (mean[[i, j]], log_std[j].exp());
+                    // f32-stored bounds: an action within their rounding is at the bound.
+                    let tol = |b: f64| 1e-6 * (1.0 + b.abs());
+                    let a = acts[[i, j]];
+                    if high[j].is_finite() && a >= high[j] - tol(high[j]) {
+                        log_ndtr((m - high[j]) / s)
+                    } else if low[j].is_finite() && a <= low[j] + tol(low[j]) {
+                        log_ndtr((low[j] - m) / s)
+                    } else {
+                        let z = (a - m) / s;
+                        -0.5 * z * z - log_std[j] - 0.5 * LN_2PI
+                    }
+                })
+                .sum()
+        })
+        .collect()
 }
 
 fn rows(src: &Array2<f64>, idx: &[usize]) -> Array2<f64> {
@@ -560,5 +630,68 @@ impl Default for AirlConfig {
     /// The settings without a task's tuning (a TRPO generator with sb3-contrib's defaults).
     fn default() -> Self {
         Self::base()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+
+    /// Φ against known values (to erfc's 1.2e-7), across the switch to the asymptotic series.
+    #[test]
+    fn log_ndtr_matches_the_normal_cdf() {
+        for (z, phi) in [
+            (0.0, 0.5),
+            (-1.0, 0.158_655_253_931_457_05),
+            (1.5, 0.933_192_798_731_141_9),
+            (-4.0, 3.167_124_183_311_996_5e-5),
+            (-4.999, 2.881_420_141_464_143_4e-7),
+            (-5.001, 2.851_685_632_231_768e-7),
+            (-8.0, 6.220_960_574_271_819e-16),
+            (-29.0, 3.289_785_266_704_565e-185),
+        ] {
+            let got: f64 = log_ndtr(z);
+            assert!(
+                (got - f64::ln(phi)).abs() < 2e-6,
+                "z {z}: {got} vs {}",
+                f64::ln(phi)
+            );
+        }
+    }
+
+    /// Inside the box the Gaussian density; at a bound the mass beyond it; no bound for an
+    /// infinite one.
+    #[test]
+    fn clipped_gaussian_likelihood() {
+        let mean = array![[0.5, 0.0]];
+        let log_std = [0.0f64, 1.0f64.ln()];
+        let (low, high) = ([-2.0, f64::NEG_INFINITY], [2.0, f64::INFINITY]);
+        let inside = clipped_gaussian_log_probs(
+            mean.view(),
+            &log_std,
+            array![[1.0, 3.0]].view(),
+            &low,
+            &high,
+        );
+        let dens = |z: f64| -0.5 * z * z - 0.5 * (2.0 * std::f64::consts::PI).ln();
+        assert!((inside[0] - (dens(0.5) + dens(3.0))).abs() < 1e-12);
+        let at = clipped_gaussian_log_probs(
+            mean.view(),
+            &log_std,
+            array![[2.0, 0.0]].view(),
+            &low,
+            &high,
+        );
+        // P(a ≥ 2) for N(0.5, 1) = Φ(−1.5)
+        assert!((at[0] - (f64::ln(1.0 - 0.933_192_798_731_141_9) + dens(0.0))).abs() < 2e-6);
+        let below = clipped_gaussian_log_probs(
+            mean.view(),
+            &log_std,
+            array![[-2.0, 0.0]].view(),
+            &low,
+            &high,
+        );
+        assert!((below[0] - (log_ndtr(-2.5) + dens(0.0))).abs() < 1e-12);
     }
 }

@@ -17,7 +17,7 @@
 //! [`crate::adversarial::absorbing`]), so the reward's sign does not decide the episodes'
 //! length.
 
-use ndarray::Array2;
+use ndarray::{Array2, Axis, concatenate};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -28,7 +28,9 @@ use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows}
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
-use crate::adversarial::{ExpertData, RewardForm, RewardNorm, state_action_inputs};
+use crate::adversarial::{
+    ExpertData, RewardForm, RewardNorm, obs_normalizer_of, state_action_inputs,
+};
 use crate::policy::{ObsNormalizer, RunningObsNorm};
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 
@@ -61,12 +63,8 @@ pub struct GailConfig {
     /// [`crate::adversarial::absorbing`]); off: a terminal step has no future (the fixed sign
     /// of the reward then decides whether ending early pays).
     pub absorbing: bool,
-    /// Standardise the discriminator's observation inputs by running statistics of the
-    /// demonstrations and of every rollout (imitation's `RunningNorm`) instead of the
-    /// demonstrations' alone, which clip every state far from them to the same corner (±10 σ)
-    /// where the generator's reward is flat. Off by default: not measured on every task yet
-    /// (seals/CartPole-v0, seed 1, 300k steps: 25 → 82; Acrobot-v1 unchanged).
-    pub running_input_norm: bool,
+    /// How the discriminator's observation inputs are standardised (see [`InputNorm`]).
+    pub input_norm: InputNorm,
 }
 
 impl GailConfig {
@@ -99,7 +97,7 @@ impl GailConfig {
             reward_clip: 10.0,
             reward_form: RewardForm::NegLogD,
             absorbing: true,
-            running_input_norm: false,
+            input_norm: InputNorm::FirstRollout,
         }
     }
 
@@ -127,6 +125,26 @@ impl GailConfig {
     }
 }
 
+/// How the discriminator's observation inputs are standardised (then clipped to ±10).
+///
+/// By the demonstrations' statistics alone, a good expert's tiny spread (seals/CartPole-v0:
+/// θ std 0.005 rad) clips every state it never visits — slightly tilted and fallen alike — to
+/// the same input, where the generator's reward is flat and it learns nothing (GAIL scored
+/// 0.06 there). The default (`first-rollout`) takes, per coordinate, the wider of the
+/// demonstrations' statistics and those of the demonstrations and the first rollout together,
+/// then freezes: never narrower than the demonstrations' (taking the pooled ones alone lost
+/// MountainCar-v0 on one seed of three). `running` updates with every rollout (imitation's
+/// `RunningNorm`); `demos` is the demonstrations' alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum InputNorm {
+    #[serde(rename = "demos")]
+    Demos,
+    #[serde(rename = "first-rollout")]
+    FirstRollout,
+    #[serde(rename = "running")]
+    Running,
+}
+
 /// GAIL's discriminator as the generator's reward source.
 pub struct GailReward {
     pub cfg: GailConfig,
@@ -138,8 +156,10 @@ pub struct GailReward {
     /// trajectory (with `absorbing`).
     pub expert_x: Array2<f64>,
     expert: ExpertData,
-    /// The running statistics of the observation inputs (with `running_input_norm`).
+    /// The running statistics of the observation inputs (`InputNorm::Running`).
     obs_stats: Option<RunningObsNorm>,
+    /// Whether `norm` has seen a rollout.
+    norm_fitted: bool,
     rng: ChaCha8Rng,
     reward_norm: RewardNorm,
     /// The last rollout's inputs, then one absorbing row per terminated step (with `absorbing`).
@@ -153,7 +173,7 @@ pub struct GailReward {
 impl GailReward {
     /// A fresh discriminator for `expert` on an environment with `act_space`.
     pub fn new(cfg: GailConfig, expert: &ExpertData, act_space: &Space, seed: u64) -> Self {
-        let obs_stats = cfg.running_input_norm.then(|| {
+        let obs_stats = (cfg.input_norm == InputNorm::Running).then(|| {
             let mut r = RunningObsNorm::new(expert.obs.ncols());
             r.update(expert.obs.view());
             r
@@ -183,6 +203,7 @@ impl GailReward {
             expert_x,
             expert: expert.clone(),
             obs_stats,
+            norm_fitted: false,
             rng,
             learner_x: Array2::zeros((0, 0)),
             r_abs: None,
@@ -217,6 +238,18 @@ impl GailReward {
             gamma: self.cfg.generator.gamma(),
         }
     }
+}
+
+/// Per coordinate, the statistics (mean and std) of `a` or `b`, whichever has the larger std.
+fn wider(a: &ObsNormalizer, b: &ObsNormalizer) -> ObsNormalizer {
+    let (mut mean, mut std) = (a.mean.clone(), a.std.clone());
+    for j in 0..mean.len() {
+        if b.std[j] > std[j] {
+            mean[j] = b.mean[j];
+            std[j] = b.std[j];
+        }
+    }
+    ObsNormalizer { mean, std }
 }
 
 /// The demonstrations' discriminator inputs under `norm`, then one absorbing row per
@@ -273,9 +306,21 @@ pub(crate) fn sample_indices(
 impl RewardSource for GailReward {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
         let absorbing = self.cfg.absorbing;
-        if let Some(stats) = &mut self.obs_stats {
-            stats.update(batch.obs);
-            self.norm = stats.frozen();
+        let refit = match (self.cfg.input_norm, &mut self.obs_stats) {
+            (InputNorm::Running, Some(stats)) => {
+                stats.update(batch.obs);
+                Some(stats.frozen())
+            }
+            (InputNorm::FirstRollout, _) if !self.norm_fitted => {
+                let both = concatenate(Axis(0), &[self.expert.obs.view(), batch.obs])
+                    .expect("same observation width");
+                Some(wider(&self.norm, &obs_normalizer_of(both.view())))
+            }
+            _ => None,
+        };
+        if let Some(norm) = refit {
+            self.norm = norm;
+            self.norm_fitted = true;
             self.expert_x = expert_inputs(&self.norm, &self.expert, self.n_actions, absorbing);
         }
         let mut x = std::mem::take(&mut self.learner_x);
