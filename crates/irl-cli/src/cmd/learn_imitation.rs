@@ -274,6 +274,17 @@ fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
 }
 
+/// The metadata a run's output files carry: `algo`, `seed`, then `extra`.
+fn run_metadata<'a>(
+    algo: &'a str,
+    seed: &'a str,
+    extra: &'a [(&'a str, String)],
+) -> Vec<(&'a str, &'a str)> {
+    let mut meta = vec![("algo", algo), ("seed", seed)];
+    meta.extend(extra.iter().map(|(k, v)| (*k, v.as_str())));
+    meta
+}
+
 /// Write the policy (with the run's metadata) and print the JSON line.
 fn finish(
     policy: &Policy,
@@ -285,9 +296,7 @@ fn finish(
 ) -> Result<()> {
     let out = common.out.as_ref().expect("clap requires --out");
     let seed = common.seed.to_string();
-    let mut meta: Vec<(&str, &str)> = vec![("algo", algo), ("seed", &seed)];
-    meta.extend(extra.iter().map(|(k, v)| (*k, v.as_str())));
-    policy.save(out, &common.env, &meta)?;
+    policy.save(out, &common.env, &run_metadata(algo, &seed, &extra))?;
     line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
     line["out"] = serde_json::json!(out.display().to_string());
     println!("{line}");
@@ -466,9 +475,7 @@ fn run_adversarial(
     let meta = vec![("steps", steps), ("config", settings)];
     if let Some(path) = &a.reward_out {
         let seed = a.common.seed.to_string();
-        let mut m: Vec<(&str, &str)> = vec![("algo", name), ("seed", &seed)];
-        m.extend(meta.iter().map(|(k, v)| (*k, v.as_str())));
-        learned.save(path, &m)?;
+        learned.save(path, &run_metadata(name, &seed, &meta))?;
         line["reward_out"] = serde_json::json!(path.display().to_string());
     }
     finish(&trained.policy, &a.common, name, meta, line, start)

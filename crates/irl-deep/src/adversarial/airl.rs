@@ -135,9 +135,8 @@ pub struct ShapedBatch<'a> {
 impl ShapedDiscriminator {
     /// g and h over `n_in` inputs (the observation, plus the absorbing indicator when used).
     pub fn new(n_in: usize, cfg: &AirlConfig, gamma: f64, rng: &mut ChaCha8Rng) -> Self {
-        let obs_dim = n_in;
         let sizes = |hidden: &[usize]| {
-            let mut s = vec![obs_dim];
+            let mut s = vec![n_in];
             s.extend_from_slice(hidden);
             s.push(1);
             s
