@@ -4,7 +4,7 @@
 //! absorbing reward, and a short GAIL run on Acrobot, whose episodes end on success.
 
 use irl::demos::{Actions, Observations, Trajectories};
-use irl_deep::adversarial::absorbing::absorbing_value;
+use irl_deep::adversarial::absorbing::{AbsorbingWeight, absorbing_value};
 use irl_deep::adversarial::airl::Transitions;
 use irl_deep::adversarial::expert_data;
 use irl_deep::adversarial::gail::{GailConfig, GailReward, train_gail};
@@ -88,6 +88,7 @@ fn expert_and_learner_samples_get_the_same_absorbing_rows() {
         env_rewards: &zeros,
         terminated: &terminated,
         truncated: &truncated,
+        episode_len: &[0, 2, 0, 4, 0, 0],
     };
     let mut out = vec![0.0; n];
     gail.rewards(&batch, &mut out);
@@ -107,30 +108,33 @@ fn expert_and_learner_samples_get_the_same_absorbing_rows() {
     assert_eq!(plain.learner_x.nrows(), n);
     assert_eq!(plain.absorbing_reward(), None);
 
-    // AIRL: a terminated step leads to s_a, and an (s_a, s_a) transition follows.
+    // AIRL: a terminated step leads to s_a, which then holds the occupancy of the steps left
+    // to the time limit (or one transition per termination), on both sides alike.
     let norm = expert.obs_normalizer();
-    let t = Transitions::new(&norm, obs.view(), obs.view(), &terminated, true);
-    assert_eq!((t.len(), t.n_absorbing), (n + 1, 1));
+    let len = [0, 2, 0, 4, 0, 0];
+    let remaining = Some((AbsorbingWeight::Remaining, 500));
+    let t = Transitions::new(&norm, obs.view(), obs.view(), &terminated, &len, remaining);
+    assert_eq!((t.len(), t.abs_mass), (n, 498.0));
     let abs5 = [0.0, 0.0, 0.0, 0.0, 1.0];
     assert_eq!(t.s_next.row(1).to_vec(), abs5);
-    assert_eq!(t.s.row(n).to_vec(), abs5);
-    assert_eq!(t.s_next.row(n).to_vec(), abs5);
     assert_ne!(t.s_next.row(3).to_vec(), abs5, "a truncation goes on");
     assert!(
         t.terminal.iter().all(|&f| !f),
-        "h(s_a) is learned, not zeroed"
+        "h(s_a) is pinned by the input, not a flag"
     );
-    let te = Transitions::new(
-        &norm,
-        expert.obs.view(),
-        expert.next_obs.view(),
-        &expert.terminal,
-        true,
-    );
-    assert_eq!((te.len(), te.n_absorbing), (521, 1));
-    assert_eq!(te.s.row(520).to_vec(), abs5);
+    let one = Some((AbsorbingWeight::One, 500));
+    let t1 = Transitions::new(&norm, obs.view(), obs.view(), &terminated, &len, one);
+    assert_eq!(t1.abs_mass, 1.0);
+    let te = Transitions::of_demos(&norm, &expert, Some(AbsorbingWeight::Remaining));
+    assert_eq!((te.len(), te.abs_mass), (520, 480.0));
     assert_eq!(te.s_next.row(19).to_vec(), abs5);
     assert_eq!(te.s_next.row(519).slice(s![4]).into_scalar(), &0.0);
+    let none = Transitions::of_demos(&norm, &expert, None);
+    assert_eq!((none.s.ncols(), none.abs_mass), (4, 0.0));
+    assert!(
+        none.terminal[19] && !none.terminal[519],
+        "without: h(s') = 0 at termination"
+    );
 }
 
 /// A reward source with reward 0 everywhere and absorbing reward 1.

@@ -80,3 +80,58 @@ fn f_is_reward_plus_discounted_potential_difference() {
         assert!((f[i] - want).abs() < 1e-12, "row {i}");
     }
 }
+
+/// With absorbing states h(s_a) = 0 and g(s_a) = `g_abs`: f(s, s_a) = g(s) − h(s) and
+/// f(s_a, s_a) = g_abs, whatever the networks say at s_a's input; the gradient still matches
+/// finite differences with absorbing rows on both sides.
+#[test]
+fn absorbing_potential_is_pinned_at_zero() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let cfg = AirlConfig::trpo("CartPole-v1");
+    assert!(cfg.absorbing);
+    let mut d = ShapedDiscriminator::new(3, &cfg, 0.9, &mut rng);
+    d.g_abs = -2.5;
+    // Rows: an ordinary step, a step into s_a, and (s_a, s_a); the last input is the indicator.
+    let s = ndarray::array![[0.3, -0.2, 0.0], [0.1, 0.4, 0.0], [0.0, 0.0, 1.0]];
+    let s2 = ndarray::array![[0.5, 0.1, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]];
+    let term = [false; 3];
+    let logp = [-0.5, -0.7, 0.0];
+    let b = ShapedBatch {
+        s: s.view(),
+        s_next: s2.view(),
+        terminal: &term,
+        logp: &logp,
+    };
+    let f = d.f(&b);
+    let g = d.g.predict(s.view());
+    let hs = d.h.predict(s.view());
+    let hn = d.h.predict(s2.view());
+    assert!(
+        hn[[1, 0]].abs() > 1e-3,
+        "the net's h(s_a) is not 0 by itself"
+    );
+    assert!((f[0] - (g[[0, 0]] + 0.9 * hn[[0, 0]] - hs[[0, 0]])).abs() < 1e-12);
+    assert!((f[1] - (g[[1, 0]] - hs[[1, 0]])).abs() < 1e-12);
+    assert!(
+        (g[[2, 0]] - d.g_abs).abs() > 1e-3,
+        "the net's g(s_a) is not g_abs by itself"
+    );
+    assert!((f[2] - d.g_abs).abs() < 1e-12);
+
+    let n = d.n_params();
+    let mut grad = vec![0.0; n];
+    d.loss_and_grad(&b, &b, &mut grad);
+    let th = d.params();
+    let mut scratch = vec![0.0; n];
+    for k in (0..n).step_by(7) {
+        let mut t = th.clone();
+        t[k] += 1e-6;
+        d.set_params(&t);
+        let (lp, _) = d.loss_and_grad(&b, &b, &mut scratch);
+        t[k] -= 2e-6;
+        d.set_params(&t);
+        let (lm, _) = d.loss_and_grad(&b, &b, &mut scratch);
+        let fd = (lp - lm) / 2e-6;
+        assert!((fd - grad[k]).abs() < 1e-7 * (1.0 + fd.abs()), "param {k}");
+    }
+}

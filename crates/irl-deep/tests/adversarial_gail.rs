@@ -133,6 +133,7 @@ fn gail_reward_is_standardised() {
         env_rewards: &zeros,
         terminated: &flags,
         truncated: &flags,
+        episode_len: &vec![0; n],
     };
     let mut out = vec![0.0; n];
     src.rewards(&batch, &mut out);

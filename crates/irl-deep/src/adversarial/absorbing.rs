@@ -38,6 +38,40 @@ pub fn absorbing_value(r_abs: f64, gamma: f64) -> f64 {
     r_abs / (1.0 - gamma)
 }
 
+/// How much occupancy the absorbing state gets (`absorbing_weight`).
+///
+/// `one`: one (s_a, s_a) row per termination (Kostrikov et al.'s replay of one absorbing
+/// transition). `remaining`: the steps left to the time limit H, the fixed-horizon occupancy —
+/// the episode would have gone on in s_a until H, as seals' fixed-horizon tasks play it out.
+/// With `one`, an early failure (CartPole-v1, 20 of 500 steps) weighs as one state among the
+/// twenty it followed, and r(s_a) stays close to the reward of the states around it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum AbsorbingWeight {
+    #[serde(rename = "one")]
+    One,
+    #[serde(rename = "remaining")]
+    Remaining,
+}
+
+/// The absorbing state's occupancy (in transitions) from the rows that `terminated`, whose
+/// episodes had `episode_len` steps, under a time limit `time_limit`.
+pub fn absorbing_mass(
+    weight: AbsorbingWeight,
+    terminated: &[bool],
+    episode_len: &[usize],
+    time_limit: usize,
+) -> f64 {
+    terminated
+        .iter()
+        .zip(episode_len)
+        .filter(|(t, _)| **t)
+        .map(|(_, &len)| match weight {
+            AbsorbingWeight::One => 1.0,
+            AbsorbingWeight::Remaining => time_limit.saturating_sub(len) as f64,
+        })
+        .sum()
+}
+
 /// Number of `true` flags.
 pub fn count(flags: &[bool]) -> usize {
     flags.iter().filter(|f| **f).count()
@@ -60,6 +94,17 @@ mod tests {
             assert_eq!(y.row(r).to_vec(), vec![0.0, 0.0, 1.0]);
         }
         assert_eq!(absorbing_input(3).row(0).to_vec(), vec![0.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn absorbing_mass_counts_terminations_or_the_steps_left() {
+        let term = [false, true, false, true, true];
+        let len = [0, 20, 0, 499, 500];
+        assert_eq!(absorbing_mass(AbsorbingWeight::One, &term, &len, 500), 3.0);
+        assert_eq!(
+            absorbing_mass(AbsorbingWeight::Remaining, &term, &len, 500),
+            480.0 + 1.0
+        );
     }
 
     #[test]

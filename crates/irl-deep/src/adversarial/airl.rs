@@ -11,10 +11,20 @@
 //! and h the value function. π(a|s) is the acting policy's, refreshed before every rollout.
 //!
 //! Absorbing states (the default, see [`crate::adversarial::absorbing`]): g and h see the
-//! absorbing indicator as one more input; a terminated step's s' is the absorbing state s_a
-//! (so h(s_a) is learned, not fixed at 0), and each termination adds one (s_a, s_a)
-//! transition with log π = 0 (s_a has a single action), for the demonstrations and the
-//! rollouts alike. The generator's reward in s_a is then f(s_a, s_a) = g(s_a) − (1 − γ)h(s_a).
+//! absorbing indicator as one more input; a terminated step's s' is the absorbing state s_a,
+//! and each termination adds one (s_a, s_a) transition with log π = 0 (s_a has a single
+//! action), for the demonstrations and the rollouts alike. Two choices make the exported
+//! g rank ending against going on, so that it can be optimised again:
+//! - h(s_a) = 0, as a terminal state's potential is without absorbing states: a learned
+//!   h(s_a) makes f(s_a, s_a) = g(s_a) − (1 − γ)h(s_a) and leaves g(s_a) free;
+//! - g(s_a) is not g's network's but the optimal discriminator's at that single point,
+//!   g(s_a) = f(s_a, s_a) = ln(ρ_T(s_a) / ρ_L(s_a)) ([`absorbing_log_ratio`]), with ρ(s_a) the
+//!   absorbing state's share of each side's occupancy ([`AbsorbingWeight`]), the learner's
+//!   pooled over every rollout so far. Computed by the network (whose inputs at s_a are the
+//!   demonstrations' mean state plus the indicator), it followed the demonstrations' rising g
+//!   once the learner stopped terminating (CartPole-v1: −0.40, above the −1.15 of a random
+//!   policy's states), and a fresh policy re-optimising g learned to fall at once; a learned
+//!   scalar moved too slowly (Adam's steps are at most its learning rate: −0.32 in 300k steps).
 
 use ndarray::{Array1, Array2, ArrayView2};
 use rand::SeedableRng;
@@ -22,12 +32,13 @@ use rand_chacha::ChaCha8Rng;
 
 use irl::{Progress, Result};
 
-use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows};
+use crate::adversarial::absorbing::{AbsorbingWeight, absorbing_input, absorbing_mass};
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    ExpertData, RewardForm, RewardNorm, discriminator_loss, side_accuracies, state_inputs,
+    ExpertData, InputNorm, InputStats, RewardForm, RewardNorm, discriminator_loss, side_accuracies,
+    state_inputs,
 };
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ActionSpace, Dist, ObsNormalizer, Policy};
@@ -54,6 +65,10 @@ pub struct AirlConfig {
     pub reward_form: RewardForm,
     /// Complete terminated episodes with an absorbing state.
     pub absorbing: bool,
+    /// The absorbing state's occupancy per termination (see [`AbsorbingWeight`]).
+    pub absorbing_weight: AbsorbingWeight,
+    /// How g's and h's observation inputs are standardised (see [`InputNorm`]).
+    pub input_norm: InputNorm,
 }
 
 impl AirlConfig {
@@ -82,7 +97,14 @@ impl AirlConfig {
             reward_clip: 10.0,
             reward_form: RewardForm::Logit,
             absorbing: true,
+            absorbing_weight: AbsorbingWeight::Remaining,
+            input_norm: InputNorm::Demos,
         }
+    }
+
+    /// The absorbing-state weighting when absorbing states are on.
+    pub fn absorbing_use(&self) -> Option<AbsorbingWeight> {
+        self.absorbing.then_some(self.absorbing_weight)
     }
 
     /// Check the settings; the error names the first bad field.
@@ -116,6 +138,11 @@ pub struct ShapedDiscriminator {
     /// h(s): the shaping potential.
     pub h: Mlp,
     pub gamma: f64,
+    /// Whether the inputs end with the absorbing indicator (h(s_a) is then pinned at 0).
+    pub absorbing: bool,
+    /// g(s_a), the absorbing state's reward (with `absorbing`; set by the caller, see the
+    /// module doc).
+    pub g_abs: f64,
     adam: Adam,
     ws_g: Workspace,
     ws_h: Workspace,
@@ -154,6 +181,8 @@ impl ShapedDiscriminator {
             g,
             h,
             gamma,
+            absorbing: cfg.absorbing,
+            g_abs: 0.0,
             adam,
             ws_g: Workspace::default(),
             ws_h: Workspace::default(),
@@ -167,8 +196,26 @@ impl ShapedDiscriminator {
         self.g.n_params() + self.h.n_params()
     }
 
-    /// f(s, a, s') = g(s) + γ(1 − terminal)·h(s') − h(s) for each row (forward passes kept).
+    /// 1 where h counts, 0 where the potential is pinned at 0: at the absorbing state (its
+    /// indicator, the last input, is 1) and, for s', after a termination without one.
+    fn potential_mask(&self, x: ArrayView2<'_, f64>, terminal: Option<&[bool]>) -> Vec<f64> {
+        let w = x.ncols();
+        (0..x.nrows())
+            .map(|i| {
+                let pinned = terminal.is_some_and(|t| t[i])
+                    || (self.absorbing && w > 0 && x[[i, w - 1]] == 1.0);
+                if pinned { 0.0 } else { 1.0 }
+            })
+            .collect()
+    }
+
+    /// f(s, a, s') = g(s) + γ·h(s') − h(s) for each row, h pinned at 0 where
+    /// [`Self::potential_mask`] says and g(s_a) = `g_abs` (forward passes kept).
     pub fn f(&mut self, b: &ShapedBatch<'_>) -> Vec<f64> {
+        let (ms, mn) = (
+            self.potential_mask(b.s, None),
+            self.potential_mask(b.s_next, Some(b.terminal)),
+        );
         let g = self.g.forward(b.s, &mut self.ws_g).column(0).to_owned();
         let hs = self.h.forward(b.s, &mut self.ws_h).column(0).to_owned();
         let hn = self
@@ -178,8 +225,8 @@ impl ShapedDiscriminator {
             .to_owned();
         (0..g.len())
             .map(|i| {
-                let cont = if b.terminal[i] { 0.0 } else { 1.0 };
-                g[i] + self.gamma * cont * hn[i] - hs[i]
+                let g = if ms[i] == 0.0 { self.g_abs } else { g[i] };
+                g + self.gamma * mn[i] * hn[i] - ms[i] * hs[i]
             })
             .collect()
     }
@@ -210,35 +257,34 @@ impl ShapedDiscriminator {
         self.last_accuracies = side_accuracies(&zs[0], &zs[1]);
         dzs.push(dl);
         dzs.push(dt);
-        let ng = self.g.n_params();
+        let (ng, nh) = (self.g.n_params(), self.h.n_params());
         let mut tmp_g = vec![0.0; ng];
-        let mut tmp_h = vec![0.0; self.h.n_params()];
+        let mut tmp_h = vec![0.0; nh];
         for (b, dz) in [l, t].into_iter().zip(&dzs) {
-            // dL/df = −dL/dz.
+            let (ms, mn) = (
+                self.potential_mask(b.s, None),
+                self.potential_mask(b.s_next, Some(b.terminal)),
+            );
+            // dL/df = −dL/dz (none reaches g's network from s_a, where g is `g_abs`).
             let df: Array1<f64> = dz.iter().map(|d| -d).collect();
             let n = df.len();
             self.g.forward(b.s, &mut self.ws_g);
-            let dg = df.view().into_shape_with_order((n, 1)).expect("column");
-            self.g.vjp(&mut self.ws_g, dg, &mut tmp_g, None);
+            let dg = Array2::from_shape_fn((n, 1), |(i, _)| ms[i] * df[i]);
+            self.g.vjp(&mut self.ws_g, dg.view(), &mut tmp_g, None);
             for (a, v) in grad[..ng].iter_mut().zip(&tmp_g) {
                 *a += v;
             }
             self.h.forward(b.s, &mut self.ws_h);
-            let dhs: Array2<f64> = Array2::from_shape_fn((n, 1), |(i, _)| -df[i]);
+            let dhs: Array2<f64> = Array2::from_shape_fn((n, 1), |(i, _)| -ms[i] * df[i]);
             self.h.vjp(&mut self.ws_h, dhs.view(), &mut tmp_h, None);
-            for (a, v) in grad[ng..].iter_mut().zip(&tmp_h) {
+            for (a, v) in grad[ng..ng + nh].iter_mut().zip(&tmp_h) {
                 *a += v;
             }
             self.h.forward(b.s_next, &mut self.ws_h2);
-            let dhn: Array2<f64> = Array2::from_shape_fn((n, 1), |(i, _)| {
-                if b.terminal[i] {
-                    0.0
-                } else {
-                    self.gamma * df[i]
-                }
-            });
+            let dhn: Array2<f64> =
+                Array2::from_shape_fn((n, 1), |(i, _)| self.gamma * mn[i] * df[i]);
             self.h.vjp(&mut self.ws_h2, dhn.view(), &mut tmp_h, None);
-            for (a, v) in grad[ng..].iter_mut().zip(&tmp_h) {
+            for (a, v) in grad[ng..ng + nh].iter_mut().zip(&tmp_h) {
                 *a += v;
             }
         }
@@ -274,53 +320,74 @@ impl ShapedDiscriminator {
 pub struct AirlReward {
     pub cfg: AirlConfig,
     pub disc: ShapedDiscriminator,
-    /// Discriminator input normaliser (the demonstrations' statistics).
-    pub norm: ObsNormalizer,
+    /// Discriminator input normaliser.
+    inputs: InputStats,
     /// The demonstrations as discriminator transitions (absorbing ones appended).
     pub expert: Transitions,
-    expert_obs: Array2<f64>,
-    expert_acts: Array2<f64>,
+    demos: ExpertData,
     policy: Option<(Policy, Option<ObsNormalizer>)>,
     rng: ChaCha8Rng,
     reward_norm: RewardNorm,
     r_abs: Option<f64>,
+    /// The learner's absorbing occupancy and other transitions, over every rollout so far.
+    learner_abs: (f64, f64),
     pub last: (f64, f64),
 }
 
 /// Transitions as the shaped discriminator's inputs: normalised s and s' (with the absorbing
-/// indicator column when used), the flags that zero h(s'), and how many rows at the end are
-/// absorbing (s_a, s_a) transitions.
+/// indicator column when used), the flags that zero h(s') without absorbing states, and the
+/// absorbing state's occupancy.
 #[derive(Clone, Debug)]
 pub struct Transitions {
     pub s: Array2<f64>,
     pub s_next: Array2<f64>,
     pub terminal: Vec<bool>,
-    pub n_absorbing: usize,
+    /// The (s_a, s_a) transition's occupancy, in transitions ([`absorbing_mass`]).
+    pub abs_mass: f64,
+}
+
+/// One batch of owned discriminator inputs (see [`ShapedBatch`]).
+struct OwnedBatch {
+    s: Array2<f64>,
+    s_next: Array2<f64>,
+    terminal: Vec<bool>,
+    logp: Vec<f64>,
+}
+
+impl OwnedBatch {
+    fn view(&self) -> ShapedBatch<'_> {
+        ShapedBatch {
+            s: self.s.view(),
+            s_next: self.s_next.view(),
+            terminal: &self.terminal,
+            logp: &self.logp,
+        }
+    }
 }
 
 impl Transitions {
-    /// From raw observations, the observations reached and their termination flags. With
-    /// `absorbing`: a terminated step leads to s_a (h(s_a) is learned) and one (s_a, s_a)
-    /// row per termination is appended; without: h(s') = 0 at termination.
+    /// From raw observations, the observations reached, their termination flags and episode
+    /// lengths. With `absorbing` = (weight, time limit): a terminated step leads to s_a, whose
+    /// occupancy is [`absorbing_mass`]; without: h(s') = 0 at termination.
     pub fn new(
         norm: &ObsNormalizer,
         obs: ArrayView2<'_, f64>,
         next_obs: ArrayView2<'_, f64>,
         terminated: &[bool],
-        absorbing: bool,
+        episode_len: &[usize],
+        absorbing: Option<(AbsorbingWeight, usize)>,
     ) -> Self {
-        let inputs = |o: ArrayView2<'_, f64>| state_inputs(norm, o, absorbing);
-        if !absorbing {
+        let on = absorbing.is_some();
+        let s = state_inputs(norm, obs, on);
+        let mut s_next = state_inputs(norm, next_obs, on);
+        let Some((weight, time_limit)) = absorbing else {
             return Transitions {
-                s: inputs(obs),
-                s_next: inputs(next_obs),
+                s,
+                s_next,
                 terminal: terminated.to_vec(),
-                n_absorbing: 0,
+                abs_mass: 0.0,
             };
-        }
-        let k = count(terminated);
-        let s = with_absorbing_rows(inputs(obs).view(), k);
-        let mut s_next = with_absorbing_rows(inputs(next_obs).view(), k);
+        };
         let abs = absorbing_input(s.ncols());
         for (i, _) in terminated.iter().enumerate().filter(|(_, t)| **t) {
             s_next.row_mut(i).assign(&abs.row(0));
@@ -329,11 +396,22 @@ impl Transitions {
             terminal: vec![false; s.nrows()],
             s,
             s_next,
-            n_absorbing: k,
+            abs_mass: absorbing_mass(weight, terminated, episode_len, time_limit),
         }
     }
 
-    /// Number of rows.
+    /// The demonstrations' transitions.
+    pub fn of_demos(
+        norm: &ObsNormalizer,
+        demos: &ExpertData,
+        absorbing: Option<AbsorbingWeight>,
+    ) -> Self {
+        let (obs, next) = (demos.obs.view(), demos.next_obs.view());
+        let abs = absorbing.map(|w| (w, demos.time_limit));
+        Self::new(norm, obs, next, &demos.terminal, &demos.episode_len, abs)
+    }
+
+    /// Number of (non-absorbing) rows.
     pub fn len(&self) -> usize {
         self.terminal.len()
     }
@@ -342,12 +420,23 @@ impl Transitions {
         self.terminal.is_empty()
     }
 
-    /// log π of the observed rows followed by 0 for the absorbing ones.
-    fn logp(&self, observed: Vec<f64>) -> Vec<f64> {
-        let mut lp = observed;
-        lp.resize(lp.len() + self.n_absorbing, 0.0);
-        lp
+    /// Rows `idx` with their log-probabilities `lp`.
+    fn batch(&self, lp: &[f64], idx: &[usize]) -> OwnedBatch {
+        OwnedBatch {
+            s: rows(&self.s, idx),
+            s_next: rows(&self.s_next, idx),
+            terminal: idx.iter().map(|&k| self.terminal[k]).collect(),
+            logp: idx.iter().map(|&k| lp[k]).collect(),
+        }
     }
+}
+
+/// The optimal discriminator's f at the absorbing state, ln(ρ_T(s_a) / ρ_L(s_a)), from each
+/// side's absorbing occupancy and number of other transitions; each share is smoothed by half
+/// a transition (Jeffreys' prior), so a side that never terminates gives a finite value.
+pub fn absorbing_log_ratio(teacher: (f64, f64), learner: (f64, f64)) -> f64 {
+    let share = |(mass, n): (f64, f64)| (mass + 0.5) / (mass + n + 1.0);
+    (share(teacher) / share(learner)).ln()
 }
 
 fn log_probs(
@@ -440,36 +529,30 @@ fn rows(src: &Array2<f64>, idx: &[usize]) -> Array2<f64> {
 
 impl AirlReward {
     pub fn new(cfg: AirlConfig, expert: &ExpertData, seed: u64) -> Self {
-        let norm = expert.obs_normalizer();
+        let inputs = InputStats::new(cfg.input_norm, expert.obs.view());
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream((1 << 32) + 17);
-        let transitions = Transitions::new(
-            &norm,
-            expert.obs.view(),
-            expert.next_obs.view(),
-            &expert.terminal,
-            cfg.absorbing,
-        );
+        let transitions = Transitions::of_demos(inputs.norm(), expert, cfg.absorbing_use());
         let disc =
             ShapedDiscriminator::new(transitions.s.ncols(), &cfg, cfg.generator.gamma(), &mut rng);
         AirlReward {
             reward_norm: RewardNorm::new(cfg.reward_clip, cfg.center_reward),
             expert: transitions,
-            expert_obs: expert.obs.clone(),
-            expert_acts: expert.acts.clone(),
+            demos: expert.clone(),
             policy: None,
             cfg,
             disc,
-            norm,
+            inputs,
             rng,
             r_abs: None,
+            learner_abs: (0.0, 0.0),
             last: (f64::NAN, f64::NAN),
         }
     }
 
     /// The learned state-only reward g(s) on raw observations.
     pub fn state_reward(&mut self, obs: ArrayView2<'_, f64>) -> Vec<f64> {
-        let x = state_inputs(&self.norm, obs, self.cfg.absorbing);
+        let x = state_inputs(self.inputs.norm(), obs, self.cfg.absorbing);
         self.disc.g.predict(x.view()).column(0).to_vec()
     }
 }
@@ -482,28 +565,15 @@ impl AirlReward {
             model: RewardModel::Shaped {
                 g: self.disc.g.clone(),
                 h: self.disc.h.clone(),
+                g_abs: self.cfg.absorbing.then_some(self.disc.g_abs),
             },
-            norm: self.norm.clone(),
+            norm: self.inputs.norm().clone(),
             n_actions: act_space.n(),
             act_dim: act_space.dim(),
             absorbing: self.cfg.absorbing,
             gamma: self.disc.gamma,
         }
     }
-}
-
-/// The rows `idx` of `t` with their log-probabilities, as a discriminator batch's owned parts.
-fn pick(
-    t: &Transitions,
-    lp: &[f64],
-    idx: &[usize],
-) -> (Array2<f64>, Array2<f64>, Vec<bool>, Vec<f64>) {
-    (
-        rows(&t.s, idx),
-        rows(&t.s_next, idx),
-        idx.iter().map(|&k| t.terminal[k]).collect(),
-        idx.iter().map(|&k| lp[k]).collect(),
-    )
 }
 
 impl RewardSource for AirlReward {
@@ -513,43 +583,39 @@ impl RewardSource for AirlReward {
             .as_ref()
             .expect("AirlReward: set_policy before each rollout");
         let absorbing = self.cfg.absorbing;
+        if self.inputs.update(self.demos.obs.view(), batch.obs) {
+            self.expert =
+                Transitions::of_demos(self.inputs.norm(), &self.demos, self.cfg.absorbing_use());
+        }
         let learner = Transitions::new(
-            &self.norm,
+            self.inputs.norm(),
             batch.obs,
             batch.next_obs,
             batch.terminated,
-            absorbing,
+            batch.episode_len,
+            self.cfg.absorbing_use().map(|w| (w, self.demos.time_limit)),
         );
-        let lp_l = learner.logp(log_probs(policy, inputs.as_ref(), batch.obs, batch.acts));
-        let lp_t = self.expert.logp(log_probs(
+        let lp_l = log_probs(policy, inputs.as_ref(), batch.obs, batch.acts);
+        let lp_t = log_probs(
             policy,
             inputs.as_ref(),
-            self.expert_obs.view(),
-            self.expert_acts.view(),
-        ));
+            self.demos.obs.view(),
+            self.demos.acts.view(),
+        );
+        self.learner_abs.0 += learner.abs_mass;
+        self.learner_abs.1 += learner.len() as f64;
+        let teacher_abs = (self.expert.abs_mass, self.expert.len() as f64);
+        self.disc.g_abs = absorbing_log_ratio(teacher_abs, self.learner_abs);
         let m = self.cfg.demo_batch_size;
         let mut pool = Vec::new();
         for _ in 0..self.cfg.n_disc_updates_per_round {
             let il = sample_indices(&mut self.rng, learner.len(), m, &mut pool);
             let it = sample_indices(&mut self.rng, self.expert.len(), m, &mut pool);
-            let (a, b, term_l, lpl) = pick(&learner, &lp_l, &il);
-            let (c, d, term_t, lpt) = pick(&self.expert, &lp_t, &it);
-            let lb = ShapedBatch {
-                s: a.view(),
-                s_next: b.view(),
-                terminal: &term_l,
-                logp: &lpl,
-            };
-            let tb = ShapedBatch {
-                s: c.view(),
-                s_next: d.view(),
-                terminal: &term_t,
-                logp: &lpt,
-            };
-            self.last = self.disc.step(&lb, &tb);
+            let (lb, tb) = (learner.batch(&lp_l, &il), self.expert.batch(&lp_t, &it));
+            self.last = self.disc.step(&lb.view(), &tb.view());
         }
         // The reward of the logit z = log π − f (`logit`: f − log π = log D_T − log(1 − D_T)),
-        // on the rollout's rows and, last, on one absorbing transition.
+        // on the rollout's rows and, last, on the absorbing transition.
         let all = ShapedBatch {
             s: learner.s.view(),
             s_next: learner.s_next.view(),
@@ -558,7 +624,6 @@ impl RewardSource for AirlReward {
         };
         let f = self.disc.f(&all);
         let form = self.cfg.reward_form;
-        let n = out.len();
         for ((o, f), lp) in out.iter_mut().zip(&f).zip(&lp_l) {
             *o = form.reward(lp - f);
         }
@@ -572,7 +637,6 @@ impl RewardSource for AirlReward {
             };
             form.reward(-self.disc.f(&one)[0])
         });
-        debug_assert!(f.len() == n + learner.n_absorbing);
         self.r_abs = self
             .reward_norm
             .finish(self.cfg.normalize_reward, out, r_abs);
@@ -657,6 +721,27 @@ mod tests {
                 f64::ln(phi)
             );
         }
+    }
+
+    /// ln(ρ_T/ρ_L) minimises the discriminator's loss at a single point, where learner and
+    /// teacher weigh it p_L and p_T: −p_L ln σ(z) − p_T ln σ(−z) with z = −f (log π = 0).
+    #[test]
+    fn absorbing_log_ratio_is_the_optimal_discriminator() {
+        let (teacher, learner) = ((900.0, 1100.0), (40.0, 3000.0));
+        let f = absorbing_log_ratio(teacher, learner);
+        let share = |(m, n): (f64, f64)| (m + 0.5) / (m + n + 1.0);
+        let (pt, pl) = (share(teacher), share(learner));
+        let loss = |f: f64| {
+            -pl * crate::adversarial::log_sigmoid(-f) - pt * crate::adversarial::log_sigmoid(f)
+        };
+        let best = (-4000..4000)
+            .map(|k| k as f64 * 1e-3)
+            .min_by(|a, b| loss(*a).total_cmp(&loss(*b)))
+            .unwrap();
+        assert!((best - f).abs() < 1.1e-3, "grid {best} vs {f}");
+        // A teacher that never terminates: very negative, finite.
+        let never = absorbing_log_ratio((0.0, 5000.0), (5e5, 3e5));
+        assert!(never < -8.0 && never.is_finite(), "{never}");
     }
 
     /// Inside the box the Gaussian density; at a bound the mass beyond it; no bound for an

@@ -17,7 +17,7 @@
 //! [`crate::adversarial::absorbing`]), so the reward's sign does not decide the episodes'
 //! length.
 
-use ndarray::{Array2, Axis, concatenate};
+use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -29,9 +29,9 @@ use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    ExpertData, RewardForm, RewardNorm, obs_normalizer_of, state_action_inputs,
+    ExpertData, InputNorm, InputStats, RewardForm, RewardNorm, state_action_inputs,
 };
-use crate::policy::{ObsNormalizer, RunningObsNorm};
+use crate::policy::ObsNormalizer;
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 
 /// GAIL's settings (imitation's `GAIL` / `BasicRewardNet` defaults where it has them).
@@ -125,41 +125,17 @@ impl GailConfig {
     }
 }
 
-/// How the discriminator's observation inputs are standardised (then clipped to ±10).
-///
-/// By the demonstrations' statistics alone, a good expert's tiny spread (seals/CartPole-v0:
-/// θ std 0.005 rad) clips every state it never visits — slightly tilted and fallen alike — to
-/// the same input, where the generator's reward is flat and it learns nothing (GAIL scored
-/// 0.06 there). The default (`first-rollout`) takes, per coordinate, the wider of the
-/// demonstrations' statistics and those of the demonstrations and the first rollout together,
-/// then freezes: never narrower than the demonstrations' (taking the pooled ones alone lost
-/// MountainCar-v0 on one seed of three). `running` updates with every rollout (imitation's
-/// `RunningNorm`); `demos` is the demonstrations' alone.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum InputNorm {
-    #[serde(rename = "demos")]
-    Demos,
-    #[serde(rename = "first-rollout")]
-    FirstRollout,
-    #[serde(rename = "running")]
-    Running,
-}
-
 /// GAIL's discriminator as the generator's reward source.
 pub struct GailReward {
     pub cfg: GailConfig,
     pub disc: Discriminator,
-    norm: ObsNormalizer,
+    inputs: InputStats,
     n_actions: Option<usize>,
     act_dim: usize,
     /// The demonstrations' discriminator inputs, then one absorbing row per terminated
     /// trajectory (with `absorbing`).
     pub expert_x: Array2<f64>,
     expert: ExpertData,
-    /// The running statistics of the observation inputs (`InputNorm::Running`).
-    obs_stats: Option<RunningObsNorm>,
-    /// Whether `norm` has seen a rollout.
-    norm_fitted: bool,
     rng: ChaCha8Rng,
     reward_norm: RewardNorm,
     /// The last rollout's inputs, then one absorbing row per terminated step (with `absorbing`).
@@ -173,17 +149,9 @@ pub struct GailReward {
 impl GailReward {
     /// A fresh discriminator for `expert` on an environment with `act_space`.
     pub fn new(cfg: GailConfig, expert: &ExpertData, act_space: &Space, seed: u64) -> Self {
-        let obs_stats = (cfg.input_norm == InputNorm::Running).then(|| {
-            let mut r = RunningObsNorm::new(expert.obs.ncols());
-            r.update(expert.obs.view());
-            r
-        });
-        let norm = match &obs_stats {
-            Some(r) => r.frozen(),
-            None => expert.obs_normalizer(),
-        };
+        let inputs = InputStats::new(cfg.input_norm, expert.obs.view());
         let n_actions = act_space.n();
-        let expert_x = expert_inputs(&norm, expert, n_actions, cfg.absorbing);
+        let expert_x = expert_inputs(inputs.norm(), expert, n_actions, cfg.absorbing);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream((1 << 32) + 16);
         let disc = Discriminator::new(
@@ -197,13 +165,11 @@ impl GailReward {
             reward_norm: RewardNorm::new(cfg.reward_clip, cfg.center_reward),
             cfg,
             disc,
-            norm,
+            inputs,
             n_actions,
             act_dim: act_space.dim(),
             expert_x,
             expert: expert.clone(),
-            obs_stats,
-            norm_fitted: false,
             rng,
             learner_x: Array2::zeros((0, 0)),
             r_abs: None,
@@ -231,25 +197,13 @@ impl GailReward {
                 net: self.disc.net.clone(),
                 form: self.cfg.reward_form,
             },
-            norm: self.norm.clone(),
+            norm: self.inputs.norm().clone(),
             n_actions: self.n_actions,
             act_dim: self.act_dim,
             absorbing: self.cfg.absorbing,
             gamma: self.cfg.generator.gamma(),
         }
     }
-}
-
-/// Per coordinate, the statistics (mean and std) of `a` or `b`, whichever has the larger std.
-fn wider(a: &ObsNormalizer, b: &ObsNormalizer) -> ObsNormalizer {
-    let (mut mean, mut std) = (a.mean.clone(), a.std.clone());
-    for j in 0..mean.len() {
-        if b.std[j] > std[j] {
-            mean[j] = b.mean[j];
-            std[j] = b.std[j];
-        }
-    }
-    ObsNormalizer { mean, std }
 }
 
 /// The demonstrations' discriminator inputs under `norm`, then one absorbing row per
@@ -306,26 +260,13 @@ pub(crate) fn sample_indices(
 impl RewardSource for GailReward {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
         let absorbing = self.cfg.absorbing;
-        let refit = match (self.cfg.input_norm, &mut self.obs_stats) {
-            (InputNorm::Running, Some(stats)) => {
-                stats.update(batch.obs);
-                Some(stats.frozen())
-            }
-            (InputNorm::FirstRollout, _) if !self.norm_fitted => {
-                let both = concatenate(Axis(0), &[self.expert.obs.view(), batch.obs])
-                    .expect("same observation width");
-                Some(wider(&self.norm, &obs_normalizer_of(both.view())))
-            }
-            _ => None,
-        };
-        if let Some(norm) = refit {
-            self.norm = norm;
-            self.norm_fitted = true;
-            self.expert_x = expert_inputs(&self.norm, &self.expert, self.n_actions, absorbing);
+        if self.inputs.update(self.expert.obs.view(), batch.obs) {
+            let norm = self.inputs.norm();
+            self.expert_x = expert_inputs(norm, &self.expert, self.n_actions, absorbing);
         }
         let mut x = std::mem::take(&mut self.learner_x);
         state_action_inputs(
-            &self.norm,
+            self.inputs.norm(),
             batch.obs,
             batch.acts,
             self.n_actions,

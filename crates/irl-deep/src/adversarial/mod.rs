@@ -34,9 +34,103 @@ use irl::demos::{Actions, Trajectories};
 use irl::{Error, Result};
 use irl_gym::{Env, Space};
 
-use crate::policy::ObsNormalizer;
+use crate::policy::{ObsNormalizer, RunningObsNorm};
 
 pub use generator::{AdversarialReward, Generator, train_generator};
+
+/// How the discriminator's observation inputs are standardised (then clipped to ±10).
+///
+/// By the demonstrations' statistics alone, a good expert's tiny spread (seals/CartPole-v0:
+/// θ std 0.005 rad) clips every state it never visits — slightly tilted and fallen alike — to
+/// the same input, where the generator's reward is flat and it learns nothing (GAIL scored
+/// 0.06 there). The default (`first-rollout`) takes, per coordinate, the wider of the
+/// demonstrations' statistics and those of the demonstrations and the first rollout together,
+/// then freezes: never narrower than the demonstrations' (taking the pooled ones alone lost
+/// MountainCar-v0 on one seed of three). `running` updates with every rollout (imitation's
+/// `RunningNorm`); `demos` is the demonstrations' alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum InputNorm {
+    #[serde(rename = "demos")]
+    Demos,
+    #[serde(rename = "first-rollout")]
+    FirstRollout,
+    #[serde(rename = "running")]
+    Running,
+}
+
+/// Per coordinate, the statistics (mean and std) of `a` or `b`, whichever has the larger std.
+fn wider(a: &ObsNormalizer, b: &ObsNormalizer) -> ObsNormalizer {
+    let (mut mean, mut std) = (a.mean.clone(), a.std.clone());
+    for j in 0..mean.len() {
+        if b.std[j] > std[j] {
+            mean[j] = b.mean[j];
+            std[j] = b.std[j];
+        }
+    }
+    ObsNormalizer { mean, std }
+}
+
+/// The discriminator's input normaliser under an [`InputNorm`] rule.
+#[derive(Clone, Debug)]
+pub struct InputStats {
+    rule: InputNorm,
+    norm: ObsNormalizer,
+    /// The running statistics (`InputNorm::Running`).
+    running: Option<RunningObsNorm>,
+    /// Whether a rollout has been seen.
+    fitted: bool,
+}
+
+impl InputStats {
+    /// Statistics of the demonstrations' observations `demos` under `rule`.
+    pub fn new(rule: InputNorm, demos: ArrayView2<'_, f64>) -> Self {
+        let running = (rule == InputNorm::Running).then(|| {
+            let mut r = RunningObsNorm::new(demos.ncols());
+            r.update(demos);
+            r
+        });
+        let norm = match &running {
+            Some(r) => r.frozen(),
+            None => obs_normalizer_of(demos),
+        };
+        InputStats {
+            rule,
+            norm,
+            running,
+            fitted: false,
+        }
+    }
+
+    /// The normaliser in force.
+    pub fn norm(&self) -> &ObsNormalizer {
+        &self.norm
+    }
+
+    /// Take in a rollout's observations; true when the normaliser changed (the caller then
+    /// re-standardises the demonstrations' inputs).
+    pub fn update(&mut self, demos: ArrayView2<'_, f64>, rollout: ArrayView2<'_, f64>) -> bool {
+        let refit = match (self.rule, &mut self.running) {
+            (InputNorm::Running, Some(stats)) => {
+                stats.update(rollout);
+                Some(stats.frozen())
+            }
+            (InputNorm::FirstRollout, _) if !self.fitted => {
+                let both = ndarray::concatenate(ndarray::Axis(0), &[demos, rollout])
+                    .expect("same observation width");
+                Some(wider(&self.norm, &obs_normalizer_of(both.view())))
+            }
+            _ => None,
+        };
+        self.fitted = true;
+        match refit {
+            Some(norm) => {
+                self.norm = norm;
+                true
+            }
+            None => false,
+        }
+    }
+}
 
 /// The demonstrations as aligned transition rows (s, a, s', terminal).
 #[derive(Clone, Debug)]
@@ -50,6 +144,10 @@ pub struct ExpertData {
     /// Whether s' is a true termination: the last step of a trajectory flagged `terminal`
     /// that did not end at the time limit (see [`expert_data`]).
     pub terminal: Vec<bool>,
+    /// The trajectory's length at its terminal row, else 0.
+    pub episode_len: Vec<usize>,
+    /// The environment's time limit.
+    pub time_limit: usize,
     /// Number of trajectories.
     pub n_traj: usize,
 }
@@ -163,6 +261,7 @@ pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
     let mut next_obs = Array2::zeros((n, obs_dim));
     let mut acts = Array2::zeros((n, act_dim));
     let mut terminal = vec![false; n];
+    let mut episode_len = vec![0; n];
     let mut k = 0;
     for i in 0..demos.n_traj() {
         let o = demos.obs_rows(i).expect("vector observations");
@@ -187,6 +286,7 @@ pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
             && (t < env.max_episode_steps() || env.terminates_at(&o.row(t).to_vec()))
         {
             terminal[k + t - 1] = true;
+            episode_len[k + t - 1] = t;
         }
         k += t;
     }
@@ -200,6 +300,8 @@ pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
         acts,
         next_obs,
         terminal,
+        episode_len,
+        time_limit: env.max_episode_steps(),
         n_traj: demos.n_traj(),
     })
 }

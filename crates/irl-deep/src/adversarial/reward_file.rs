@@ -9,7 +9,8 @@
 //!   dynamics), with the shaping potential h(s) beside it for inspection.
 //!
 //! Layout (interfaces §5b): tensors `reward.{i}.weight` / `reward.{i}.bias` (the logit net or
-//! g), `potential.{i}.*` (AIRL's h), `obs_mean` / `obs_std` (the inputs are
+//! g), `potential.{i}.*` (AIRL's h), AIRL's `absorbing_reward` (1,) (g(s_a), with absorbing
+//! states; older files without it take g's network at s_a's input), `obs_mean` / `obs_std` (the inputs are
 //! clip((obs − mean)/std, −10, 10), then for GAIL the action, one-hot when discrete, then, with
 //! absorbing states, a 0 column: the absorbing state's input is that column alone set to 1).
 //! Metadata: `format` `irl-reward/1`, `env`, `learner` (`gail` | `airl`), `reward_form`,
@@ -24,7 +25,8 @@ use irl::{Error, Result};
 use crate::adversarial::absorbing::absorbing_input;
 use crate::adversarial::{RewardForm, RewardNorm, state_action_inputs, state_inputs};
 use crate::netfile::{
-    Metadata, mlp_blobs, normalizer_blobs, open, read_mlp, read_normalizer, write_file,
+    Metadata, mlp_blobs, normalizer_blobs, open, read_mlp, read_normalizer, read_tensor,
+    vector_blob, write_file,
 };
 use crate::nn::Mlp;
 use crate::policy::ObsNormalizer;
@@ -35,8 +37,9 @@ use crate::rl::{RewardSource, TransitionBatch};
 pub enum RewardModel {
     /// GAIL: the discriminator's logit over (s, a); the reward is `form` of it.
     Discriminator { net: Mlp, form: RewardForm },
-    /// AIRL: the state-only reward g(s) and the shaping potential h(s).
-    Shaped { g: Mlp, h: Mlp },
+    /// AIRL: the state-only reward g(s), the shaping potential h(s) (0 at the absorbing
+    /// state) and, with absorbing states, the absorbing state's reward g(s_a).
+    Shaped { g: Mlp, h: Mlp, g_abs: Option<f64> },
 }
 
 /// A learned reward, as written by `--reward-out`.
@@ -93,7 +96,9 @@ impl LearnedReward {
             RewardModel::Discriminator { net, form } => {
                 form.reward(net.predict(absorbing_input(net.n_in()).view())[[0, 0]])
             }
-            RewardModel::Shaped { g, .. } => g.predict(absorbing_input(g.n_in()).view())[[0, 0]],
+            RewardModel::Shaped { g, g_abs, .. } => {
+                g_abs.unwrap_or_else(|| g.predict(absorbing_input(g.n_in()).view())[[0, 0]])
+            }
         })
     }
 
@@ -113,9 +118,12 @@ impl LearnedReward {
                 blobs.extend(mlp_blobs(net, "reward"));
                 form.name()
             }
-            RewardModel::Shaped { g, h } => {
+            RewardModel::Shaped { g, h, g_abs } => {
                 blobs.extend(mlp_blobs(g, "reward"));
                 blobs.extend(mlp_blobs(h, "potential"));
+                if let Some(r) = g_abs {
+                    blobs.push(vector_blob("absorbing_reward", &[*r]));
+                }
                 "g"
             }
         };
@@ -211,7 +219,28 @@ impl LearnedReward {
                         reward.n_in()
                     )));
                 }
-                (RewardModel::Shaped { g: reward, h }, obs_dim + extra)
+                let g_abs = match read_tensor(&st, "absorbing_reward", &p)? {
+                    None => None,
+                    Some((shape, v)) if absorbing && shape == [1] => Some(v[0]),
+                    Some((shape, _)) => {
+                        let want = if absorbing {
+                            "shape (1,)"
+                        } else {
+                            "none without absorbing states"
+                        };
+                        return Err(Error::invalid(format!(
+                            "{p}: tensor `absorbing_reward` has shape {shape:?}, expected {want}"
+                        )));
+                    }
+                };
+                (
+                    RewardModel::Shaped {
+                        g: reward,
+                        h,
+                        g_abs,
+                    },
+                    obs_dim + extra,
+                )
             }
             v => {
                 return Err(Error::invalid(format!(

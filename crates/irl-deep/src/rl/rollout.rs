@@ -37,6 +37,8 @@ pub struct TransitionBatch<'a> {
     pub env_rewards: &'a [f64],
     pub terminated: &'a [bool],
     pub truncated: &'a [bool],
+    /// The episode's length where it ended in this step (terminated or truncated), else 0.
+    pub episode_len: &'a [usize],
 }
 
 impl TransitionBatch<'_> {
@@ -143,6 +145,8 @@ pub struct RolloutBuffer {
     pub rewards: Vec<f64>,
     pub terminated: Vec<bool>,
     pub truncated: Vec<bool>,
+    /// The episode's length where it ended in this step, else 0.
+    pub episode_len: Vec<usize>,
     /// V(final obs) where the episode was truncated (not terminated), V(s_a) where it
     /// terminated into the reward source's absorbing state, else 0.
     pub bootstrap: Vec<f64>,
@@ -168,6 +172,7 @@ impl RolloutBuffer {
             rewards: vec![0.0; n],
             terminated: vec![false; n],
             truncated: vec![false; n],
+            episode_len: vec![0; n],
             bootstrap: vec![0.0; n],
             last_values: vec![0.0; n_envs],
             advantages: vec![0.0; n],
@@ -353,7 +358,9 @@ impl Collector {
                 }
             }
             for i in 0..n {
+                buf.episode_len[t * n + i] = 0;
                 if s.done(i) {
+                    buf.episode_len[t * n + i] = s.episode_len[i];
                     self.episode_returns.push(s.episode_return[i]);
                     self.episode_lengths.push(s.episode_len[i]);
                 }
@@ -374,6 +381,7 @@ impl Collector {
                 env_rewards: &buf.env_rewards,
                 terminated: &buf.terminated,
                 truncated: &buf.truncated,
+                episode_len: &buf.episode_len,
             };
             reward.rewards(&batch, &mut buf.rewards);
         }
