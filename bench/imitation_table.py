@@ -18,9 +18,18 @@ scaled 0.9.
 The algo `const+1` / `const-1` is a control: `irl train ppo --env ID --reward constant:1` (or
 `constant:-1`) with the same steps and seed, no demonstrations.
 
+The algo `dagger` needs an expert policy file to query: DAgger's experts are `irl train`'s
+(the SB3 experts are torch files), trained once per task into --experts (EXPERTS below: algo
+and steps) and scored there; DAgger starts from the same demonstrations.
+
+With --reoptimise, every gail / airl run also writes its learned reward (`--reward-out`), and a
+fresh policy is trained on it, `irl train ppo --env ID --reward R.safetensors --seed S + 100`
+with the same steps, scored the same way (rows `gail→ppo`, `airl→ppo`): the lecture's "learn a
+reward, optimise it again".
+
     python bench/imitation_table.py --demos /work/venvs/demos --tasks CartPole-v1 \
         --algos gail,airl,bc --seeds 0,1,2 [--steps CartPole-v1=300000] [--jobs 1] \
-        [--extra "--generator ppo"] [--irl target/release/irl] [--out results.json]
+        [--extra "--generator ppo"] [--irl target/release/irl] [--reoptimise] [--out results.json]
 
 Writes --out (a JSON list of rows, one per run) and a markdown table beside it (.md), and
 prints the table. Needs numpy, gymnasium, safetensors (and seals for the seals/ ids).
@@ -50,20 +59,53 @@ STEPS = {
 }
 
 
+# `irl train` experts for DAgger: (algo, steps), settings of the README's RL table.
+EXPERTS = {
+    "CartPole-v1": ("ppo", 100_000),
+    "Acrobot-v1": ("trpo", 200_000),
+    "MountainCar-v0": ("ppo", 1_000_000),
+    "Pendulum-v1": ("ppo", 1_000_000),
+    "seals/CartPole-v0": ("trpo", 100_000),
+    "seals/MountainCar-v0": ("ppo", 1_000_000),
+}
+
+
+def expert_of(a, task):
+    """DAgger's expert for `task` (trained with seed 0 unless --experts already has it)."""
+    path = a.experts / f"{safe(task)}.safetensors"
+    if not path.exists():
+        algo, steps = EXPERTS[task]
+        tmp = path.with_suffix(".tmp.safetensors")
+        subprocess.run([a.irl, "train", algo, "--env", task, "--steps", str(steps), "--seed", "0",
+                        "--out", str(tmp), "--quiet"], check=True, capture_output=True)
+        tmp.rename(path)
+    return path
+
+
 def safe(task):
     return task.replace("/", "_")
 
 
 def command(a, task, algo, seed, policy):
-    if algo.startswith("const"):
+    if algo.endswith("→ppo"):
+        reward = policy.with_name(policy.stem.replace("→ppo", "") + ".reward.safetensors")
+        cmd = [a.irl, "train", "ppo", "--env", task, "--reward", str(reward)]
+        seed += 100
+    elif algo == "dagger":
+        cmd = [a.irl, "learn", "dagger", "--env", task, "--expert", str(expert_of(a, task)),
+               "--demos", str(a.demos / f"{safe(task)}.npz")]
+    elif algo.startswith("const"):
         sign = algo[len("const"):]  # "+1" / "-1"
         cmd = [a.irl, "train", "ppo", "--env", task, "--reward", f"constant:{sign.lstrip('+')}"]
     else:
         cmd = [a.irl, "learn", algo, "--env", task, "--demos", str(a.demos / f"{safe(task)}.npz")]
+        if a.reoptimise and algo in ("gail", "airl"):
+            cmd += ["--reward-out", str(policy.with_name(policy.stem + ".reward.safetensors"))]
     cmd += ["--seed", str(seed)]
-    if algo != "bc":
+    if algo not in ("bc", "dagger"):
         cmd += ["--steps", str(a.steps[task]), "--log", str(policy.with_suffix(".csv"))]
-    return cmd + ["--out", str(policy), "--quiet"] + shlex.split(a.extra)
+    extra = [] if algo.endswith("→ppo") else shlex.split(a.extra)
+    return cmd + ["--out", str(policy), "--quiet"] + extra
 
 
 def steps_to(curve_csv, threshold):
@@ -83,11 +125,19 @@ def steps_to(curve_csv, threshold):
     return None
 
 
+def runs_of(a, summary, task, algo, seed):
+    """The run, then (with --reoptimise, for gail / airl) its learned reward re-optimised."""
+    rows = [one_run(a, summary, task, algo, seed)]
+    if a.reoptimise and algo in ("gail", "airl") and rows[0]["rc"] == 0:
+        rows.append(one_run(a, summary, task, algo + "→ppo", seed))
+    return rows
+
+
 def one_run(a, summary, task, algo, seed):
     policy = a.policies / f"{safe(task)}_{algo}_s{seed}.safetensors"
     cmd = command(a, task, algo, seed, policy)
-    row = dict(task=task, algo=algo, seed=seed, steps=None if algo == "bc" else a.steps[task],
-               cmd=shlex.join(cmd))
+    row = dict(task=task, algo=algo, seed=seed,
+               steps=None if algo in ("bc", "dagger") else a.steps[task], cmd=shlex.join(cmd))
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     row["seconds"] = round(time.perf_counter() - t0, 2)
@@ -105,7 +155,10 @@ def one_run(a, summary, task, algo, seed):
     row["std_return"] = float(np.std(rets))
     row["scaled"] = (row["mean_return"] - lo) / (hi - lo)
     row["returns"] = rets
-    if algo != "bc" and row["line"]:
+    if algo == "dagger":
+        exp = episode_returns(str(expert_of(a, task)), task, a.episodes, a.eval_seed)
+        row["expert_scaled"] = (float(np.mean(exp)) - lo) / (hi - lo)
+    if algo not in ("bc", "dagger") and row["line"]:
         n = steps_to(policy.with_suffix(".csv"), lo + 0.9 * (hi - lo))
         row["steps_to_0.9"] = n
         total = row["line"].get("steps") or a.steps[task]
@@ -130,7 +183,9 @@ def table(rows, summary):
         secs = f"{np.mean([r['seconds'] for r in rs]):.2f}"
         to = ", ".join(
             "—" if r.get("steps_to_0.9") is None else f"{r['steps_to_0.9'] // 1000}k / {r['seconds_to_0.9']:.0f} s"
-            for r in rs) if algo != "bc" else ""
+            for r in rs) if algo not in ("bc", "dagger") else ""
+        if algo == "dagger":
+            to = f"expert (irl train): {rs[0].get('expert_scaled', float('nan')):.2f}"
         out.append(f"| {task} | {algo} | {scaled} | {per_seed} | {ret} | {ref} | {secs} | {to} |")
     return "\n".join(out)
 
@@ -140,13 +195,19 @@ def main():
     p.add_argument("--demos", type=Path, required=True, help="tools/make_sb3_demos.py's --out")
     p.add_argument("--irl", default="target/release/irl")
     p.add_argument("--tasks", default=",".join(STEPS), help="comma-separated Gymnasium ids")
-    p.add_argument("--algos", default="gail,airl,bc", help="gail, airl, bc, const+1, const-1")
+    p.add_argument("--algos", default="gail,airl,bc",
+                   help="gail, airl, bc, dagger, const+1, const-1")
+    p.add_argument("--experts", type=Path, default=None,
+                   help="DAgger's expert files (default: OUT without suffix + _experts/)")
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument("--steps", action="append", default=[], metavar="ID=N",
                    help="generator steps for one task (repeatable); defaults: "
                    + ", ".join(f"{k}={v}" for k, v in STEPS.items()))
     p.add_argument("--jobs", type=int, default=1, help="runs in parallel")
-    p.add_argument("--extra", default="", help="arguments appended to every irl command")
+    p.add_argument("--extra", default="",
+                   help="arguments appended to every irl command but the re-optimisations")
+    p.add_argument("--reoptimise", action="store_true",
+                   help="also train PPO from a fresh seed on each gail / airl learned reward")
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--eval-seed", type=int, default=3000, help="first reset seed of evaluation")
     p.add_argument("--out", type=Path, default=Path("results.json"))
@@ -159,7 +220,7 @@ def main():
     algos = [x for x in a.algos.split(",") if x]
     seeds = [int(s) for s in a.seeds.split(",") if s]
     for x in algos:
-        if x not in ("gail", "airl", "bc", "const+1", "const-1"):
+        if x not in ("gail", "airl", "bc", "dagger", "const+1", "const-1"):
             sys.exit(f"unknown algo {x!r}")
     summary = json.loads((a.demos / "summary.json").read_text())
     for t in tasks:
@@ -167,9 +228,14 @@ def main():
             sys.exit(f"{t}: not in {a.demos / 'summary.json'} or has no default --steps")
     a.policies = a.policies or a.out.with_name(a.out.stem + "_policies")
     a.policies.mkdir(parents=True, exist_ok=True)
+    a.experts = a.experts or a.out.with_name(a.out.stem + "_experts")
+    a.experts.mkdir(parents=True, exist_ok=True)
+    if "dagger" in algos:
+        for t in tasks:  # once per task, before the runs share them
+            expert_of(a, t)
     runs = [(t, x, s) for t in tasks for x in algos for s in seeds]
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
-        rows = list(pool.map(lambda r: one_run(a, summary, *r), runs))
+        rows = [r for rs in pool.map(lambda r: runs_of(a, summary, *r), runs) for r in rs]
     a.out.write_text(json.dumps(rows, indent=1) + "\n")
     md = table(rows, summary)
     a.out.with_suffix(".md").write_text(md + "\n")

@@ -2,7 +2,6 @@
 
 pub mod adversarial;
 pub mod deep_maxent;
-pub mod gae;
 pub mod netfile;
 pub mod nn;
 pub mod policy;

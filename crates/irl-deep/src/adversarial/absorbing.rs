@@ -31,12 +31,7 @@ pub fn absorbing_input(w: usize) -> Array2<f64> {
     with_absorbing_rows(Array2::zeros((0, w)).view(), 1)
 }
 
-/// V(s_a) = Σ_{k≥0} γ^k r(s_a) = r(s_a) / (1 − γ): the value of staying in the absorbing state
-/// for ever (γ < 1).
-pub fn absorbing_value(r_abs: f64, gamma: f64) -> f64 {
-    debug_assert!(gamma < 1.0, "absorbing states need γ < 1");
-    r_abs / (1.0 - gamma)
-}
+pub use crate::rl::gae::absorbing_value;
 
 /// How much occupancy the absorbing state gets (`absorbing_weight`).
 ///

@@ -34,11 +34,10 @@ use irl::{Progress, Result};
 
 use crate::adversarial::absorbing::{AbsorbingWeight, absorbing_input, absorbing_mass};
 use crate::adversarial::gail::sample_indices;
-use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    ExpertData, InputNorm, InputStats, RewardForm, RewardNorm, discriminator_loss, side_accuracies,
-    state_inputs,
+    ExpertData, Generator, InputNorm, InputStats, RewardForm, RewardNorm, discriminator_loss,
+    side_accuracies, state_inputs,
 };
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ActionSpace, Dist, ObsNormalizer, Policy};
@@ -210,7 +209,7 @@ impl ShapedDiscriminator {
     }
 
     /// f(s, a, s') = g(s) + γ·h(s') − h(s) for each row, h pinned at 0 where
-    /// [`Self::potential_mask`] says and g(s_a) = `g_abs` (forward passes kept).
+    /// `potential_mask` says and g(s_a) = `g_abs` (forward passes kept).
     pub fn f(&mut self, b: &ShapedBatch<'_>) -> Vec<f64> {
         let (ms, mn) = (
             self.potential_mask(b.s, None),
@@ -645,9 +644,6 @@ impl RewardSource for AirlReward {
     fn absorbing_reward(&self) -> Option<f64> {
         self.r_abs
     }
-}
-
-impl AdversarialReward for AirlReward {
     fn set_policy(&mut self, policy: &Policy, inputs: Option<&ObsNormalizer>) {
         self.policy = Some((policy.clone(), inputs.cloned()));
     }
@@ -678,7 +674,7 @@ pub fn train_airl(
     cfg.validate()
         .map_err(|m| irl::Error::invalid(format!("AIRL settings: {m}")))?;
     let mut reward = AirlReward::new(cfg.clone(), expert, seed);
-    let trained = train_generator(
+    let trained = crate::rl::train(
         env_id,
         &cfg.generator,
         total_steps,

@@ -26,10 +26,9 @@ use irl_gym::Space;
 
 use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows};
 use crate::adversarial::discriminator::Discriminator;
-use crate::adversarial::generator::{AdversarialReward, Generator, train_generator};
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    ExpertData, InputNorm, InputStats, RewardForm, RewardNorm, state_action_inputs,
+    ExpertData, Generator, InputNorm, InputStats, RewardForm, RewardNorm, state_action_inputs,
 };
 use crate::policy::ObsNormalizer;
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
@@ -299,9 +298,6 @@ impl RewardSource for GailReward {
     fn absorbing_reward(&self) -> Option<f64> {
         self.r_abs
     }
-}
-
-impl AdversarialReward for GailReward {
     fn status(&self) -> String {
         format!("D loss {:.3} acc {:.2}", self.last.0, self.last.1)
     }
@@ -337,7 +333,7 @@ pub fn train_gail(
         )));
     }
     let mut reward = GailReward::new(cfg.clone(), expert, &env.action_space(), seed);
-    let trained = train_generator(
+    let trained = crate::rl::train(
         env_id,
         &cfg.generator,
         total_steps,

@@ -3,9 +3,10 @@
 //!
 //! Shared pieces live here: the expert transitions checked against the environment's spaces
 //! ([`ExpertData`]), the discriminator's cross-entropy ([`discriminator_loss`]), the running
-//! reward normaliser ([`RewardNorm`]) and the generator loop ([`generator`]), which collects
-//! rollouts, lets the discriminator learn from each one and then takes a TRPO or PPO step on
-//! its reward.
+//! reward normaliser ([`RewardNorm`]) and the discriminator's input normaliser
+//! ([`InputStats`]). The generator is [`crate::rl::on_policy`]'s loop, the same as RL's: each
+//! rollout goes to the discriminator (a [`crate::rl::RewardSource`]), which learns from it and
+//! rewards it, then one TRPO or PPO step is taken on that reward.
 //!
 //! Convention (the lecture's): the discriminator's logit z gives D = σ(z) = p(learner | s, a),
 //! so it is trained to say "learner" on the policy's samples and "teacher" on the
@@ -25,7 +26,6 @@ pub mod bc;
 pub mod dagger;
 pub mod discriminator;
 pub mod gail;
-pub mod generator;
 pub mod reward_file;
 
 use ndarray::{Array2, ArrayView2};
@@ -36,7 +36,10 @@ use irl_gym::{Env, Space};
 
 use crate::policy::{ObsNormalizer, RunningObsNorm};
 
-pub use generator::{AdversarialReward, Generator, train_generator};
+/// The generator of GAIL and AIRL: an on-policy optimiser, run by the one loop
+/// ([`crate::rl::on_policy`]) on the discriminator's reward — TRPO as in Ho & Ermon, or PPO as
+/// imitation does by default.
+pub type Generator = crate::rl::OnPolicy;
 
 /// How the discriminator's observation inputs are standardised (then clipped to ±10).
 ///

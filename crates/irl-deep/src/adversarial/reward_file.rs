@@ -323,3 +323,84 @@ impl RewardSource for LearnedRewardSource {
         self.r_abs
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::Init;
+    use rand::SeedableRng;
+
+    fn airl_reward(g_abs: Option<f64>) -> LearnedReward {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        LearnedReward {
+            env: "CartPole-v1".into(),
+            model: RewardModel::Shaped {
+                g: Mlp::new(&[5, 4, 1], Init::Uniform, &mut rng),
+                h: Mlp::new(&[5, 3, 1], Init::Uniform, &mut rng),
+                g_abs,
+            },
+            norm: ObsNormalizer {
+                mean: vec![0.1; 4],
+                std: vec![2.0; 4],
+            },
+            n_actions: Some(2),
+            act_dim: 1,
+            absorbing: true,
+            gamma: 0.99,
+        }
+    }
+
+    /// AIRL's g(s_a) is written and read back as `absorbing_reward`; a file without it takes
+    /// g's network at s_a's input; a wrong shape is refused with the tensor's name.
+    #[test]
+    fn airl_absorbing_reward_round_trips() {
+        let dir = std::env::temp_dir().join(format!("irl-reward-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.safetensors");
+        let r = airl_reward(Some(-3.25));
+        r.save(&path, &[]).unwrap();
+        let back = LearnedReward::load(&path).unwrap();
+        assert_eq!(back.absorbing_reward(), Some(-3.25));
+        let obs = Array2::from_shape_fn((3, 4), |(i, j)| (i + j) as f64 * 0.1);
+        let acts = Array2::zeros((3, 1));
+        assert_eq!(
+            back.reward(obs.view(), acts.view()),
+            r.reward(obs.view(), acts.view())
+        );
+
+        let old = airl_reward(None);
+        old.save(&path, &[]).unwrap();
+        let RewardModel::Shaped { g, .. } = &old.model else {
+            unreachable!()
+        };
+        let net = g.predict(absorbing_input(5).view())[[0, 0]];
+        assert_eq!(
+            LearnedReward::load(&path).unwrap().absorbing_reward(),
+            Some(net)
+        );
+
+        let mut blobs = normalizer_blobs(&old.norm);
+        if let RewardModel::Shaped { g, h, .. } = &old.model {
+            blobs.extend(mlp_blobs(g, "reward"));
+            blobs.extend(mlp_blobs(h, "potential"));
+        }
+        blobs.push(vector_blob("absorbing_reward", &[1.0, 2.0]));
+        let mut meta = Metadata::new();
+        for (k, v) in [
+            ("format", "irl-reward/1"),
+            ("env", "CartPole-v1"),
+            ("learner", "airl"),
+            ("reward_form", "g"),
+            ("absorbing", "true"),
+            ("gamma", "0.99"),
+            ("obs_dim", "4"),
+            ("n_actions", "2"),
+        ] {
+            meta.insert(k.into(), v.into());
+        }
+        write_file(&path, blobs, &meta).unwrap();
+        let err = LearnedReward::load(&path).unwrap_err().to_string();
+        assert!(err.contains("`absorbing_reward` has shape [2]"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -4,9 +4,9 @@
 //! ([`config`]); the maths (clipped surrogate, conjugate gradient, KL-bounded line search,
 //! GAE, reward scaling) are small pure functions in their own files, tested alone.
 //!
-//! The reward is pluggable ([`RewardSource`]): `train_ppo(…, &mut EnvReward, …)` is RL on the
-//! true reward; GAIL / AIRL pass a discriminator's reward, and can drive the pieces
-//! themselves ([`Collector::collect`] then [`Trpo::update`] / [`Ppo::update`]).
+//! One loop runs both ([`on_policy::train`]), and the reward is pluggable ([`RewardSource`]):
+//! `train_ppo(…, &mut EnvReward, …)` is RL on the true reward; GAIL / AIRL pass a
+//! discriminator's reward to the same loop.
 //!
 //! Reproducibility: environment `i` resets from stream `i` of the seed, actions are drawn
 //! from one stream on the calling thread, minibatches are shuffled from another, so the same
@@ -18,15 +18,18 @@
 pub mod cg;
 pub mod config;
 pub mod episodes;
+pub mod gae;
 pub mod linesearch;
 pub mod normalize;
 pub mod objectives;
+pub mod on_policy;
 pub mod ppo;
 pub mod rollout;
 pub mod trpo;
 
 pub use config::{PpoConfig, TrpoConfig};
 pub use episodes::{EpisodeSet, run_episodes, run_episodes_with};
+pub use on_policy::{OnPolicy, train};
 pub use ppo::{Ppo, train_ppo};
 pub use rollout::{
     Collector, ConstantReward, EnvReward, RewardSource, RolloutBuffer, TransitionBatch,
@@ -140,6 +143,7 @@ pub(crate) fn report(
     curve: &mut Vec<(u64, f64)>,
     log: &mut Vec<LogRow>,
     row: (UpdateStats, Option<(f64, f64, f64)>),
+    status: &str,
     progress: &dyn Progress,
     per: u64,
 ) {
@@ -160,7 +164,7 @@ pub(crate) fn report(
     let mean = collector.recent_mean_return(100);
     if let Some(m) = mean {
         curve.push((collector.steps, m));
-        progress.message(&format!("mean return {m:.1}"));
+        progress.message(&format!("mean return {m:.1} {status}"));
     }
     progress.inc(per);
 }

@@ -14,7 +14,7 @@ use ndarray::{Array1, Array2};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use irl::{Error, Progress, Result};
+use irl::{Progress, Result};
 
 use crate::nn::{Adam, AdamConfig, Workspace};
 use crate::policy::{Policy, PolicyWorkspace, ValueNet};
@@ -22,8 +22,8 @@ use crate::rl::config::PpoConfig;
 use crate::rl::objectives::{
     clip_grad_norm, clipped_surrogate, linear_schedule, normalize_advantages, value_loss,
 };
-use crate::rl::rollout::{Collector, RewardSource, RolloutBuffer, action_space_of};
-use crate::rl::{Trained, UpdateStats, gym_err, report};
+use crate::rl::rollout::{RewardSource, RolloutBuffer};
+use crate::rl::{Trained, UpdateStats};
 
 /// PPO's learner state: policy, value function, their optimisers and scratch buffers.
 pub struct Ppo {
@@ -298,7 +298,8 @@ impl Part {
 }
 
 /// Train PPO on `env_id` for (at least) `total_steps` environment steps with rewards from
-/// `reward`. The returned policy carries the frozen observation normaliser.
+/// `reward` (the one loop, [`crate::rl::on_policy::train`]). The returned policy carries the
+/// frozen observation normaliser.
 pub fn train_ppo(
     env_id: &str,
     cfg: &PpoConfig,
@@ -307,66 +308,6 @@ pub fn train_ppo(
     reward: &mut dyn RewardSource,
     progress: &dyn Progress,
 ) -> Result<Trained> {
-    cfg.validate()
-        .map_err(|m| Error::invalid(format!("PPO settings: {m}")))?;
-    let mut collector = Collector::new(
-        env_id,
-        cfg.n_envs,
-        seed,
-        cfg.norm_obs,
-        cfg.norm_reward.then_some(cfg.gamma),
-    )
-    .map_err(gym_err)?;
-    let obs_dim = collector.venv.obs_dim();
-    let space = action_space_of(&collector.venv.action_space());
-    let mut init = ChaCha8Rng::seed_from_u64(seed);
-    init.set_stream((1 << 32) + 1);
-    let policy = Policy::new(obs_dim, space, &cfg.hidden, cfg.log_std_init, &mut init);
-    let value = ValueNet::new(obs_dim, &cfg.hidden, &mut init);
-    let mut ppo = Ppo::new(cfg.clone(), policy, value, seed);
-    let act_dim = ppo.policy.act_dim();
-    let mut buf = RolloutBuffer::new(cfg.n_steps, cfg.n_envs, obs_dim, act_dim);
-    let per = (cfg.n_steps * cfg.n_envs) as u64;
-    let n_updates = total_steps.div_ceil(per).max(1);
-    progress.set_len(n_updates * per);
-    let mut curve = Vec::with_capacity(n_updates as usize);
-    let mut log = Vec::with_capacity(n_updates as usize);
-    let mut last = UpdateStats::default();
-    for k in 0..n_updates {
-        collector
-            .collect(
-                &ppo.policy,
-                &ppo.value,
-                reward,
-                cfg.gamma,
-                cfg.gae_lambda,
-                &mut buf,
-            )
-            .map_err(gym_err)?;
-        last = ppo.update(&buf, k as f64 / n_updates as f64);
-        if !last.is_finite() {
-            return Err(Error::Numeric(format!(
-                "PPO diverged at update {k} (non-finite loss); try a smaller learning_rate"
-            )));
-        }
-        report(
-            &collector,
-            &mut curve,
-            &mut log,
-            (last, None),
-            progress,
-            per,
-        );
-    }
-    let mut policy = ppo.policy;
-    policy.set_normalizer(collector.obs_norm.as_ref().map(|r| r.frozen()));
-    Ok(Trained {
-        policy,
-        value: ppo.value,
-        curve,
-        episode_returns: collector.episode_returns,
-        steps: collector.steps,
-        last,
-        log,
-    })
+    let algo = crate::rl::OnPolicy::Ppo(cfg.clone());
+    crate::rl::on_policy::train(env_id, &algo, total_steps, seed, reward, progress)
 }

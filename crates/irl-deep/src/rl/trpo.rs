@@ -13,7 +13,7 @@ use ndarray::{Array1, Array2};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use irl::{Error, Progress, Result};
+use irl::{Progress, Result};
 
 use crate::nn::{Adam, AdamConfig, Workspace};
 use crate::policy::{Policy, PolicyWorkspace, ValueNet};
@@ -21,8 +21,8 @@ use crate::rl::cg::{conjugate_gradient, dot};
 use crate::rl::config::TrpoConfig;
 use crate::rl::linesearch::{LineSearch, backtracking_line_search, trust_region_scale};
 use crate::rl::objectives::normalize_advantages;
-use crate::rl::rollout::{Collector, RewardSource, RolloutBuffer, action_space_of};
-use crate::rl::{Trained, UpdateStats, gym_err, report};
+use crate::rl::rollout::{RewardSource, RolloutBuffer};
+use crate::rl::{Trained, UpdateStats};
 
 /// TRPO's learner state: policy, value function, the value optimiser and scratch buffers.
 pub struct Trpo {
@@ -208,7 +208,8 @@ impl Trpo {
 }
 
 /// Train TRPO on `env_id` for (at least) `total_steps` environment steps with rewards from
-/// `reward`. The returned policy carries the frozen observation normaliser.
+/// `reward` (the one loop, [`crate::rl::on_policy::train`]). The returned policy carries the
+/// frozen observation normaliser.
 pub fn train_trpo(
     env_id: &str,
     cfg: &TrpoConfig,
@@ -217,66 +218,6 @@ pub fn train_trpo(
     reward: &mut dyn RewardSource,
     progress: &dyn Progress,
 ) -> Result<Trained> {
-    cfg.validate()
-        .map_err(|m| Error::invalid(format!("TRPO settings: {m}")))?;
-    let mut collector = Collector::new(
-        env_id,
-        cfg.n_envs,
-        seed,
-        cfg.norm_obs,
-        cfg.norm_reward.then_some(cfg.gamma),
-    )
-    .map_err(gym_err)?;
-    let obs_dim = collector.venv.obs_dim();
-    let space = action_space_of(&collector.venv.action_space());
-    let mut init = ChaCha8Rng::seed_from_u64(seed);
-    init.set_stream((1 << 32) + 1);
-    let policy = Policy::new(obs_dim, space, &cfg.hidden, cfg.log_std_init, &mut init);
-    let value = ValueNet::new(obs_dim, &cfg.hidden, &mut init);
-    let mut trpo = Trpo::new(cfg.clone(), policy, value, seed);
-    let act_dim = trpo.policy.act_dim();
-    let mut buf = RolloutBuffer::new(cfg.n_steps, cfg.n_envs, obs_dim, act_dim);
-    let per = (cfg.n_steps * cfg.n_envs) as u64;
-    let n_updates = total_steps.div_ceil(per).max(1);
-    progress.set_len(n_updates * per);
-    let mut curve = Vec::with_capacity(n_updates as usize);
-    let mut log = Vec::with_capacity(n_updates as usize);
-    let mut last = UpdateStats::default();
-    for k in 0..n_updates {
-        collector
-            .collect(
-                &trpo.policy,
-                &trpo.value,
-                reward,
-                cfg.gamma,
-                cfg.gae_lambda,
-                &mut buf,
-            )
-            .map_err(gym_err)?;
-        last = trpo.update(&buf);
-        if !last.is_finite() {
-            return Err(Error::Numeric(format!(
-                "TRPO diverged at update {k} (non-finite loss)"
-            )));
-        }
-        report(
-            &collector,
-            &mut curve,
-            &mut log,
-            (last, None),
-            progress,
-            per,
-        );
-    }
-    let mut policy = trpo.policy;
-    policy.set_normalizer(collector.obs_norm.as_ref().map(|r| r.frozen()));
-    Ok(Trained {
-        policy,
-        value: trpo.value,
-        curve,
-        episode_returns: collector.episode_returns,
-        steps: collector.steps,
-        last,
-        log,
-    })
+    let algo = crate::rl::OnPolicy::Trpo(cfg.clone());
+    crate::rl::on_policy::train(env_id, &algo, total_steps, seed, reward, progress)
 }

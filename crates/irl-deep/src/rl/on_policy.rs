@@ -1,0 +1,209 @@
+//! The one on-policy loop: PPO, TRPO and the adversarial generators (GAIL's, AIRL's) all run
+//!
+//! ```text
+//! repeat
+//!   the reward source sees the acting policy             (AIRL needs log π(a|s))
+//!   collect n_envs × n_steps transitions; the source rewards the whole batch
+//!       (a discriminator first learns from it), scaled, bootstrapped, GAE(λ) advantages
+//!   one policy update: TRPO's natural-gradient step or PPO's clipped epochs
+//! ```
+//!
+//! Seeds: the networks are drawn from stream 2³² + 1 of the seed, resets and actions from the
+//! collector's streams, minibatches from the optimiser's; a discriminator keeps its own, so a
+//! run is repeatable bit for bit whatever the reward.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use irl::{Error, Progress, Result};
+
+use crate::policy::{Policy, ValueNet};
+use crate::rl::rollout::{Collector, RewardSource, RolloutBuffer, action_space_of};
+use crate::rl::{Ppo, PpoConfig, Trained, Trpo, TrpoConfig, UpdateStats, gym_err, report};
+
+/// Which on-policy optimiser, with its settings.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OnPolicy {
+    Trpo(TrpoConfig),
+    Ppo(PpoConfig),
+}
+
+impl Default for OnPolicy {
+    /// TRPO, as in Ho & Ermon, with sb3-contrib's defaults.
+    fn default() -> Self {
+        OnPolicy::Trpo(TrpoConfig::default())
+    }
+}
+
+/// The settings the loop itself reads (both optimisers have them).
+struct LoopSettings {
+    n_envs: usize,
+    n_steps: usize,
+    norm_obs: bool,
+    norm_reward: bool,
+    gamma: f64,
+    lambda: f64,
+    hidden: Vec<usize>,
+    log_std_init: f64,
+}
+
+impl OnPolicy {
+    /// Environment steps per update (one rollout).
+    pub fn steps_per_round(&self) -> usize {
+        let s = self.settings();
+        s.n_envs * s.n_steps
+    }
+
+    /// Discount γ.
+    pub fn gamma(&self) -> f64 {
+        self.settings().gamma
+    }
+
+    /// The optimiser's name, as in messages.
+    pub fn name(&self) -> &'static str {
+        match self {
+            OnPolicy::Trpo(_) => "TRPO",
+            OnPolicy::Ppo(_) => "PPO",
+        }
+    }
+
+    /// Check the settings; the error names the optimiser and the first bad field.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            OnPolicy::Trpo(c) => c.validate(),
+            OnPolicy::Ppo(c) => c.validate(),
+        }
+        .map_err(|m| Error::invalid(format!("{} settings: {m}", self.name())))
+    }
+
+    fn settings(&self) -> LoopSettings {
+        macro_rules! of {
+            ($c:expr) => {
+                LoopSettings {
+                    n_envs: $c.n_envs,
+                    n_steps: $c.n_steps,
+                    norm_obs: $c.norm_obs,
+                    norm_reward: $c.norm_reward,
+                    gamma: $c.gamma,
+                    lambda: $c.gae_lambda,
+                    hidden: $c.hidden.clone(),
+                    log_std_init: $c.log_std_init,
+                }
+            };
+        }
+        match self {
+            OnPolicy::Trpo(c) => of!(c),
+            OnPolicy::Ppo(c) => of!(c),
+        }
+    }
+}
+
+enum Learner {
+    Trpo(Box<Trpo>),
+    Ppo(Box<Ppo>),
+}
+
+impl Learner {
+    fn policy(&self) -> &Policy {
+        match self {
+            Learner::Trpo(t) => &t.policy,
+            Learner::Ppo(p) => &p.policy,
+        }
+    }
+    fn value(&self) -> &ValueNet {
+        match self {
+            Learner::Trpo(t) => &t.value,
+            Learner::Ppo(p) => &p.value,
+        }
+    }
+}
+
+/// Train `algo` on `env_id` for (at least) `total_steps` environment steps with the rewards
+/// of `reward`. The returned policy carries the frozen observation normaliser.
+pub fn train(
+    env_id: &str,
+    algo: &OnPolicy,
+    total_steps: u64,
+    seed: u64,
+    reward: &mut dyn RewardSource,
+    progress: &dyn Progress,
+) -> Result<Trained> {
+    algo.validate()?;
+    let s = algo.settings();
+    let mut collector = Collector::new(
+        env_id,
+        s.n_envs,
+        seed,
+        s.norm_obs,
+        s.norm_reward.then_some(s.gamma),
+    )
+    .map_err(gym_err)?;
+    let obs_dim = collector.venv.obs_dim();
+    let space = action_space_of(&collector.venv.action_space());
+    let mut init = ChaCha8Rng::seed_from_u64(seed);
+    init.set_stream((1 << 32) + 1);
+    let policy = Policy::new(obs_dim, space, &s.hidden, s.log_std_init, &mut init);
+    let value = ValueNet::new(obs_dim, &s.hidden, &mut init);
+    let mut learner = match algo {
+        OnPolicy::Trpo(c) => Learner::Trpo(Box::new(Trpo::new(c.clone(), policy, value, seed))),
+        OnPolicy::Ppo(c) => Learner::Ppo(Box::new(Ppo::new(c.clone(), policy, value, seed))),
+    };
+    let act_dim = learner.policy().act_dim();
+    let mut buf = RolloutBuffer::new(s.n_steps, s.n_envs, obs_dim, act_dim);
+    let per = (s.n_steps * s.n_envs) as u64;
+    let n_updates = total_steps.div_ceil(per).max(1);
+    progress.set_len(n_updates * per);
+    let mut curve = Vec::with_capacity(n_updates as usize);
+    let mut log = Vec::with_capacity(n_updates as usize);
+    let mut last = UpdateStats::default();
+    for k in 0..n_updates {
+        // 1. Roll out π_θ; the reward source (a discriminator learns first) rewards the batch.
+        let inputs = collector.obs_norm.as_ref().map(|r| r.frozen());
+        reward.set_policy(learner.policy(), inputs.as_ref());
+        collector
+            .collect(
+                learner.policy(),
+                learner.value(),
+                reward,
+                s.gamma,
+                s.lambda,
+                &mut buf,
+            )
+            .map_err(gym_err)?;
+        // 2. The policy update on those rewards.
+        last = match &mut learner {
+            Learner::Trpo(t) => t.update(&buf),
+            Learner::Ppo(p) => p.update(&buf, k as f64 / n_updates as f64),
+        };
+        if !last.is_finite() {
+            return Err(Error::Numeric(format!(
+                "{} diverged at update {k} (non-finite loss); try a smaller learning rate or step size",
+                algo.name()
+            )));
+        }
+        let row = (last, reward.disc_stats());
+        report(
+            &collector,
+            &mut curve,
+            &mut log,
+            row,
+            &reward.status(),
+            progress,
+            per,
+        );
+    }
+    let (mut policy, value) = match learner {
+        Learner::Trpo(t) => (t.policy, t.value),
+        Learner::Ppo(p) => (p.policy, p.value),
+    };
+    policy.set_normalizer(collector.obs_norm.as_ref().map(|r| r.frozen()));
+    Ok(Trained {
+        policy,
+        value,
+        curve,
+        episode_returns: collector.episode_returns,
+        steps: collector.steps,
+        last,
+        log,
+    })
+}
