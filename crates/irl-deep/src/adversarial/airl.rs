@@ -433,7 +433,11 @@ impl Transitions {
 /// The optimal discriminator's f at the absorbing state, ln(ρ_T(s_a) / ρ_L(s_a)), from each
 /// side's absorbing occupancy and number of other transitions; each share is smoothed by half
 /// a transition (Jeffreys' prior), so a side that never terminates gives a finite value.
+/// Without a termination on either side there is no evidence, and it is 0.
 pub fn absorbing_log_ratio(teacher: (f64, f64), learner: (f64, f64)) -> f64 {
+    if teacher.0 == 0.0 && learner.0 == 0.0 {
+        return 0.0;
+    }
     let share = |(mass, n): (f64, f64)| (mass + 0.5) / (mass + n + 1.0);
     (share(teacher) / share(learner)).ln()
 }
@@ -738,6 +742,7 @@ mod tests {
         // A teacher that never terminates: very negative, finite.
         let never = absorbing_log_ratio((0.0, 5000.0), (5e5, 3e5));
         assert!(never < -8.0 && never.is_finite(), "{never}");
+        assert_eq!(absorbing_log_ratio((0.0, 5000.0), (0.0, 1e6)), 0.0);
     }
 
     /// Inside the box the Gaussian density; at a bound the mass beyond it; no bound for an
