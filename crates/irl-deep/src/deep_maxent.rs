@@ -4,7 +4,7 @@
 //! The lecture's gradient does not care how r is parametrised: with respect to the reward
 //! of each state it is the gap between the demonstrations' state visitation and the soft
 //! planner's, ∂L/∂r(s) = μ_D(s) − E_{π_r}[μ(s)]. The network's gradient is that gap pulled
-//! back through the network, ∂L/∂φ = J_φᵀ (μ_D − E[μ]): one soft plan (the causal recursion
+//! back through the network, ∂L/∂φ = J_φᵀ (μ_D − E\[μ\]): one soft plan (the causal recursion
 //! by default, as Wulfmeier's value iteration) and one VJP per step, Adam ascending.
 //! A linear reward can only draw what the features draw; objectworld's reward (an AND of
 //! two distance tests) is the standard case where the network's non-linearity pays.
@@ -30,7 +30,7 @@ pub struct DeepMaxEntConfig {
     pub weight_decay: f64,
     /// Gradient steps (one soft plan each).
     pub iterations: usize,
-    /// Stop early when max|μ_D − E[μ]| / max|μ_D| ≤ tol.
+    /// Stop early when max|μ_D − E\[μ\]| / max|μ_D| ≤ tol.
     pub tol: f64,
     /// The planner's recursion: causal (default) or the lecture's MaxEnt Z recursion.
     pub method: Method,

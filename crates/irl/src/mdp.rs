@@ -199,8 +199,8 @@ impl Transitions {
         ))
     }
 
-    /// From COO triples (the sparse form of the file): entry k says P(to[k] | from[k],
-    /// action[k]) = prob[k]; duplicates add up, zeros are dropped. Linear time when the
+    /// From COO triples (the sparse form of the file): entry k says P(to\[k\] | from\[k\],
+    /// action\[k\]) = prob\[k\]; duplicates add up, zeros are dropped. Linear time when the
     /// triples are sorted by (from, action) (a counting sort otherwise). Errors name the key
     /// (`transition_from`, ...) and the first offending entry.
     pub fn from_coo(

@@ -18,7 +18,7 @@
 //! `min(t, len − 1)` is always the one for step t.
 //!
 //! Why it is fast: one fused pass per step over the CSR rows computes the backup, the
-//! log-sum-exp over actions and π ([`kernel`]: blocks in L1, vectorised exp and ln, no
+//! log-sum-exp over actions and π (`kernel`: blocks in L1, vectorised exp and ln, no
 //! S×A×S array, nothing allocated per step), rayon splits the states into chunks (one thread
 //! for small problems), and when H·S·A is too large to keep π_t the forward pass recomputes
 //! it from the kept V_{t+1}: memory is O(nnz + H·S).

@@ -417,7 +417,7 @@ impl RewardForm {
 
 /// Running normalisation of rewards: with `center`, standardised by the mean and std of all
 /// rewards seen so far (imitation's `NormalizedRewardNet`); without, divided by their root
-/// mean square (so r ↦ r / √E[r²]), then clipped. Not centring keeps the sign of GAIL's
+/// mean square (so r ↦ r / √E\[r²\]), then clipped. Not centring keeps the sign of GAIL's
 /// −log D ≥ 0 and the ratios between rewards: a centred reward is
 /// negative on the states the discriminator is sure about, which on tasks that end early
 /// (CartPole) teaches the generator to end episodes once D wins.

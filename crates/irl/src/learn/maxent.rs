@@ -6,12 +6,12 @@
 //!    log Z_{s,a} = r(s) + log E_{s'}[Z_{s'}], log Z_s = log Σ_a π0 Z_{s,a}, from
 //!    log Z_{s_H} = r(s_H) (the final state rewarded; `FinalState::Unrewarded`: Z_{s_H} = 1);
 //! 2. the local policy π_θ(a | s) = π0(a | s) Z_{s,a} / Z_s;
-//! 3. forward expected features E_{p_{π_θ}}[f] under the true dynamics;
-//! 4. ascent along μ_D − E_{p_{π_θ}}[f].
+//! 3. forward expected features E_{p_{π_θ}}\[f\] under the true dynamics;
+//! 4. ascent along μ_D − E_{p_{π_θ}}\[f\].
 //!
 //! The objective is the demonstrations' log-likelihood given their start states,
-//! L(θ) = θᵀ μ_D − Σ_s D_0(s) log Z_s. Its exact gradient is μ_D − E_{p_θ}[f], where p_θ
-//! moves along the *tilted* dynamics P(s' | s, a) Z_{s'} / E[Z] ([`MaxEnt::exact_gradient`]).
+//! L(θ) = θᵀ μ_D − Σ_s D_0(s) log Z_s. Its exact gradient is μ_D − E_{p_θ}\[f\], where p_θ
+//! moves along the *tilted* dynamics P(s' | s, a) Z_{s'} / E\[Z\] ([`MaxEnt::exact_gradient`]).
 //! The lecture's step 3 uses the true dynamics instead ("ignores dynamical constraints"): on
 //! deterministic MDPs the two agree (and MaxEnt coincides with MCE), on stochastic MDPs the
 //! direction is not L's gradient and has in general no zero — the learner then stops by its
@@ -69,7 +69,7 @@ impl MaxEnt {
         Ok(t)
     }
 
-    /// L(θ) and the lecture's ascent direction μ_D − E_{p_{π_θ}}[f].
+    /// L(θ) and the lecture's ascent direction μ_D − E_{p_{π_θ}}\[f\].
     pub fn objective(&self, mdp: &Mdp, demos: &Trajectories, theta: &[f64]) -> Result<Eval> {
         let target = self.target(mdp, demos)?;
         Ok(soft_objective(
@@ -82,7 +82,7 @@ impl MaxEnt {
         .0)
     }
 
-    /// The exact gradient of L(θ): μ_D − E_{p_θ}[f], the forward pass along the tilted
+    /// The exact gradient of L(θ): μ_D − E_{p_θ}\[f\], the forward pass along the tilted
     /// dynamics P̃_t(s' | s, a) = P(s' | s, a) exp(V_{t+1}(s') − (Q_t(s, a) − r(s))).
     pub fn exact_gradient(
         &self,

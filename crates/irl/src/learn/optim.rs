@@ -136,7 +136,7 @@ impl std::fmt::Display for Stop {
 pub struct Eval {
     /// The objective (to be maximised), before penalties.
     pub objective: f64,
-    /// The ascent direction before penalties: μ_D − E_π[f] (the exact gradient for MCE).
+    /// The ascent direction before penalties: μ_D − E_π\[f\] (the exact gradient for MCE).
     pub direction: Vec<f64>,
 }
 
@@ -145,7 +145,7 @@ pub struct Eval {
 pub struct Record {
     /// Penalised objective.
     pub objective: f64,
-    /// Relative feature-matching residual max|μ_D − E_π[f]| / max|μ_D| (before penalties).
+    /// Relative feature-matching residual max|μ_D − E_π\[f\]| / max|μ_D| (before penalties).
     pub residual: f64,
     /// ‖θ‖∞.
     pub theta_norm: f64,
