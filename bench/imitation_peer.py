@@ -56,24 +56,16 @@ from imitation.util.networks import RunningNorm  # noqa: E402
 from imitation.util.util import make_vec_env  # noqa: E402
 from stable_baselines3 import PPO  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+from eval_policy_gymnasium import returns_of  # noqa: E402
+
 STEPS = {"seals/CartPole-v0": 1_400_000, "seals/MountainCar-v0": 1_000_000}
 
 
 def evaluate(policy, env_id, episodes, first_seed):
-    import gymnasium as gym
-
-    env = gym.make(env_id)
-    out = []
-    for k in range(episodes):
-        obs, _ = env.reset(seed=first_seed + k)
-        total, done = 0.0, False
-        while not done:
-            act, _ = policy.predict(obs, deterministic=True)
-            obs, r, term, trunc, _ = env.step(act)
-            total += float(r)
-            done = term or trunc
-        out.append(total)
-    return out
+    """Deterministic returns of an SB3 policy, by the episode loop of our own evaluations."""
+    act = lambda obs, _space: policy.predict(obs, deterministic=True)[0]  # noqa: E731
+    return returns_of(act, env_id, episodes, first_seed)
 
 
 def one_run(a, summary, task, algo, seed):

@@ -16,10 +16,11 @@ import sys
 
 import gymnasium as gym
 import numpy as np
-from safetensors import safe_open
 
 
 def load(path):
+    from safetensors import safe_open  # here, so that returns_of needs only gymnasium
+
     with safe_open(path, framework="numpy") as f:
         meta = f.metadata() or {}
         tensors = {k: f.get_tensor(k).astype(np.float64) for k in f.keys()}
@@ -46,22 +47,29 @@ def act(obs, meta, tensors, layers, space):
     return np.clip(x, space.low, space.high).astype(space.dtype)
 
 
-def episode_returns(policy, env_id, episodes, seed0):
-    """Returns of `episodes` Gymnasium episodes of the policy file, reset seeds seed0, seed0 + 1, …"""
+def returns_of(act_fn, env_id, episodes, seed0):
+    """Returns of `episodes` Gymnasium episodes of `act_fn(obs, action_space)`, reset seeds seed0,
+    seed0 + 1, … (also bench/imitation_peer.py's, for the peer's policies)."""
     if env_id.startswith("seals/"):
         import seals  # noqa: F401  (registers the seals/ ids)
-    meta, tensors, layers = load(policy)
     env = gym.make(env_id)
     returns = []
     for ep in range(episodes):
         obs, _ = env.reset(seed=seed0 + ep)
         total, done = 0.0, False
         while not done:
-            obs, r, term, trunc, _ = env.step(act(obs, meta, tensors, layers, env.action_space))
+            obs, r, term, trunc, _ = env.step(act_fn(obs, env.action_space))
             total += float(r)
             done = term or trunc
         returns.append(total)
     return returns
+
+
+def episode_returns(policy, env_id, episodes, seed0):
+    """Returns of `episodes` Gymnasium episodes of the policy file, reset seeds seed0, seed0 + 1, …"""
+    meta, tensors, layers = load(policy)
+    return returns_of(lambda obs, space: act(obs, meta, tensors, layers, space),
+                      env_id, episodes, seed0)
 
 
 def main():

@@ -208,13 +208,23 @@ impl ShapedDiscriminator {
             .collect()
     }
 
+    /// The potential masks of a batch's s and s' rows.
+    fn masks(&self, b: &ShapedBatch<'_>) -> (Vec<f64>, Vec<f64>) {
+        (
+            self.potential_mask(b.s, None),
+            self.potential_mask(b.s_next, Some(b.terminal)),
+        )
+    }
+
     /// f(s, a, s') = g(s) + γ·h(s') − h(s) for each row, h pinned at 0 where
     /// `potential_mask` says and g(s_a) = `g_abs` (forward passes kept).
     pub fn f(&mut self, b: &ShapedBatch<'_>) -> Vec<f64> {
-        let (ms, mn) = (
-            self.potential_mask(b.s, None),
-            self.potential_mask(b.s_next, Some(b.terminal)),
-        );
+        let (ms, mn) = self.masks(b);
+        self.f_masked(b, &ms, &mn)
+    }
+
+    /// [`Self::f`] with the batch's masks already computed.
+    fn f_masked(&mut self, b: &ShapedBatch<'_>, ms: &[f64], mn: &[f64]) -> Vec<f64> {
         let g = self.g.forward(b.s, &mut self.ws_g).column(0).to_owned();
         let hs = self.h.forward(b.s, &mut self.ws_h).column(0).to_owned();
         let hn = self
@@ -241,8 +251,9 @@ impl ShapedDiscriminator {
         grad.fill(0.0);
         let mut dzs = Vec::new();
         let mut zs = Vec::new();
-        for b in [l, t] {
-            let f = self.f(b);
+        let masks = [self.masks(l), self.masks(t)];
+        for (b, (ms, mn)) in [l, t].into_iter().zip(&masks) {
+            let f = self.f_masked(b, ms, mn);
             zs.push(
                 f.iter()
                     .zip(b.logp)
@@ -259,11 +270,7 @@ impl ShapedDiscriminator {
         let (ng, nh) = (self.g.n_params(), self.h.n_params());
         let mut tmp_g = vec![0.0; ng];
         let mut tmp_h = vec![0.0; nh];
-        for (b, dz) in [l, t].into_iter().zip(&dzs) {
-            let (ms, mn) = (
-                self.potential_mask(b.s, None),
-                self.potential_mask(b.s_next, Some(b.terminal)),
-            );
+        for ((b, dz), (ms, mn)) in [l, t].into_iter().zip(&dzs).zip(&masks) {
             // dL/df = −dL/dz (none reaches g's network from s_a, where g is `g_abs`).
             let df: Array1<f64> = dz.iter().map(|d| -d).collect();
             let n = df.len();
