@@ -317,6 +317,30 @@ fn bad_demonstrations_and_flags_exit_2_without_output() {
         ],
         "--hidden",
     );
+    for (algo, flag, needle) in [
+        ("gail", "--grad-penalty=-1", "`grad_penalty` must be ≥ 0"),
+        ("airl", "--grad-penalty=nan", "`grad_penalty` must be ≥ 0"),
+        (
+            "airl",
+            "--entropy-weight=-0.5",
+            "`entropy_weight` must be ≥ 0",
+        ),
+    ] {
+        bad(
+            &[
+                "learn",
+                algo,
+                "--env",
+                "CartPole-v1",
+                "--demos",
+                d,
+                flag,
+                "--out",
+                o,
+            ],
+            needle,
+        );
+    }
     let missing = dir.path().join("missing.npz");
     let o2 = irl(&[
         "learn",

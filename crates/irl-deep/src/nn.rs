@@ -370,6 +370,100 @@ impl Mlp {
         ArrayView2::from_shape((batch, n_out), &ws.t_a[..batch * n_out]).unwrap()
     }
 
+    /// The input-gradient penalty P = ½ Σ_r c_r ‖∇_x z(x_r)‖² of a one-output network at the
+    /// rows of `x`, and its gradient ∂P/∂params added to `grad`; returns P.
+    ///
+    /// Exact double backpropagation: with g_r = ∇_x z(x_r) held fixed, ∂P/∂θ is the parameter
+    /// gradient of Σ_r ∂z(x_r)/∂x · (c_r g_r), the forward-mode derivative of z along
+    /// v_r = c_r g_r in input space. So: a reverse pass for g, a tangent pass along v that
+    /// keeps each layer's tangent, and a reverse pass through the primal and tangent chains
+    /// (with t = (1 − h²)·ȧ, ∂t/∂h = −2h·ȧ is where the curvature of tanh enters).
+    /// Allocates its buffers (called once per discriminator step). Panics on shape mismatches.
+    pub fn input_grad_penalty(
+        &self,
+        x: ArrayView2<'_, f64>,
+        c: &[f64],
+        ws: &mut Workspace,
+        grad: &mut [f64],
+    ) -> f64 {
+        assert_eq!(self.n_out(), 1, "input_grad_penalty: one output");
+        assert_eq!(c.len(), x.nrows(), "input_grad_penalty: one weight per row");
+        assert_eq!(
+            grad.len(),
+            self.n_params(),
+            "input_grad_penalty: gradient length"
+        );
+        let batch = x.nrows();
+        let layers = self.n_layers();
+        self.forward(x, ws);
+        let h = |i: usize| ws.view(i);
+        let dtanh = |hv: f64| 1.0 - hv * hv;
+        // g = ∇_x z: δ_{L−1} = 1, δ_{i−1} = (δ_i W_i)·(1 − h_i²), g = δ_0 W_0.
+        let mut delta = Array2::<f64>::ones((batch, 1));
+        for i in (0..layers).rev() {
+            let mut prev = delta.dot(&self.weight(i));
+            if i > 0 {
+                ndarray::Zip::from(&mut prev)
+                    .and(&h(i))
+                    .for_each(|d, &hv| *d *= dtanh(hv));
+            }
+            delta = prev;
+        }
+        let g = delta;
+        let mut penalty = 0.0;
+        let mut v = g;
+        for (mut row, &cr) in v.rows_mut().into_iter().zip(c) {
+            penalty += 0.5 * cr * row.dot(&row);
+            row *= cr;
+        }
+        // Tangent pass along v: t_0 = v, ȧ_i = t_i W_iᵀ, t_{i+1} = (1 − h_{i+1}²)·ȧ_i.
+        let mut t = vec![v];
+        let mut a_dot = Vec::with_capacity(layers);
+        for i in 0..layers {
+            let ad = t[i].dot(&self.weight(i).t());
+            if i + 1 < layers {
+                let mut next = ad.clone();
+                ndarray::Zip::from(&mut next)
+                    .and(&h(i + 1))
+                    .for_each(|tv, &hv| *tv *= dtanh(hv));
+                t.push(next);
+            }
+            a_dot.push(ad);
+        }
+        // Reverse through both chains: ǡ (adjoint of ȧ) starts at 1, ā (of a) at 0.
+        let mut adj_t = Array2::<f64>::ones((batch, 1));
+        let mut adj_a = Array2::<f64>::zeros((batch, 1));
+        for i in (0..layers).rev() {
+            let (n_in, n_out) = (self.sizes[i], self.sizes[i + 1]);
+            let o = self.offsets[i];
+            let (gw, gb) = grad[o..o + n_out * n_in + n_out].split_at_mut(n_out * n_in);
+            let mut gw = ArrayViewMut2::from_shape((n_out, n_in), gw).unwrap();
+            general_mat_mul(1.0, &adj_t.t(), &t[i], 1.0, &mut gw);
+            general_mat_mul(1.0, &adj_a.t(), &h(i), 1.0, &mut gw);
+            for (g, col) in gb.iter_mut().zip(adj_a.axis_iter(Axis(1))) {
+                *g += col.sum();
+            }
+            if i > 0 {
+                let w = self.weight(i);
+                let t_bar = adj_t.dot(&w);
+                let mut h_bar = adj_a.dot(&w);
+                let mut next_adj_t = t_bar.clone();
+                ndarray::Zip::from(&mut next_adj_t)
+                    .and(&mut h_bar)
+                    .and(&h(i))
+                    .and(&a_dot[i - 1])
+                    .and(&t_bar)
+                    .for_each(|nt, hb, &hv, &ad, &tb| {
+                        *nt *= dtanh(hv);
+                        *hb = (*hb - 2.0 * hv * ad * tb) * dtanh(hv);
+                    });
+                adj_t = next_adj_t;
+                adj_a = h_bar;
+            }
+        }
+        penalty
+    }
+
     /// Convenience: forward pass into a new array (allocates a workspace; not for hot loops).
     pub fn predict(&self, x: ArrayView2<'_, f64>) -> Array2<f64> {
         let mut ws = self.workspace();

@@ -135,3 +135,57 @@ fn absorbing_potential_is_pinned_at_zero() {
         assert!((fd - grad[k]).abs() < 1e-7 * (1.0 + fd.abs()), "param {k}");
     }
 }
+
+/// The gradient penalty on g and h: its value is (λ/2)·mean(‖∇g‖² + ‖∇h‖²) by central
+/// differences in s, and its gradient (g's parameters then h's) matches central differences
+/// of that value.
+#[test]
+fn shaped_gradient_penalty_matches_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let cfg = AirlConfig {
+        reward_hidden: vec![4],
+        potential_hidden: vec![5, 3],
+        grad_penalty: 3.0,
+        ..AirlConfig::trpo("CartPole-v1")
+    };
+    let mut d = ShapedDiscriminator::new(3, &cfg, 0.9, &mut rng);
+    let (s, _, _, _) = batch_data(6, 0.4);
+    let n = d.n_params();
+    let mut grad = vec![0.0; n];
+    let p = d.penalty_and_grad(s.view(), &mut grad);
+    let eps = 1e-5;
+    let mut sq = 0.0;
+    for net in [&d.g, &d.h] {
+        for r in 0..s.nrows() {
+            for j in 0..s.ncols() {
+                let (mut sp, mut sm) = (s.clone(), s.clone());
+                sp[[r, j]] += eps;
+                sm[[r, j]] -= eps;
+                let dz =
+                    (net.predict(sp.view())[[r, 0]] - net.predict(sm.view())[[r, 0]]) / (2.0 * eps);
+                sq += dz * dz;
+            }
+        }
+    }
+    let expect = 0.5 * 3.0 * sq / s.nrows() as f64;
+    assert!((p - expect).abs() <= 1e-8 * (1.0 + p), "{p} vs {expect}");
+    let th = d.params();
+    let mut scratch = vec![0.0; n];
+    for k in 0..n {
+        let mut t = th.clone();
+        t[k] += eps;
+        d.set_params(&t);
+        scratch.fill(0.0);
+        let lp = d.penalty_and_grad(s.view(), &mut scratch);
+        t[k] -= 2.0 * eps;
+        d.set_params(&t);
+        scratch.fill(0.0);
+        let lm = d.penalty_and_grad(s.view(), &mut scratch);
+        let fd = (lp - lm) / (2.0 * eps);
+        assert!(
+            (fd - grad[k]).abs() < 1e-7 * (1.0 + fd.abs()),
+            "param {k}: fd {fd} vs {}",
+            grad[k]
+        );
+    }
+}

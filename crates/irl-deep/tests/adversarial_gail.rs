@@ -92,7 +92,7 @@ fn the_reward_is_high_where_the_discriminator_sees_the_teacher() {
     let mut first = f64::NAN;
     let mut last = (0.0, 0.0);
     for k in 0..300 {
-        last = d.step(xl.view(), xt.view());
+        last = d.step(xl.view(), xt.view(), None);
         if k == 0 {
             first = last.0;
         }

@@ -369,3 +369,60 @@ fn adam_follows_torch_update_and_clips() {
     assert!((linear_schedule(3e-4, 5, 10) - 1.5e-4).abs() < 1e-18);
     let _ = Array1::<f64>::zeros(1);
 }
+
+/// The input-gradient penalty ½ Σ c_r ‖∇_x z(x_r)‖²: its value against central differences
+/// of the network in x, its parameter gradient (double backpropagation) against central
+/// differences of that value in θ, on a three-layer net in tanh's curved region.
+#[test]
+fn input_grad_penalty_matches_finite_differences() {
+    let (mut mlp, mut rng) = net(&[3, 5, 4, 1], 11);
+    let x = randn(&mut rng, (6, 3));
+    let c: Vec<f64> = (0..6).map(|r| 0.3 + 0.2 * r as f64).collect();
+    let mut ws = mlp.workspace();
+    let mut grad = vec![0.0; mlp.n_params()];
+    let p = mlp.input_grad_penalty(x.view(), &c, &mut ws, &mut grad);
+
+    let eps = 1e-5;
+    let mut p_fd = 0.0;
+    for r in 0..x.nrows() {
+        let mut sq = 0.0;
+        for j in 0..x.ncols() {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[[r, j]] += eps;
+            xm[[r, j]] -= eps;
+            let d = (mlp.predict(xp.view())[[r, 0]] - mlp.predict(xm.view())[[r, 0]]) / (2.0 * eps);
+            sq += d * d;
+        }
+        p_fd += 0.5 * c[r] * sq;
+    }
+    assert!(
+        (p - p_fd).abs() <= 1e-8 * (1.0 + p.abs()),
+        "P {p} vs {p_fd}"
+    );
+
+    let theta = mlp.params().to_vec();
+    let mut scratch = vec![0.0; mlp.n_params()];
+    let mut value = |mlp: &mut Mlp, th: &[f64]| {
+        mlp.set_params(th);
+        scratch.fill(0.0);
+        mlp.input_grad_penalty(x.view(), &c, &mut ws, &mut scratch)
+    };
+    let mut worst: f64 = 0.0;
+    for k in 0..theta.len() {
+        let (mut tp, mut tm) = (theta.clone(), theta.clone());
+        tp[k] += eps;
+        tm[k] -= eps;
+        let d = (value(&mut mlp, &tp) - value(&mut mlp, &tm)) / (2.0 * eps);
+        worst = worst.max((d - grad[k]).abs() / (1.0 + d.abs()));
+    }
+    assert!(worst <= 1e-7, "worst relative error {worst:e}");
+    // The last layer's bias does not move an input gradient.
+    assert_eq!(grad[grad.len() - 1], 0.0);
+    // It adds to `grad`.
+    let mut twice = grad.clone();
+    mlp.set_params(&theta);
+    mlp.input_grad_penalty(x.view(), &c, &mut mlp.workspace(), &mut twice);
+    for (a, b) in twice.iter().zip(&grad) {
+        assert!((a - 2.0 * b).abs() <= 1e-12 * (1.0 + b.abs()));
+    }
+}

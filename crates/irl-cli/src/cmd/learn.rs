@@ -28,7 +28,7 @@ enum Algo {
     /// GAIL (Ho & Ermon 2016): discriminator, reward −log D, TRPO generator, absorbing states.
     Gail(learn_imitation::GailArgs),
     /// AIRL (Fu et al. 2018): a reward-shaped discriminator, absorbing states.
-    Airl(learn_imitation::AdversarialArgs),
+    Airl(learn_imitation::AirlArgs),
     /// Behaviour cloning: maximum likelihood of the demonstrated actions.
     Bc(learn_imitation::BcArgs),
     /// DAgger (Ross et al. 2011): BC on the learner's own states, labelled by an expert policy.

@@ -88,6 +88,10 @@ pub struct AdversarialArgs {
     /// Adam's learning rate of the discriminator (`disc_lr`).
     #[arg(long)]
     disc_lr: Option<f64>,
+    /// Weight λ of the discriminator's gradient penalty (λ/2)·E‖∇_x z‖² at points between
+    /// learner and teacher samples (airl: on g and h) (`grad_penalty`).
+    #[arg(long)]
+    grad_penalty: Option<f64>,
     /// Use the raw discriminator reward (clipped) instead of scaling it (`normalize_reward`).
     #[arg(long)]
     no_reward_norm: bool,
@@ -117,6 +121,17 @@ pub struct GailArgs {
     /// L2 weight decay of the discriminator (`disc_weight_decay`).
     #[arg(long)]
     disc_weight_decay: Option<f64>,
+}
+
+/// AIRL's flags: the adversarial ones and the entropy weight of the generator's reward.
+#[derive(clap::Args)]
+pub struct AirlArgs {
+    #[command(flatten)]
+    adv: AdversarialArgs,
+    /// Weight w of log π in the generator's reward f − w·log π (`entropy_weight`; the
+    /// discriminator keeps w = 1).
+    #[arg(long)]
+    entropy_weight: Option<f64>,
 }
 
 /// BC's flags (also DAgger's learner).
@@ -327,6 +342,7 @@ fn adversarial_layers(a: &AdversarialArgs, own: &mut Layers) {
         a.demo_batch_size.map(|v| v as i64),
     );
     flag(own, "disc_lr", "disc-lr", a.disc_lr);
+    flag(own, "grad_penalty", "grad-penalty", a.grad_penalty);
     flag(
         own,
         "normalize_reward",
@@ -384,22 +400,26 @@ pub fn run_gail(args: GailArgs, ui: &Ui) -> Result<()> {
     run_adversarial(a, env.as_ref(), ui, Learner::Gail(cfg))
 }
 
-pub fn run_airl(args: AdversarialArgs, ui: &Ui) -> Result<()> {
-    let env = environment(&args.common.env)?;
-    let (mut own, gen_layers) = split_generator(layers(
-        args.common.config.as_deref(),
-        &args.common.set,
-        "airl",
-    )?);
-    adversarial_layers(&args, &mut own);
-    let generator = generator(&args, gen_layers)?;
+pub fn run_airl(args: AirlArgs, ui: &Ui) -> Result<()> {
+    let a = &args.adv;
+    let env = environment(&a.common.env)?;
+    let (mut own, gen_layers) =
+        split_generator(layers(a.common.config.as_deref(), &a.common.set, "airl")?);
+    adversarial_layers(a, &mut own);
+    flag(
+        &mut own,
+        "entropy_weight",
+        "entropy-weight",
+        args.entropy_weight,
+    );
+    let generator = generator(a, gen_layers)?;
     let cfg = AirlConfig {
         generator,
-        ..merge(&AirlConfig::trpo(&args.common.env), own, "airl")?
+        ..merge(&AirlConfig::trpo(&a.common.env), own, "airl")?
     };
     cfg.validate()
         .map_err(|m| bad_input(format!("airl settings: {m}")))?;
-    run_adversarial(&args, env.as_ref(), ui, Learner::Airl(cfg))
+    run_adversarial(a, env.as_ref(), ui, Learner::Airl(cfg))
 }
 
 enum Learner {

@@ -10,6 +10,14 @@
 //! reward f; other forms: [`RewardForm`]). At optimum g recovers the reward up to a constant
 //! and h the value function. π(a|s) is the acting policy's, refreshed before every rollout.
 //!
+//! The generator's reward weighs log π by w = 0.5 (`entropy_weight`): f − w·log π. At the
+//! optimum f = log π_T and w = 1 makes the generator minimise KL(π ‖ π_T), but g + γh' − h
+//! cannot be that sharp, and with w = 1 the entropy bonus held Pendulum-v1's policy at
+//! σ ≈ 2 on actions in [−2, 2] for 1M steps (scaled return 0.82; w = 0.5: 0.93, and
+//! seals/MountainCar-v0 0.77 → 0.93). Fu et al.'s own scripts use 0.1 ("should be 1.0 but
+//! 0.1 seems to work better"), which here lost CartPole-v1 and seals/CartPole-v0 (0.89,
+//! 0.40 against 1.00, 0.89).
+//!
 //! Absorbing states (the default, see [`crate::adversarial::absorbing`]): g and h see the
 //! absorbing indicator as one more input; a terminated step's s' is the absorbing state s_a,
 //! and each termination adds one (s_a, s_a) transition with log π = 0 (s_a has a single
@@ -37,7 +45,7 @@ use crate::adversarial::gail::sample_indices;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
     ExpertData, Generator, InputNorm, InputStats, RewardForm, RewardNorm, discriminator_loss,
-    side_accuracies, state_inputs,
+    interpolates, side_accuracies, state_inputs,
 };
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ActionSpace, Dist, ObsNormalizer, Policy};
@@ -68,19 +76,41 @@ pub struct AirlConfig {
     pub absorbing_weight: AbsorbingWeight,
     /// How g's and h's observation inputs are standardised (see [`InputNorm`]).
     pub input_norm: InputNorm,
+    /// Weight λ of the gradient penalty (λ/2)·E(‖∇g(ŝ)‖² + ‖∇h(ŝ)‖²) at states ŝ between
+    /// the learner's and the teacher's (see [`interpolates`]; 0 = none).
+    pub grad_penalty: f64,
+    /// Weight w of log π in the generator's reward, which takes the logit w·log π − f (the
+    /// `logit` form: f − w·log π, an entropy bonus of weight w); the discriminator keeps
+    /// w = 1. See the module doc.
+    pub entropy_weight: f64,
 }
 
 impl AirlConfig {
+    /// Defaults for a Gymnasium id with a TRPO generator (the per-env TRPO settings).
     pub fn trpo(env_id: &str) -> Self {
         AirlConfig {
             generator: Generator::Trpo(TrpoConfig::for_env(env_id)),
-            ..Self::base()
+            ..Self::for_env(env_id)
         }
     }
+    /// Defaults for a Gymnasium id with a PPO generator (the per-env PPO settings).
     pub fn ppo(env_id: &str) -> Self {
         AirlConfig {
             generator: Generator::Ppo(PpoConfig::for_env(env_id)),
-            ..Self::base()
+            ..Self::for_env(env_id)
+        }
+    }
+    fn for_env(env_id: &str) -> Self {
+        match env_id {
+            // Without terminations nothing but the states tells a fallen pole, and 4 steps
+            // per round of 1024 samples let D follow the noise: 4 of 6 seeds reached 0.9 and
+            // 2 learned to drop the pole (scaled return 0.74); with 2, all 6 (1.00). On
+            // CartPole-v1 2 steps gave 0.76 (3 seeds) against 0.97.
+            "seals/CartPole-v0" => AirlConfig {
+                n_disc_updates_per_round: 2,
+                ..Self::base()
+            },
+            _ => Self::base(),
         }
     }
     pub(crate) fn base() -> Self {
@@ -98,6 +128,8 @@ impl AirlConfig {
             absorbing: true,
             absorbing_weight: AbsorbingWeight::Remaining,
             input_norm: InputNorm::Demos,
+            grad_penalty: 0.0,
+            entropy_weight: 0.5,
         }
     }
 
@@ -122,6 +154,18 @@ impl AirlConfig {
         if self.reward_clip.is_nan() || self.reward_clip <= 0.0 {
             return Err("`reward_clip` must be positive".into());
         }
+        if !(self.grad_penalty >= 0.0 && self.grad_penalty.is_finite()) {
+            return Err(format!(
+                "`grad_penalty` must be ≥ 0, got {}",
+                self.grad_penalty
+            ));
+        }
+        if !(self.entropy_weight >= 0.0 && self.entropy_weight.is_finite()) {
+            return Err(format!(
+                "`entropy_weight` must be ≥ 0, got {}",
+                self.entropy_weight
+            ));
+        }
         if self.absorbing && self.generator.gamma() >= 1.0 {
             return Err("absorbing states need the generator's `gamma` below 1".into());
         }
@@ -142,6 +186,8 @@ pub struct ShapedDiscriminator {
     /// g(s_a), the absorbing state's reward (with `absorbing`; set by the caller, see the
     /// module doc).
     pub g_abs: f64,
+    /// Weight λ of the gradient penalty on g and h (see [`AirlConfig::grad_penalty`]).
+    pub grad_penalty: f64,
     adam: Adam,
     ws_g: Workspace,
     ws_h: Workspace,
@@ -182,6 +228,7 @@ impl ShapedDiscriminator {
             gamma,
             absorbing: cfg.absorbing,
             g_abs: 0.0,
+            grad_penalty: cfg.grad_penalty,
             adam,
             ws_g: Workspace::default(),
             ws_h: Workspace::default(),
@@ -311,10 +358,29 @@ impl ShapedDiscriminator {
         self.h.set_params(&p[ng..]);
     }
 
-    /// One Adam step; returns (loss, accuracy) before it.
-    pub fn step<'a>(&mut self, l: &ShapedBatch<'a>, t: &ShapedBatch<'a>) -> (f64, f64) {
+    /// (λ/2)·mean_r (‖∇g(ŝ_r)‖² + ‖∇h(ŝ_r)‖²) over the rows of `s_hat`, its gradient added
+    /// to `grad` (g's parameters then h's).
+    pub fn penalty_and_grad(&mut self, s_hat: ArrayView2<'_, f64>, grad: &mut [f64]) -> f64 {
+        let c = vec![self.grad_penalty / s_hat.nrows().max(1) as f64; s_hat.nrows()];
+        let (gg, gh) = grad.split_at_mut(self.g.n_params());
+        self.g.input_grad_penalty(s_hat, &c, &mut self.ws_g, gg)
+            + self.h.input_grad_penalty(s_hat, &c, &mut self.ws_h, gh)
+    }
+
+    /// One Adam step on the cross-entropy, plus the gradient penalty at the rows of `s_hat`
+    /// (with `grad_penalty` > 0: [`interpolates`] of the two batches' s); returns the
+    /// cross-entropy and accuracy before the step.
+    pub fn step<'a>(
+        &mut self,
+        l: &ShapedBatch<'a>,
+        t: &ShapedBatch<'a>,
+        s_hat: Option<ArrayView2<'_, f64>>,
+    ) -> (f64, f64) {
         let mut grad = vec![0.0; self.n_params()];
         let out = self.loss_and_grad(l, t, &mut grad);
+        if let Some(s_hat) = s_hat.filter(|_| self.grad_penalty > 0.0) {
+            self.penalty_and_grad(s_hat, &mut grad);
+        }
         let mut p = self.params();
         self.adam.step(&mut p, &mut grad);
         self.set_params(&p);
@@ -622,10 +688,14 @@ impl RewardSource for AirlReward {
             let il = sample_indices(&mut self.rng, learner.len(), m, &mut pool);
             let it = sample_indices(&mut self.rng, self.expert.len(), m, &mut pool);
             let (lb, tb) = (learner.batch(&lp_l, &il), self.expert.batch(&lp_t, &it));
-            self.last = self.disc.step(&lb.view(), &tb.view());
+            let s_hat = (self.cfg.grad_penalty > 0.0)
+                .then(|| interpolates(lb.s.view(), tb.s.view(), &mut self.rng));
+            self.last = self
+                .disc
+                .step(&lb.view(), &tb.view(), s_hat.as_ref().map(|x| x.view()));
         }
-        // The reward of the logit z = log π − f (`logit`: f − log π = log D_T − log(1 − D_T)),
-        // on the rollout's rows and, last, on the absorbing transition.
+        // The reward of the logit z = w·log π − f (`logit`: f − w·log π, with w = 1 log D_T −
+        // log(1 − D_T)), on the rollout's rows and, last, on the absorbing transition.
         let all = ShapedBatch {
             s: learner.s.view(),
             s_next: learner.s_next.view(),
@@ -633,9 +703,9 @@ impl RewardSource for AirlReward {
             logp: &lp_l,
         };
         let f = self.disc.f(&all);
-        let form = self.cfg.reward_form;
+        let (form, w) = (self.cfg.reward_form, self.cfg.entropy_weight);
         for ((o, f), lp) in out.iter_mut().zip(&f).zip(&lp_l) {
-            *o = form.reward(lp - f);
+            *o = form.reward(w * lp - f);
         }
         let r_abs = absorbing.then(|| {
             let abs = absorbing_input(learner.s.ncols());

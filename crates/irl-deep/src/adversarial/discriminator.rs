@@ -4,6 +4,8 @@
 use ndarray::{Array2, ArrayView2, Axis, concatenate};
 use rand::Rng;
 
+#[cfg(doc)]
+use crate::adversarial::interpolates;
 use crate::adversarial::{discriminator_loss, side_accuracies};
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 
@@ -16,6 +18,8 @@ pub struct Discriminator {
     grad: Vec<f64>,
     /// L2 weight decay added to the cross-entropy (0 = none).
     pub weight_decay: f64,
+    /// Weight λ of the gradient penalty (λ/2)·E‖∇_x z(x̂)‖² (0 = none; see [`Self::step`]).
+    pub grad_penalty: f64,
     /// Accuracy on the learner's and the teacher's rows of the last loss evaluation.
     pub last_accuracies: (f64, f64),
 }
@@ -46,6 +50,7 @@ impl Discriminator {
             grad: vec![0.0; n],
             net,
             weight_decay,
+            grad_penalty: 0.0,
             last_accuracies: (f64::NAN, f64::NAN),
         }
     }
@@ -82,10 +87,26 @@ impl Discriminator {
         (loss, acc)
     }
 
-    /// One Adam step on the cross-entropy; returns (loss, accuracy) before the step.
-    pub fn step(&mut self, x_l: ArrayView2<'_, f64>, x_t: ArrayView2<'_, f64>) -> (f64, f64) {
+    /// (λ/2)·mean_r ‖∇_x z(x̂_r)‖² over the rows of `x_hat`, its gradient added to `grad`.
+    pub fn penalty_and_grad(&mut self, x_hat: ArrayView2<'_, f64>, grad: &mut [f64]) -> f64 {
+        let c = vec![self.grad_penalty / x_hat.nrows().max(1) as f64; x_hat.nrows()];
+        self.net.input_grad_penalty(x_hat, &c, &mut self.ws, grad)
+    }
+
+    /// One Adam step on the cross-entropy, plus the gradient penalty at the rows of `x_hat`
+    /// (with `grad_penalty` > 0: [`interpolates`] of the two batches); returns the
+    /// cross-entropy and accuracy before the step.
+    pub fn step(
+        &mut self,
+        x_l: ArrayView2<'_, f64>,
+        x_t: ArrayView2<'_, f64>,
+        x_hat: Option<ArrayView2<'_, f64>>,
+    ) -> (f64, f64) {
         let mut g = std::mem::take(&mut self.grad);
         let out = self.loss_and_grad(x_l, x_t, &mut g);
+        if let Some(x_hat) = x_hat.filter(|_| self.grad_penalty > 0.0) {
+            self.penalty_and_grad(x_hat, &mut g);
+        }
         self.adam.step(self.net.params_mut(), &mut g);
         self.grad = g;
         out

@@ -28,7 +28,8 @@ use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows}
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    ExpertData, Generator, InputNorm, InputStats, RewardForm, RewardNorm, state_action_inputs,
+    ExpertData, Generator, InputNorm, InputStats, RewardForm, RewardNorm, interpolates,
+    state_action_inputs,
 };
 use crate::policy::ObsNormalizer;
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
@@ -50,6 +51,9 @@ pub struct GailConfig {
     pub demo_batch_size: usize,
     /// L2 weight decay of the discriminator.
     pub disc_weight_decay: f64,
+    /// Weight λ of the discriminator's gradient penalty (λ/2)·E‖∇_x z‖² between learner and
+    /// teacher samples (see [`interpolates`]; 0 = none).
+    pub grad_penalty: f64,
     /// Standardise the reward by its running mean / std.
     pub normalize_reward: bool,
     /// Also subtract the running mean (see [`RewardNorm`]; off by default).
@@ -91,6 +95,7 @@ impl GailConfig {
             n_disc_updates_per_round: 4,
             demo_batch_size: 1024,
             disc_weight_decay: 0.0,
+            grad_penalty: 0.0,
             normalize_reward: true,
             center_reward: false,
             reward_clip: 10.0,
@@ -113,6 +118,12 @@ impl GailConfig {
         }
         if !(self.disc_weight_decay >= 0.0 && self.disc_weight_decay.is_finite()) {
             return Err("`disc_weight_decay` must be ≥ 0".into());
+        }
+        if !(self.grad_penalty >= 0.0 && self.grad_penalty.is_finite()) {
+            return Err(format!(
+                "`grad_penalty` must be ≥ 0, got {}",
+                self.grad_penalty
+            ));
         }
         if self.reward_clip.is_nan() || self.reward_clip <= 0.0 {
             return Err("`reward_clip` must be positive".into());
@@ -153,13 +164,14 @@ impl GailReward {
         let expert_x = expert_inputs(inputs.norm(), expert, n_actions, cfg.absorbing);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream((1 << 32) + 16);
-        let disc = Discriminator::new(
+        let mut disc = Discriminator::new(
             expert_x.ncols(),
             &cfg.disc_hidden,
             cfg.disc_lr,
             cfg.disc_weight_decay,
             &mut rng,
         );
+        disc.grad_penalty = cfg.grad_penalty;
         GailReward {
             reward_norm: RewardNorm::new(cfg.reward_clip, cfg.center_reward),
             cfg,
@@ -284,7 +296,11 @@ impl RewardSource for GailReward {
             let it = sample_indices(&mut self.rng, self.expert_x.nrows(), m, &mut pool);
             gather(&x, &il, &mut bl);
             gather(&self.expert_x, &it, &mut bt);
-            self.last = self.disc.step(bl.view(), bt.view());
+            let x_hat = (self.cfg.grad_penalty > 0.0)
+                .then(|| interpolates(bl.view(), bt.view(), &mut self.rng));
+            self.last = self
+                .disc
+                .step(bl.view(), bt.view(), x_hat.as_ref().map(|x| x.view()));
         }
         let r = self.raw_reward(x.slice(ndarray::s![..out.len(), ..]));
         out.copy_from_slice(&r);

@@ -309,6 +309,31 @@ pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
     })
 }
 
+/// Points on the segments between paired learner and teacher rows, x̂_r = u_r·x_l,r +
+/// (1 − u_r)·x_t,r with u_r ~ U(0, 1) (the first min(n_l, n_t) rows of each): where the
+/// discriminators' gradient penalty (λ/2)·E‖∇_x z(x̂)‖² is taken.
+///
+/// Why a penalty: an unregularised discriminator separates the two sample sets ever more
+/// sharply, and its logit's slope between them, not the teacher's behaviour, then shapes the
+/// generator's reward (Kostrikov et al. 2019 add one to GAIL for this). Why zero-centred and
+/// between the sets: for the cross-entropy the optimal discriminator is flat where the sets
+/// agree, and a penalty at the data and between them is what makes the adversarial game
+/// converge locally (Mescheder et al. 2018; Thanh-Tung et al. 2019); the one-centred
+/// penalty of WGAN-GP is for a Wasserstein critic.
+pub fn interpolates<R: rand::Rng + ?Sized>(
+    x_l: ArrayView2<'_, f64>,
+    x_t: ArrayView2<'_, f64>,
+    rng: &mut R,
+) -> Array2<f64> {
+    let n = x_l.nrows().min(x_t.nrows());
+    let mut out = x_t.slice(ndarray::s![..n, ..]).to_owned();
+    for (mut o, l) in out.rows_mut().into_iter().zip(x_l.rows()) {
+        let u: f64 = rand::RngExt::random(rng);
+        o.zip_mut_with(&l, |t, &l| *t = u * l + (1.0 - u) * *t);
+    }
+    out
+}
+
 /// The fractions of learner logits `z_l` above 0 and of teacher logits `z_t` below 0: the
 /// discriminator's accuracy on each side.
 pub fn side_accuracies(z_l: &[f64], z_t: &[f64]) -> (f64, f64) {
