@@ -58,6 +58,35 @@ impl Default for DeepMaxEntConfig {
     }
 }
 
+impl DeepMaxEntConfig {
+    /// Check the settings; the error names the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::invalid(format!("deep-maxent: {m}")));
+        if self.hidden.contains(&0) {
+            return bad(format!(
+                "hidden widths {:?}: expected every width ≥ 1",
+                self.hidden
+            ));
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return bad(format!("lr = {}: expected a finite number > 0", self.lr));
+        }
+        if !(self.weight_decay >= 0.0 && self.weight_decay.is_finite()) {
+            return bad(format!(
+                "weight_decay = {}: expected a finite number ≥ 0",
+                self.weight_decay
+            ));
+        }
+        if self.iterations == 0 {
+            return bad("iterations = 0: expected at least 1".into());
+        }
+        if !(self.tol >= 0.0 && self.tol.is_finite()) {
+            return bad(format!("tol = {}: expected a finite number ≥ 0", self.tol));
+        }
+        Ok(())
+    }
+}
+
 /// Deep MaxEnt IRL.
 #[derive(Clone, Debug, Default)]
 pub struct DeepMaxEnt {
@@ -124,14 +153,7 @@ impl DeepMaxEnt {
         progress: &dyn Progress,
     ) -> Result<FittedNet> {
         let c = &self.config;
-        let valid =
-            c.lr > 0.0 && c.lr.is_finite() && c.weight_decay >= 0.0 && c.weight_decay.is_finite();
-        if !valid || c.iterations == 0 {
-            return Err(Error::invalid(format!(
-                "deep-maxent: lr = {}, weight_decay = {}, iterations = {}: expected lr > 0, weight_decay ≥ 0, iterations ≥ 1",
-                c.lr, c.weight_decay, c.iterations
-            )));
-        }
+        c.validate()?;
         let n = mdp.n_states();
         if mdp.horizon.is_none() && mdp.discount.partial_cmp(&1.0) != Some(std::cmp::Ordering::Less)
         {
@@ -158,6 +180,7 @@ impl DeepMaxEnt {
         let mut sizes = vec![x.ncols()];
         sizes.extend(&c.hidden);
         sizes.push(1);
+        crate::nn::ensure_fits(x.ncols(), &c.hidden, 1)?;
         let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
         let mut net = Mlp::new(&sizes, Init::value(), &mut rng);
         let mut adam = Adam::new(
@@ -174,7 +197,7 @@ impl DeepMaxEnt {
             .iter()
             .fold(0.0f64, |m, v| m.max(v.abs()))
             .max(f64::MIN_POSITIVE);
-        let mut curve = Vec::with_capacity(c.iterations);
+        let mut curve = Vec::with_capacity(c.iterations.min(1 << 16));
         let mut stop = Stop::MaxIters;
         progress.set_len(c.iterations as u64);
         let mut reward = Array1::zeros(n);

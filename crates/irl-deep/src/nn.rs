@@ -471,6 +471,19 @@ impl Mlp {
     }
 }
 
+/// Err(`Invalid`) when an MLP of `n_in` → `hidden` → `n_out` would not fit in memory with its
+/// gradient and Adam's two moments (the size it would need named in the error).
+pub fn ensure_fits(n_in: usize, hidden: &[usize], n_out: usize) -> irl::Result<()> {
+    let mut sizes = vec![n_in as u128];
+    sizes.extend(hidden.iter().map(|&h| h as u128));
+    sizes.push(n_out as u128);
+    let params: u128 = sizes.windows(2).map(|w| (w[0] + 1) * w[1]).sum();
+    irl::mem::ensure_fits(
+        irl::mem::f64_bytes(4 * params),
+        &format!("a network with hidden widths {hidden:?}"),
+    )
+}
+
 /// Reusable buffers for [`Mlp::forward`], [`Mlp::vjp`] and [`Mlp::jvp`]: the input and every
 /// layer's output (after tanh for hidden layers), plus scratch for the backward and tangent
 /// passes. Buffers only grow, so a training loop allocates on its first batch only.

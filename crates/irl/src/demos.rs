@@ -656,6 +656,12 @@ pub fn sample(
             r.len()
         )));
     }
+    // States, actions and rewards of every step, twice over while they are gathered.
+    let steps = episodes as u128 * (length as u128 + 1);
+    crate::mem::ensure_fits(
+        crate::mem::f64_bytes(6 * steps),
+        &format!("{episodes} episodes of {length} steps"),
+    )?;
     progress.set_len(episodes as u64);
     let t = &mdp.transitions;
     let init = &mdp.initial;

@@ -15,6 +15,7 @@ pub mod error;
 pub mod io;
 pub mod learn;
 pub mod mdp;
+pub mod mem;
 pub mod metrics;
 pub mod plan;
 pub mod progress;

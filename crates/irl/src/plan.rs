@@ -452,6 +452,9 @@ pub fn soft_plan(
         }
         _ => {}
     }
+    if let Some(h) = cfg.horizon {
+        finite_plan_fits(h, n, na, cfg)?;
+    }
     // The whole plan runs on rayon's workers, so that each step's parallel chunks need no
     // hand-over from this thread; the other worker meanwhile builds the transpose of P that
     // the forward pass gathers over.
@@ -473,6 +476,24 @@ pub fn soft_plan(
 pub fn soft_plan_mdp(mdp: &Mdp, reward: &[f64], cfg: &PlanConfig) -> Result<SoftPlan> {
     let init = mdp.initial.as_slice().unwrap_or_default();
     soft_plan(&mdp.transitions, reward, init, cfg, &NoProgress)
+}
+
+/// Whether a finite-horizon plan's per-step arrays fit in memory (mirrors [`finite`]'s
+/// choice of what it keeps).
+fn finite_plan_fits(h: usize, n: usize, na: usize, cfg: &PlanConfig) -> Result<()> {
+    let keys = cfg.keys;
+    let (h, n, na) = (h as u128, n as u128, na as u128);
+    let forward = keys.d || keys.dcum;
+    let keep_pi = keys.pi || (forward && h * n * na <= cfg.pi_cache_max as u128);
+    let keep_v = keys.v || (forward && !keep_pi);
+    let values = u128::from(keys.q) * h * n * na
+        + u128::from(keep_pi) * h * n * na
+        + if keep_v { h * n } else { 2 * n }
+        + u128::from(keys.d) * (h + 1) * n;
+    crate::mem::ensure_fits(
+        crate::mem::f64_bytes(values),
+        &format!("a plan over horizon {h} with {n} states and {na} actions"),
+    )
 }
 
 fn finite(

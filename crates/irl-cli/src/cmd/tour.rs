@@ -57,10 +57,6 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     if args.episodes == 0 || args.horizon == 0 {
         return Err(bad_input("--episodes and --horizon must be at least 1"));
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    let dir = args.out.as_path();
-
     // 1. The problem.
     let world = objectworld(&ObjectworldConfig {
         size: args.size,
@@ -73,7 +69,6 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         .reward
         .clone()
         .context("objectworld has a true reward")?;
-    mdp.write_npz(&dir.join("mdp.npz"))?;
 
     // 2. Demonstrations from the lecture's bounded teacher.
     let teacher = teacher_policy(&mdp, &truth, &Teacher::default())?;
@@ -89,6 +84,11 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         &bar,
     )?;
     bar.finish();
+    // The directory only once the settings have proved good.
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let dir = args.out.as_path();
+    mdp.write_npz(&dir.join("mdp.npz"))?;
     demos.write(&dir.join("demos.npz"))?;
 
     // 3. The learners, 4. their metrics.

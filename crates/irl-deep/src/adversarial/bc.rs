@@ -142,6 +142,7 @@ impl Bc {
             .map_err(|m| Error::invalid(format!("BC settings: {m}")))?;
         let mut init = ChaCha8Rng::seed_from_u64(seed);
         init.set_stream((1 << 32) + 1);
+        crate::nn::ensure_fits(obs_dim, &cfg.hidden, space.n_outputs())?;
         let policy = Policy::new(obs_dim, space, &cfg.hidden, cfg.log_std_init, &mut init);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream((1 << 32) + 2);
@@ -177,7 +178,7 @@ impl Bc {
         let mut xb = Array2::<f64>::zeros((mb, x.ncols()));
         let mut ab = Array2::<f64>::zeros((mb, acts.ncols()));
         let mut grad = vec![0.0; self.policy.n_params()];
-        let mut log = Vec::with_capacity(epochs);
+        let mut log = Vec::with_capacity(epochs.min(1 << 16));
         for epoch in 0..epochs {
             for i in (1..n).rev() {
                 let j = self.rng.random_range(0..=i);

@@ -125,7 +125,7 @@ pub fn train_dagger(
     };
     let mut norm: Option<ObsNormalizer> = demos.map(|d| d.obs_normalizer());
     let mut bc: Option<Bc> = None;
-    let mut rounds = Vec::with_capacity(cfg.rounds);
+    let mut rounds = Vec::with_capacity(cfg.rounds.min(1 << 16));
     let mut steps = 0u64;
     progress.set_len(cfg.rounds as u64);
     for i in 0..cfg.rounds {

@@ -100,9 +100,13 @@ pub fn run_episodes_with(
     discrete: bool,
     act: &(dyn Fn(&[f64], &mut ChaCha8Rng) -> Vec<f64> + Sync),
 ) -> Result<EpisodeSet> {
-    let obs_dim = make(env_id)
-        .map_err(|e| Error::invalid(e.to_string()))?
-        .obs_dim();
+    let env = make(env_id).map_err(|e| Error::invalid(e.to_string()))?;
+    let obs_dim = env.obs_dim();
+    // Every episode is kept: at least its first observation and its bookkeeping.
+    irl::mem::ensure_fits(
+        episodes as u128 * (64 + 8 * obs_dim as u128),
+        &format!("{episodes} episodes"),
+    )?;
     let one = |e: usize| -> Result<Episode> {
         let mut env = make(env_id).map_err(|e| Error::invalid(e.to_string()))?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -130,6 +130,15 @@ pub fn train(
 ) -> Result<Trained> {
     algo.validate()?;
     let s = algo.settings();
+    // Each environment's state, then the rollout's rows (observations, actions and a dozen
+    // scalars per step, at least).
+    irl::mem::ensure_fits(
+        s.n_envs as u128 * 4096 + irl::mem::f64_bytes(s.n_envs as u128 * s.n_steps as u128 * 16),
+        &format!(
+            "a rollout of {} steps in {} environments",
+            s.n_steps, s.n_envs
+        ),
+    )?;
     let mut collector = Collector::new(
         env_id,
         s.n_envs,
@@ -142,6 +151,7 @@ pub fn train(
     let space = action_space_of(&collector.venv.action_space());
     let mut init = ChaCha8Rng::seed_from_u64(seed);
     init.set_stream((1 << 32) + 1);
+    crate::nn::ensure_fits(obs_dim, &s.hidden, space.n_outputs())?;
     let policy = Policy::new(obs_dim, space, &s.hidden, s.log_std_init, &mut init);
     let value = ValueNet::new(obs_dim, &s.hidden, &mut init);
     let mut learner = match algo {
@@ -153,8 +163,10 @@ pub fn train(
     let per = (s.n_steps * s.n_envs) as u64;
     let n_updates = total_steps.div_ceil(per).max(1);
     progress.set_len(n_updates * per);
-    let mut curve = Vec::with_capacity(n_updates as usize);
-    let mut log = Vec::with_capacity(n_updates as usize);
+    // (capacity capped: a huge step count is a long run, not a huge allocation)
+    let cap = n_updates.min(1 << 16) as usize;
+    let mut curve = Vec::with_capacity(cap);
+    let mut log = Vec::with_capacity(cap);
     let mut last = UpdateStats::default();
     for k in 0..n_updates {
         // 1. Roll out π_θ; the reward source (a discriminator learns first) rewards the batch.

@@ -123,6 +123,19 @@ impl Target {
                 "the MDP has no horizon and discount 1: give a finite horizon (--horizon) or a discount below 1 (--discount)",
             ));
         }
+        if let Some(h) = mdp.horizon {
+            // The fused kernel keeps π_t (S·A, or one per transition entry) for every step.
+            let per_step = (mdp.n_states() as u128 * mdp.n_actions() as u128)
+                .max(mdp.transitions.nnz() as u128);
+            crate::mem::ensure_fits(
+                crate::mem::f64_bytes(h as u128 * per_step),
+                &format!(
+                    "horizon {h} with {} states and {} actions",
+                    mdp.n_states(),
+                    mdp.n_actions()
+                ),
+            )?;
+        }
         demos.validate_tabular(mdp, mdp.horizon)?;
         let final_state = match mdp.horizon {
             Some(_) => final_state,

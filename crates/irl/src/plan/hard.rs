@@ -83,6 +83,13 @@ fn check_args(
     discount: f64,
 ) -> Result<()> {
     check_reward("reward", Some(reward), p.n_states())?;
+    if let Some(h) = horizon {
+        // V and the greedy policy for every step.
+        crate::mem::ensure_fits(
+            crate::mem::f64_bytes(2 * h as u128 * p.n_states() as u128),
+            &format!("a plan over horizon {h} with {} states", p.n_states()),
+        )?;
+    }
     if !(0.0..=1.0).contains(&discount) {
         return Err(Error::invalid(format!(
             "discount {discount}: expected a number in [0, 1]"
