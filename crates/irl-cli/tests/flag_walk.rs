@@ -107,8 +107,9 @@ fn value_flags(dir: &Path, verb: &[&str]) -> Vec<String> {
     flags
 }
 
-/// The numeric keys of `--show-config` (generator keys as `generator.KEY`).
-fn numeric_keys(dir: &Path, base: &[String]) -> Vec<String> {
+/// The numeric keys of `--show-config` (generator keys as `generator.KEY`), each with
+/// whether it holds a list (hidden widths).
+fn numeric_keys(dir: &Path, base: &[String]) -> Vec<(String, bool)> {
     let mut args = base.to_vec();
     args.push("--show-config".into());
     let o = irl().current_dir(dir).args(&args).output().unwrap();
@@ -123,14 +124,14 @@ fn numeric_keys(dir: &Path, base: &[String]) -> Vec<String> {
         let Some((k, v)) = line.split_once(" = ") else {
             continue;
         };
-        let numeric = v.parse::<f64>().is_ok()
-            || (v.starts_with('[') && v.len() > 2 && v[1..2].parse::<u8>().is_ok());
-        if numeric {
-            keys.push(if section.is_empty() {
+        let list = v.starts_with('[') && v.len() > 2 && v[1..2].parse::<u8>().is_ok();
+        if v.parse::<f64>().is_ok() || list {
+            let key = if section.is_empty() {
                 k.to_string()
             } else {
                 format!("{section}.{k}")
-            });
+            };
+            keys.push((key, list));
         }
     }
     keys
@@ -335,8 +336,13 @@ fn every_flag_and_setting_takes_bad_values_without_crashing() {
             .flat_map(|f| VALUES.map(|x| (f.clone(), x.to_string())))
             .collect();
         if v.args.iter().any(|a| a == "--env") && path[0] != "rollout" && path[0] != "evaluate" {
-            for key in numeric_keys(dir, &v.args) {
+            for (key, list) in numeric_keys(dir, &v.args) {
                 for x in VALUES {
+                    let x = if list {
+                        format!("[{x}]")
+                    } else {
+                        x.to_string()
+                    };
                     cases.push(("--set".into(), format!("{key}={x}")));
                 }
             }

@@ -754,6 +754,9 @@ pub fn train_airl(
 ) -> Result<AirlFit> {
     cfg.validate()
         .map_err(|m| irl::Error::invalid(format!("AIRL settings: {m}")))?;
+    let n_in = expert.obs.ncols() + 1;
+    crate::nn::ensure_fits(n_in, &cfg.reward_hidden, 1)?;
+    crate::nn::ensure_fits(n_in, &cfg.potential_hidden, 1)?;
     let mut reward = AirlReward::new(cfg.clone(), expert, seed);
     let trained = crate::rl::train(
         env_id,

@@ -340,6 +340,9 @@ pub fn train_gail(
 ) -> Result<GailFit> {
     cfg.validate()
         .map_err(|m| irl::Error::invalid(format!("GAIL settings: {m}")))?;
+    // (inputs: observation, action or its one-hot, absorbing indicator)
+    let n_in = expert.obs.ncols() + expert.acts.ncols().max(1) + 1;
+    crate::nn::ensure_fits(n_in, &cfg.disc_hidden, 1)?;
     let env = irl_gym::make(env_id).map_err(|e| irl::Error::invalid(e.to_string()))?;
     if expert.obs.ncols() != env.obs_dim() {
         return Err(irl::Error::invalid(format!(
