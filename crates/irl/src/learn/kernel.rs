@@ -135,7 +135,7 @@ pub fn soft_gradient(
             let maxima = unsafe { chunk_max.read(t % 2 * n_chunks..t % 2 * n_chunks + n_chunks) };
             maxima.iter().copied().fold(f64::NEG_INFINITY, f64::max)
         };
-        // SAFETY (every access below): a pass writes only its chunk's states (or entries) of
+        // SAFETY: (every access below) a pass writes only its chunk's states (or entries) of
         // one buffer slot and reads slots that no chunk of the pass writes: Back(t) writes
         // V_t and its chunk's max (slots t mod 2) and π_t, and reads V_{t+1} and the maxima
         // (the other slots) and Z'; Z(t) writes Z' and reads V_{t+1} and the maxima of

@@ -83,6 +83,7 @@ pub(crate) struct Shared<'a> {
 // SAFETY: access goes through the unsafe methods below, whose callers keep the pieces that
 // threads write at once disjoint, and read only what earlier passes wrote.
 unsafe impl Send for Shared<'_> {}
+// SAFETY: as for Send: shared references only reach the buffer through those methods.
 unsafe impl Sync for Shared<'_> {}
 
 impl<'a> Shared<'a> {
