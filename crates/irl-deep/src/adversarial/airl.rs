@@ -368,8 +368,8 @@ impl ShapedDiscriminator {
     }
 
     /// One Adam step on the cross-entropy, plus the gradient penalty at the rows of `s_hat`
-    /// (with `grad_penalty` > 0: [`interpolates`] of the two batches' s); returns the
-    /// cross-entropy and accuracy before the step.
+    /// (None: no penalty; the caller passes [`interpolates`] of the two batches' s when
+    /// `grad_penalty` > 0); returns the cross-entropy and accuracy before the step.
     pub fn step<'a>(
         &mut self,
         l: &ShapedBatch<'a>,
@@ -378,7 +378,7 @@ impl ShapedDiscriminator {
     ) -> (f64, f64) {
         let mut grad = vec![0.0; self.n_params()];
         let out = self.loss_and_grad(l, t, &mut grad);
-        if let Some(s_hat) = s_hat.filter(|_| self.grad_penalty > 0.0) {
+        if let Some(s_hat) = s_hat {
             self.penalty_and_grad(s_hat, &mut grad);
         }
         let mut p = self.params();
@@ -688,7 +688,7 @@ impl RewardSource for AirlReward {
             let il = sample_indices(&mut self.rng, learner.len(), m, &mut pool);
             let it = sample_indices(&mut self.rng, self.expert.len(), m, &mut pool);
             let (lb, tb) = (learner.batch(&lp_l, &il), self.expert.batch(&lp_t, &it));
-            let s_hat = (self.cfg.grad_penalty > 0.0)
+            let s_hat = (self.disc.grad_penalty > 0.0)
                 .then(|| interpolates(lb.s.view(), tb.s.view(), &mut self.rng));
             self.last = self
                 .disc
@@ -754,7 +754,7 @@ pub fn train_airl(
 ) -> Result<AirlFit> {
     cfg.validate()
         .map_err(|m| irl::Error::invalid(format!("AIRL settings: {m}")))?;
-    let n_in = expert.obs.ncols() + 1;
+    let n_in = expert.obs.ncols() + usize::from(cfg.absorbing);
     crate::nn::ensure_fits(n_in, &cfg.reward_hidden, 1)?;
     crate::nn::ensure_fits(n_in, &cfg.potential_hidden, 1)?;
     let mut reward = AirlReward::new(cfg.clone(), expert, seed);

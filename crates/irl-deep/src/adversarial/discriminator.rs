@@ -94,8 +94,8 @@ impl Discriminator {
     }
 
     /// One Adam step on the cross-entropy, plus the gradient penalty at the rows of `x_hat`
-    /// (with `grad_penalty` > 0: [`interpolates`] of the two batches); returns the
-    /// cross-entropy and accuracy before the step.
+    /// (None: no penalty; the caller passes [`interpolates`] of the two batches when
+    /// `grad_penalty` > 0); returns the cross-entropy and accuracy before the step.
     pub fn step(
         &mut self,
         x_l: ArrayView2<'_, f64>,
@@ -104,7 +104,7 @@ impl Discriminator {
     ) -> (f64, f64) {
         let mut g = std::mem::take(&mut self.grad);
         let out = self.loss_and_grad(x_l, x_t, &mut g);
-        if let Some(x_hat) = x_hat.filter(|_| self.grad_penalty > 0.0) {
+        if let Some(x_hat) = x_hat {
             self.penalty_and_grad(x_hat, &mut g);
         }
         self.adam.step(self.net.params_mut(), &mut g);

@@ -296,7 +296,7 @@ impl RewardSource for GailReward {
             let it = sample_indices(&mut self.rng, self.expert_x.nrows(), m, &mut pool);
             gather(&x, &il, &mut bl);
             gather(&self.expert_x, &it, &mut bt);
-            let x_hat = (self.cfg.grad_penalty > 0.0)
+            let x_hat = (self.disc.grad_penalty > 0.0)
                 .then(|| interpolates(bl.view(), bt.view(), &mut self.rng));
             self.last = self
                 .disc
@@ -340,9 +340,6 @@ pub fn train_gail(
 ) -> Result<GailFit> {
     cfg.validate()
         .map_err(|m| irl::Error::invalid(format!("GAIL settings: {m}")))?;
-    // (inputs: observation, action or its one-hot, absorbing indicator)
-    let n_in = expert.obs.ncols() + expert.acts.ncols().max(1) + 1;
-    crate::nn::ensure_fits(n_in, &cfg.disc_hidden, 1)?;
     let env = irl_gym::make(env_id).map_err(|e| irl::Error::invalid(e.to_string()))?;
     if expert.obs.ncols() != env.obs_dim() {
         return Err(irl::Error::invalid(format!(
@@ -351,7 +348,11 @@ pub fn train_gail(
             env.obs_dim()
         )));
     }
-    let mut reward = GailReward::new(cfg.clone(), expert, &env.action_space(), seed);
+    // The discriminator's inputs: observation, action (one-hot when discrete), indicator.
+    let space = env.action_space();
+    let n_in = env.obs_dim() + space.n().unwrap_or(space.dim()) + usize::from(cfg.absorbing);
+    crate::nn::ensure_fits(n_in, &cfg.disc_hidden, 1)?;
+    let mut reward = GailReward::new(cfg.clone(), expert, &space, seed);
     let trained = crate::rl::train(
         env_id,
         &cfg.generator,
