@@ -271,6 +271,7 @@ fn every_flag_and_setting_takes_bad_values_without_crashing() {
         verb(&format!("learn projection {tabular}"), Some("npz")),
         verb(&format!("learn max-margin {tabular}"), Some("npz")),
         verb(&format!("learn deep-maxent {tabular}"), Some("npz")),
+        verb(&format!("learn psi --psi l2 {tabular}"), Some("npz")),
         verb(
             &format!("learn gail {cartpole} --steps 1024"),
             Some("safetensors"),

@@ -323,3 +323,102 @@ fn mce_reward_reproduces_the_whole_empirical_occupancy() {
     let u: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(u["feature_gap"].as_f64().unwrap() > 1e-2, "{u}");
 }
+
+/// `irl learn psi --psi ga` from files alone: the reward file's r, planned by `irl plan`,
+/// gives ρ_π with r = −log(ρ_π/(ρ_π + ρ_T)) (GAIL's optimal discriminator, exactly).
+#[test]
+fn psi_ga_reward_file_is_the_optimal_discriminator() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = |n: &str| dir.path().join(n);
+    let ok = |o: Output| assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (m, d, r, pl) = (f("m.npz"), f("d.npz"), f("r.npz"), f("p.npz"));
+    ok(irl(&[
+        "env",
+        "random",
+        "--size",
+        "30",
+        "--actions",
+        "4",
+        "--branching",
+        "3",
+        "--horizon",
+        "10",
+        "--seed",
+        "5",
+        "--out",
+        p(&m),
+    ]));
+    ok(irl(&[
+        "demos",
+        "--mdp",
+        p(&m),
+        "--episodes",
+        "2000",
+        "--seed",
+        "6",
+        "--out",
+        p(&d),
+    ]));
+    ok(irl(&[
+        "--quiet",
+        "learn",
+        "psi",
+        "--psi",
+        "ga",
+        "--mdp",
+        p(&m),
+        "--demos",
+        p(&d),
+        "--out",
+        p(&r),
+    ]));
+    let settings = irl::io::read_text(&r, "settings").unwrap().unwrap();
+    assert!(settings.contains("\"psi\":\"ga\""), "{settings}");
+    ok(irl(&[
+        "plan",
+        "--mdp",
+        p(&m),
+        "--reward",
+        p(&r),
+        "--final-state",
+        "rewarded",
+        "--keys",
+        "Dcum",
+        "--out",
+        p(&pl),
+    ]));
+    let rho_pi = irl::io::NpzIn::open(&pl)
+        .unwrap()
+        .f64_array::<Ix1>("Dcum")
+        .unwrap();
+    let reward: Array1<f64> = irl::io::NpzIn::open(&r)
+        .unwrap()
+        .f64_array::<Ix1>("reward")
+        .unwrap();
+    let demos = irl::demos::Trajectories::read(&d).unwrap();
+    let rho_t = demos.occupancy(30, 1.0, false).unwrap();
+    let worst = (0..30)
+        .map(|s| (reward[s] + (rho_pi[s] / (rho_pi[s] + rho_t[s])).ln()).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-4, "max|r + log D| = {worst}");
+    // a weight ψ_GA does not have, and a penalty flag that is ψ's job: exit 2, one line
+    for extra in [["--weight", "2"], ["--l2", "0.1"]] {
+        let o = irl(&[
+            "learn",
+            "psi",
+            "--psi",
+            "ga",
+            "--mdp",
+            p(&m),
+            "--demos",
+            p(&d),
+            "--out",
+            p(&f("x.npz")),
+            extra[0],
+            extra[1],
+        ]);
+        assert_eq!(o.status.code(), Some(2));
+        assert_eq!(String::from_utf8_lossy(&o.stderr).trim().lines().count(), 1);
+        assert!(!f("x.npz").exists());
+    }
+}

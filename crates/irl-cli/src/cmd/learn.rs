@@ -25,6 +25,8 @@ enum Algo {
     MaxMargin(learn_tabular::Args),
     /// Deep MaxEnt IRL: a neural reward over state features (Wulfmeier et al. 2015).
     DeepMaxent(learn_tabular::Args),
+    /// The lecture's IL = RL∘IRL family, solved exactly: max_r E_T[r] − max_π(E_π[r] + H(π)) − ψ(r).
+    Psi(learn_tabular::PsiArgs),
     /// GAIL (Ho & Ermon 2016): discriminator, reward −log D, TRPO generator, absorbing states.
     Gail(learn_imitation::GailArgs),
     /// AIRL (Fu et al. 2018): a reward-shaped discriminator, absorbing states.
@@ -43,6 +45,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
         Algo::Projection(a) => learn_tabular::run(T::Projection, a, ui),
         Algo::MaxMargin(a) => learn_tabular::run(T::MaxMargin, a, ui),
         Algo::DeepMaxent(a) => learn_tabular::run(T::DeepMaxent, a, ui),
+        Algo::Psi(a) => learn_tabular::run_psi(a, ui),
         Algo::Gail(a) => learn_imitation::run_gail(a, ui),
         Algo::Airl(a) => learn_imitation::run_airl(a, ui),
         Algo::Bc(a) => learn_imitation::run_bc(a, ui),

@@ -25,6 +25,7 @@ use irl::learn::max_margin::{MaxMargin, MaxMarginConfig};
 use irl::learn::maxent::{MaxEnt, MaxEntConfig};
 use irl::learn::mce::{Mce, MceConfig};
 use irl::learn::projection::{Projection, ProjectionConfig};
+use irl::learn::psi::{Psi, PsiConfig, PsiLearner};
 use irl::learn::{InitDist, Learner, OptimConfig, Optimizer};
 use irl::plan::FinalState;
 use irl_deep::deep_maxent::{DeepMaxEnt, DeepMaxEntConfig};
@@ -37,6 +38,7 @@ pub enum Algo {
     Projection,
     MaxMargin,
     DeepMaxent,
+    Psi,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -89,10 +91,11 @@ pub struct Args {
     /// deep-maxent: L2 weight decay on the network parameters.
     #[arg(long, default_value_t = 1e-4)]
     weight_decay: f64,
-    /// maxent/mce: most iterations.
-    #[arg(long, default_value_t = 500)]
-    max_iters: usize,
-    /// Relative tolerance (maxent/mce: feature matching; projection/max-margin: margin).
+    /// maxent/mce/psi/deep-maxent: most iterations (default 500; psi 2000).
+    #[arg(long)]
+    max_iters: Option<usize>,
+    /// Relative tolerance (maxent/mce: feature matching; psi: the gradient, default 1e-8;
+    /// projection/max-margin: margin).
     #[arg(long)]
     tol: Option<f64>,
     /// maxent/mce: L2 penalty λ (objective − λ/2 ‖θ‖²).
@@ -126,10 +129,45 @@ fn name(algo: Algo) -> &'static str {
         Algo::Projection => "projection",
         Algo::MaxMargin => "max-margin",
         Algo::DeepMaxent => "deep-maxent",
+        Algo::Psi => "psi",
     }
 }
 
+/// `irl learn psi`: the tabular flags and the regulariser.
+#[derive(clap::Args)]
+pub struct PsiArgs {
+    #[command(flatten)]
+    base: Args,
+    /// The reward's regulariser ψ: `none` (occupancy matching, a per-state reward), `linear`
+    /// (r = Fθ: MCE IRL), `ga` (GAIL's ψ_GA: r = −log D, D = ρ_π/(ρ_π + ρ_T)) or `l2`
+    /// (λ/2 ‖r‖²: r = (ρ_T − ρ_π)/λ).
+    #[arg(long, default_value = "ga")]
+    psi: Psi,
+    /// λ: l2's weight (default 1), linear's L2 penalty on θ (default 0).
+    #[arg(long)]
+    weight: Option<f64>,
+}
+
+pub fn run_psi(args: PsiArgs, ui: &Ui) -> anyhow::Result<()> {
+    if args.base.l2 != 0.0 || args.base.l1 != 0.0 {
+        return Err(crate::ui::bad_input(
+            "--l2 / --l1: psi's penalty is ψ itself (--psi l2 --weight λ, or --psi linear --weight λ)",
+        )
+        .into());
+    }
+    run_with(Algo::Psi, args.base, Some((args.psi, args.weight)), ui)
+}
+
 pub fn run(algo: Algo, args: Args, ui: &Ui) -> anyhow::Result<()> {
+    run_with(algo, args, None, ui)
+}
+
+fn run_with(
+    algo: Algo,
+    args: Args,
+    psi: Option<(Psi, Option<f64>)>,
+    ui: &Ui,
+) -> anyhow::Result<()> {
     let mdp = read_mdp(&args.mdp, args.horizon, args.discount)?;
     let demos = Trajectories::read(&args.demos)?;
     let init = match args.init {
@@ -146,8 +184,14 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> anyhow::Result<()> {
                 lr: args.lr.unwrap_or(0.05),
             },
         },
-        max_iters: args.max_iters,
-        tol: args.tol.unwrap_or(OptimConfig::default().tol),
+        max_iters: args.max_iters.unwrap_or(match algo {
+            Algo::Psi => PsiConfig::default().optim.max_iters,
+            _ => OptimConfig::default().max_iters,
+        }),
+        tol: args.tol.unwrap_or(match algo {
+            Algo::Psi => PsiConfig::default().optim.tol,
+            _ => OptimConfig::default().tol,
+        }),
         l2: args.l2,
         l1: args.l1,
         theta_bound: args.theta_bound,
@@ -156,7 +200,7 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> anyhow::Result<()> {
         hidden: args.hidden.clone(),
         lr: args.lr.unwrap_or(DeepMaxEntConfig::default().lr),
         weight_decay: args.weight_decay,
-        iterations: args.max_iters,
+        iterations: args.max_iters.unwrap_or(OptimConfig::default().max_iters),
         tol: args.tol.unwrap_or(DeepMaxEntConfig::default().tol),
         init,
         seed: args.seed,
@@ -195,8 +239,20 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> anyhow::Result<()> {
         Algo::DeepMaxent => Box::new(DeepMaxEnt {
             config: deep_config.clone(),
         }),
+        Algo::Psi => {
+            let (psi, weight) = psi.expect("psi's settings");
+            Box::new(PsiLearner {
+                config: PsiConfig {
+                    psi,
+                    weight,
+                    optim: optim.clone(),
+                    init,
+                    final_state: args.final_state,
+                },
+            })
+        }
     };
-    let bar = ui.bar(args.max_iters as u64, name(algo));
+    let bar = ui.bar(optim.max_iters as u64, name(algo));
     let start = std::time::Instant::now();
     // deep-maxent also returns its network, written beside the reward.
     let (fit, net) = match algo {
@@ -215,8 +271,9 @@ pub fn run(algo: Algo, args: Args, ui: &Ui) -> anyhow::Result<()> {
         "algo": name(algo),
         "init": format!("{:?}", args.init).to_lowercase(),
         "optimizer": format!("{:?}", args.optimizer).to_lowercase(),
-        "lr": args.lr, "hidden": args.hidden, "weight_decay": args.weight_decay, "max_iters": args.max_iters, "tol": optim.tol, "l2": args.l2, "l1": args.l1,
+        "lr": args.lr, "hidden": args.hidden, "weight_decay": args.weight_decay, "max_iters": optim.max_iters, "tol": optim.tol, "l2": args.l2, "l1": args.l1,
         "theta_bound": args.theta_bound, "rounds": args.rounds, "final_state": fit.log.final_state.to_string(),
+        "psi": psi.map(|p| p.0.name()), "weight": psi.and_then(|p| p.1),
         "horizon": mdp.horizon, "discount": mdp.discount,
         "mdp": args.mdp.display().to_string(), "demos": args.demos.display().to_string(),
     })

@@ -74,6 +74,7 @@ impl MaxEnt {
         let target = self.target(mdp, demos)?;
         Ok(soft_objective(
             mdp,
+            &mdp.features,
             &target,
             Method::MaxEnt,
             theta,
@@ -158,8 +159,9 @@ impl Learner for MaxEnt {
     fn fit(&self, mdp: &Mdp, demos: &Trajectories, progress: &dyn Progress) -> Result<Fitted> {
         let target = self.target(mdp, demos)?;
         let ws = std::sync::Mutex::default();
-        let f =
-            |theta: &[f64]| soft_objective(mdp, &target, Method::MaxEnt, theta, &ws).map(|x| x.0);
+        let f = |theta: &[f64]| {
+            soft_objective(mdp, &mdp.features, &target, Method::MaxEnt, theta, &ws).map(|x| x.0)
+        };
         let theta0 = vec![0.0; mdp.features.dim()];
         let o = optim::maximise(&f, theta0, target.scale(), &self.config.optim, progress)?;
         Ok(finish(

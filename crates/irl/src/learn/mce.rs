@@ -24,7 +24,7 @@ use super::optim::{self, Eval, OptimConfig};
 use super::{Fitted, InitDist, Learner, Target, feature_counts, finish, reward_of};
 use crate::demos::Trajectories;
 use crate::error::{Error, Result};
-use crate::mdp::Mdp;
+use crate::mdp::{Features, Mdp};
 use crate::plan::{FinalState, Keys, Method, PlanConfig, soft_plan};
 use crate::progress::{NoProgress, Progress};
 
@@ -55,16 +55,18 @@ pub struct Mce {
     pub config: MceConfig,
 }
 
-/// The soft-optimal policy's discounted feature counts over the acting steps, and the dual
-/// objective, for reward parameters θ: shared by MCE and MaxEnt (which differ in `method`).
+/// The dual objective θᵀμ_D − Σ_s D_0(s) V_0(s) of the reward r = Fθ (`features` F) with its
+/// ascent direction μ_D − Fᵀρ_π, and the soft-optimal policy's occupancy ρ_π: shared by MCE,
+/// MaxEnt (which differ in `method`) and the ψ family.
 pub(crate) fn soft_objective(
     mdp: &Mdp,
+    features: &Features,
     target: &Target,
     method: Method,
     theta: &[f64],
     ws: &Mutex<Workspace>,
 ) -> Result<(Eval, Array1<f64>)> {
-    let reward = reward_of(&mdp.features, ndarray::ArrayView1::from(theta));
+    let reward = reward_of(features, ndarray::ArrayView1::from(theta));
     let r = reward.as_slice().expect("contiguous");
     let init = target.initial.as_slice().expect("contiguous");
     let (value, occ) = match target.horizon {
@@ -113,7 +115,7 @@ pub(crate) fn soft_objective(
         }
     };
     let objective = target.mu.iter().zip(theta).map(|(m, t)| m * t).sum::<f64>() - value;
-    let mu_pi = feature_counts(&mdp.features, occ.view());
+    let mu_pi = feature_counts(features, occ.view());
     let direction = (&target.mu - &mu_pi).to_vec();
     if !objective.is_finite() || direction.iter().any(|g| !g.is_finite()) {
         return Err(Error::Numeric(format!(
@@ -135,7 +137,15 @@ impl Mce {
     pub fn objective(&self, mdp: &Mdp, demos: &Trajectories, theta: &[f64]) -> Result<Eval> {
         let target =
             Target::with_final_state(mdp, demos, self.config.init, self.config.final_state)?;
-        Ok(soft_objective(mdp, &target, Method::Causal, theta, &Mutex::default())?.0)
+        Ok(soft_objective(
+            mdp,
+            &mdp.features,
+            &target,
+            Method::Causal,
+            theta,
+            &Mutex::default(),
+        )?
+        .0)
     }
 }
 
@@ -148,8 +158,9 @@ impl Learner for Mce {
         let target =
             Target::with_final_state(mdp, demos, self.config.init, self.config.final_state)?;
         let ws = Mutex::default();
-        let f =
-            |theta: &[f64]| soft_objective(mdp, &target, Method::Causal, theta, &ws).map(|x| x.0);
+        let f = |theta: &[f64]| {
+            soft_objective(mdp, &mdp.features, &target, Method::Causal, theta, &ws).map(|x| x.0)
+        };
         let theta0 = vec![0.0; mdp.features.dim()];
         let o = optim::maximise(&f, theta0, target.scale(), &self.config.optim, progress)?;
         Ok(finish("mce", mdp, &target, o, &self.config.optim, progress))

@@ -25,6 +25,7 @@ pub mod maxent;
 pub mod mce;
 pub mod optim;
 pub mod projection;
+pub mod psi;
 
 use ndarray::{Array1, ArrayView1};
 
@@ -117,6 +118,18 @@ impl Target {
         init: InitDist,
         final_state: FinalState,
     ) -> Result<Self> {
+        Target::with_features(mdp, &mdp.features, demos, init, final_state)
+    }
+
+    /// [`Target::with_final_state`] with μ_D over `features` instead of the MDP's (the ψ
+    /// family's per-state rewards: one-hot, μ_D = ρ_T).
+    pub fn with_features(
+        mdp: &Mdp,
+        features: &Features,
+        demos: &Trajectories,
+        init: InitDist,
+        final_state: FinalState,
+    ) -> Result<Self> {
         let gamma = mdp.discount;
         if mdp.horizon.is_none() && (gamma.is_nan() || gamma >= 1.0) {
             return Err(Error::invalid(
@@ -154,7 +167,7 @@ impl Target {
             })?,
         };
         Ok(Target {
-            mu: feature_counts(&mdp.features, occ.view()),
+            mu: feature_counts(features, occ.view()),
             initial,
             horizon: mdp.horizon,
             discount: gamma,
