@@ -69,6 +69,11 @@ pub struct Args {
     /// learned reward file (`irl learn gail|airl --reward-out`) or `constant:C`.
     #[arg(long)]
     reward: Option<String>,
+    /// With a learned reward file: the weight w of the entropy bonus, r − w·log π(a|s) per
+    /// step (default: the file's `entropy_weight`, the soft problem the reward was learned
+    /// for: AIRL's w, GAIL 0).
+    #[arg(long)]
+    reward_entropy: Option<f64>,
     /// Write the learning curve as CSV: per update env steps, episodes, mean return of the
     /// episodes finished, and the update's diagnostics.
     #[arg(long)]
@@ -76,9 +81,21 @@ pub struct Args {
 }
 
 /// The reward to train on: the simulator's, a constant, or a learned reward file.
-fn reward_source(spec: Option<&str>, env: &str) -> Result<Box<dyn RewardSource>> {
+fn reward_source(
+    spec: Option<&str>,
+    entropy: Option<f64>,
+    env: &str,
+) -> Result<Box<dyn RewardSource>> {
+    let learned_only = || {
+        bad_input(
+            "--reward-entropy: applies only to a learned reward file (--reward R.safetensors)",
+        )
+    };
     let Some(spec) = spec else {
-        return Ok(Box::new(EnvReward));
+        return match entropy {
+            Some(_) => Err(learned_only()),
+            None => Ok(Box::new(EnvReward)),
+        };
     };
     if let Some(c) = spec.strip_prefix("constant:") {
         let c: f64 = c
@@ -91,10 +108,21 @@ fn reward_source(spec: Option<&str>, env: &str) -> Result<Box<dyn RewardSource>>
                     "--reward {spec}: expected constant:C with C a finite number"
                 ))
             })?;
+        if entropy.is_some() {
+            return Err(learned_only());
+        }
         return Ok(Box::new(ConstantReward(c)));
     }
     let path = std::path::Path::new(spec);
-    let learned = LearnedReward::load(path)?;
+    let mut learned = LearnedReward::load(path)?;
+    if let Some(w) = entropy {
+        if !(w >= 0.0 && w.is_finite()) {
+            return Err(bad_input(format!(
+                "--reward-entropy {w}: expected a finite number ≥ 0"
+            )));
+        }
+        learned.entropy_weight = w;
+    }
     let sim = irl_gym::make(env).map_err(|e| bad_input(e.to_string()))?;
     learned.check_fits(sim.as_ref(), path)?;
     Ok(Box::new(LearnedRewardSource::new(learned)))
@@ -137,7 +165,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         print!("{settings}");
         return Ok(());
     }
-    let mut reward = reward_source(args.reward.as_deref(), env)?;
+    let mut reward = reward_source(args.reward.as_deref(), args.reward_entropy, env)?;
     let out = args.out.expect("clap requires --out");
     let start = Instant::now();
     let bar = ui.bar(args.steps, &format!("train {algo}"));

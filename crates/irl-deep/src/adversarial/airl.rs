@@ -515,7 +515,7 @@ pub fn absorbing_log_ratio(teacher: (f64, f64), learner: (f64, f64)) -> f64 {
     (share(teacher) / share(learner)).ln()
 }
 
-fn log_probs(
+pub(crate) fn log_probs(
     policy: &Policy,
     inputs: Option<&ObsNormalizer>,
     obs: ArrayView2<'_, f64>,
@@ -648,6 +648,12 @@ impl AirlReward {
             act_dim: act_space.dim(),
             absorbing: self.cfg.absorbing,
             gamma: self.disc.gamma,
+            // With the `logit` form the generator solved the soft problem E[f] + w·H(π);
+            // the other forms fold log π into a non-linear reward.
+            entropy_weight: match self.cfg.reward_form {
+                RewardForm::Logit => self.cfg.entropy_weight,
+                _ => 0.0,
+            },
         }
     }
 }

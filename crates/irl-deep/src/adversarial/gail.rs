@@ -213,6 +213,7 @@ impl GailReward {
             act_dim: self.act_dim,
             absorbing: self.cfg.absorbing,
             gamma: self.cfg.generator.gamma(),
+            entropy_weight: 0.0,
         }
     }
 }

@@ -14,7 +14,14 @@
 //! clip((obs − mean)/std, −10, 10), then for GAIL the action, one-hot when discrete, then, with
 //! absorbing states, a 0 column: the absorbing state's input is that column alone set to 1).
 //! Metadata: `format` `irl-reward/1`, `env`, `learner` (`gail` | `airl`), `reward_form`,
-//! `absorbing` (`true` | `false`), `gamma`, `obs_dim`, `n_actions` or `act_dim`.
+//! `absorbing` (`true` | `false`), `gamma`, `obs_dim`, `n_actions` or `act_dim`, and
+//! `entropy_weight` (AIRL's w; absent in older files: 0).
+//!
+//! Re-optimised ([`LearnedRewardSource`]), a reward gets the entropy bonus of the problem it
+//! was learned for: r − w·log π(a|s) per step. AIRL's g is the reward of a soft problem (the
+//! generator's reward is f − w·log π); optimised without the bonus, PPO's policy on
+//! Pendulum-v1 left the teacher's swing-up for g's other bumps (scaled return 0.30 and 0.05
+//! on two seeds), with it 0.94 and 0.96.
 
 use std::path::Path;
 
@@ -23,13 +30,14 @@ use ndarray::{Array2, ArrayView2};
 use irl::{Error, Result};
 
 use crate::adversarial::absorbing::absorbing_input;
+use crate::adversarial::airl::log_probs;
 use crate::adversarial::{RewardForm, RewardNorm, state_action_inputs, state_inputs};
 use crate::netfile::{
     Metadata, mlp_blobs, normalizer_blobs, open, read_mlp, read_normalizer, read_tensor,
     vector_blob, write_file,
 };
 use crate::nn::Mlp;
-use crate::policy::ObsNormalizer;
+use crate::policy::{ObsNormalizer, Policy};
 use crate::rl::{RewardSource, TransitionBatch};
 
 /// The network a learned reward is computed from.
@@ -58,6 +66,10 @@ pub struct LearnedReward {
     pub absorbing: bool,
     /// The generator's discount during learning (AIRL's shaping used it).
     pub gamma: f64,
+    /// Weight w of the entropy term of the soft problem the reward was learned for: AIRL's
+    /// generator maximised g-shaped f − w·log π, so g is the reward of E[g] + w·H(π), and is
+    /// re-optimised with the same bonus (0: GAIL, whose reward carries none).
+    pub entropy_weight: f64,
 }
 
 impl LearnedReward {
@@ -133,6 +145,10 @@ impl LearnedReward {
         meta.insert("reward_form".into(), form.into());
         meta.insert("absorbing".into(), self.absorbing.to_string());
         meta.insert("gamma".into(), format!("{:?}", self.gamma));
+        meta.insert(
+            "entropy_weight".into(),
+            format!("{:?}", self.entropy_weight),
+        );
         meta.insert("obs_dim".into(), self.norm.mean.len().to_string());
         match self.n_actions {
             Some(n) => meta.insert("n_actions".into(), n.to_string()),
@@ -191,6 +207,18 @@ impl LearnedReward {
                     meta["gamma"]
                 ))
             })?;
+        let entropy_weight = match meta.get("entropy_weight") {
+            None => 0.0,
+            Some(v) => v
+                .parse()
+                .ok()
+                .filter(|w: &f64| *w >= 0.0 && w.is_finite())
+                .ok_or_else(|| {
+                    Error::invalid(format!(
+                        "{p}: metadata `entropy_weight` is `{v}`, expected a finite number ≥ 0"
+                    ))
+                })?,
+        };
         let obs_dim = count("obs_dim")?;
         let (n_actions, act_dim) = if meta.contains_key("n_actions") {
             (Some(count("n_actions")?), 1)
@@ -267,6 +295,7 @@ impl LearnedReward {
             act_dim,
             absorbing,
             gamma,
+            entropy_weight,
         })
     }
 
@@ -294,13 +323,15 @@ impl LearnedReward {
     }
 }
 
-/// A learned reward as an RL reward source: the file's raw reward scaled by its running root
-/// mean square and clipped (as during adversarial training), the absorbing state's reward
-/// scaled alike.
+/// A learned reward as an RL reward source: the file's raw reward minus w·log π(a|s) of the
+/// acting policy (`entropy_weight`, see the module doc), scaled by its running root mean
+/// square and clipped (as during adversarial training), the absorbing state's reward (where
+/// log π = 0: s_a has one action) scaled alike.
 pub struct LearnedRewardSource {
     pub reward: LearnedReward,
     norm: RewardNorm,
     r_abs: Option<f64>,
+    policy: Option<(Policy, Option<ObsNormalizer>)>,
 }
 
 impl LearnedRewardSource {
@@ -309,6 +340,7 @@ impl LearnedRewardSource {
             reward,
             norm: RewardNorm::new(10.0, false),
             r_abs: None,
+            policy: None,
         }
     }
 }
@@ -316,11 +348,25 @@ impl LearnedRewardSource {
 impl RewardSource for LearnedRewardSource {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
         out.copy_from_slice(&self.reward.reward(batch.obs, batch.acts));
+        let w = self.reward.entropy_weight;
+        if w > 0.0 {
+            let (policy, inputs) = self
+                .policy
+                .as_ref()
+                .expect("LearnedRewardSource: set_policy before each rollout");
+            let lp = log_probs(policy, inputs.as_ref(), batch.obs, batch.acts);
+            for (o, lp) in out.iter_mut().zip(&lp) {
+                *o -= w * lp;
+            }
+        }
         let r_abs = self.reward.absorbing_reward();
         self.r_abs = self.norm.finish(true, out, r_abs);
     }
     fn absorbing_reward(&self) -> Option<f64> {
         self.r_abs
+    }
+    fn set_policy(&mut self, policy: &Policy, inputs: Option<&ObsNormalizer>) {
+        self.policy = Some((policy.clone(), inputs.cloned()));
     }
 }
 
@@ -347,6 +393,48 @@ mod tests {
             act_dim: 1,
             absorbing: true,
             gamma: 0.99,
+            entropy_weight: 0.5,
+        }
+    }
+
+    /// Re-optimised, AIRL's g gets its soft problem's bonus: the source's rewards are
+    /// g − w·log π(a|s) of the acting policy, then scaled as any learned reward; w = 0 is g.
+    #[test]
+    fn learned_reward_source_adds_the_entropy_bonus() {
+        use crate::policy::ActionSpace;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let policy = Policy::new(4, ActionSpace::Discrete(2), &[8], 0.0, &mut rng);
+        let obs = Array2::from_shape_fn((6, 4), |(i, j)| (i as f64 - 2.5) * 0.3 + j as f64 * 0.1);
+        let acts = Array2::from_shape_fn((6, 1), |(i, _)| (i % 2) as f64);
+        let zeros = [false; 6];
+        let batch = TransitionBatch {
+            obs: obs.view(),
+            acts: acts.view(),
+            next_obs: obs.view(),
+            env_rewards: &[0.0; 6],
+            terminated: &zeros,
+            truncated: &zeros,
+            episode_len: &[0; 6],
+        };
+        for w in [0.0, 0.5] {
+            let mut r = airl_reward(Some(-1.0));
+            r.entropy_weight = w;
+            let lp = log_probs(&policy, None, obs.view(), acts.view());
+            let mut want: Vec<f64> = r
+                .reward(obs.view(), acts.view())
+                .iter()
+                .zip(&lp)
+                .map(|(g, lp)| g - w * lp)
+                .collect();
+            RewardNorm::new(10.0, false).finish(true, &mut want, r.absorbing_reward());
+            let mut src = LearnedRewardSource::new(r);
+            src.set_policy(&policy, None);
+            let mut got = vec![0.0; 6];
+            src.rewards(&batch, &mut got);
+            assert_eq!(got, want, "w = {w}");
+            if w > 0.0 {
+                assert!(lp.iter().all(|l| *l < 0.0));
+            }
         }
     }
 
@@ -361,6 +449,7 @@ mod tests {
         r.save(&path, &[]).unwrap();
         let back = LearnedReward::load(&path).unwrap();
         assert_eq!(back.absorbing_reward(), Some(-3.25));
+        assert_eq!(back.entropy_weight, 0.5);
         let obs = Array2::from_shape_fn((3, 4), |(i, j)| (i + j) as f64 * 0.1);
         let acts = Array2::zeros((3, 1));
         assert_eq!(
