@@ -39,6 +39,13 @@ impl Ui {
         }
     }
 
+    /// A note on stderr (unless quiet).
+    pub fn note(&self, msg: &str) {
+        if !self.quiet {
+            eprintln!("irl: {msg}");
+        }
+    }
+
     /// A warning on stderr (unless quiet).
     pub fn warn(&self, msg: &str) {
         if !self.quiet {

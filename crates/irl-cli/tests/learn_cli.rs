@@ -422,3 +422,152 @@ fn psi_ga_reward_file_is_the_optimal_discriminator() {
         assert!(!f("x.npz").exists());
     }
 }
+
+/// A learned model transfers: `irl eval|plan|demos --reward` evaluate a linear θ or a
+/// network on the given MDP's features (and say so); a per-state reward on an MDP of another
+/// size, a model on features of another width or on an MDP without features, exits 2 with
+/// one line.
+#[test]
+fn learned_models_are_evaluated_on_new_worlds() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = |n: &str| dir.path().join(n);
+    let ok = |o: Output| {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        o
+    };
+    let world = |seed: &str, size: &str, out: &Path| {
+        ok(irl(&[
+            "env",
+            "objectworld",
+            "--size",
+            size,
+            "--horizon",
+            "12",
+            "--seed",
+            seed,
+            "--out",
+            p(out),
+        ]));
+    };
+    world("1", "8", &f("a.npz"));
+    world("2", "8", &f("b.npz"));
+    world("3", "6", &f("c.npz"));
+    ok(irl(&[
+        "demos",
+        "--mdp",
+        p(&f("a.npz")),
+        "--episodes",
+        "40",
+        "--seed",
+        "4",
+        "--out",
+        p(&f("d.npz")),
+    ]));
+    for (algo, model) in [
+        ("mce", "linear"),
+        ("deep-maxent", "network"),
+        ("psi", "table"),
+    ] {
+        let r = f(&format!("{algo}.npz"));
+        ok(irl(&[
+            "--quiet",
+            "learn",
+            algo,
+            "--mdp",
+            p(&f("a.npz")),
+            "--demos",
+            p(&f("d.npz")),
+            "--out",
+            p(&r),
+            "--max-iters",
+            "30",
+        ]));
+        assert_eq!(
+            irl::io::read_text(&r, "model").unwrap().as_deref(),
+            Some(model)
+        );
+        // On its own world the model gives back the stored reward.
+        let stored = irl::io::read_vector(&r, "reward").unwrap();
+        irl::io::write_npy(&f("stored.npy"), &stored).unwrap();
+        let v = |reward: &Path| {
+            ok(irl(&[
+                "--quiet",
+                "plan",
+                "--mdp",
+                p(&f("a.npz")),
+                "--reward",
+                p(reward),
+                "--keys",
+                "V",
+                "--out",
+                p(&f("v.npz")),
+            ]));
+            irl::io::NpzIn::open(&f("v.npz"))
+                .unwrap()
+                .f64_array::<ndarray::Ix2>("V")
+                .unwrap()
+        };
+        let (from_model, from_stored) = (v(&r), v(&f("stored.npy")));
+        let gap = from_model
+            .iter()
+            .zip(&from_stored)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(gap < 1e-9, "{algo}: V differs by {gap}");
+        let o = ok(irl(&["eval", "--mdp", p(&f("b.npz")), "--reward", p(&r)]));
+        let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(json["reward_from"], model, "{algo}");
+        let note = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(
+            note.contains("model on"),
+            model != "table",
+            "{algo}: {note}"
+        );
+        assert!(json["evd"].as_f64().unwrap().is_finite());
+        // Another objectworld size: other states for a table, other features for a model.
+        let o = irl(&["eval", "--mdp", p(&f("c.npz")), "--reward", p(&r)]);
+        assert_eq!(o.status.code(), Some(2), "{algo}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        let want = match model {
+            "table" => "per-state reward of length 64",
+            "linear" => "key `theta` has 28 entries",
+            _ => "a network of 28 inputs",
+        };
+        assert!(err.contains(want), "{algo}: {err}");
+        ok(irl(&[
+            "--quiet",
+            "demos",
+            "--mdp",
+            p(&f("b.npz")),
+            "--reward",
+            p(&r),
+            "--episodes",
+            "3",
+            "--out",
+            p(&f("db.npz")),
+        ]));
+    }
+    // A linear model on one-hot states: exit 2, nothing written.
+    ok(irl(&[
+        "env",
+        "gridworld",
+        "--size",
+        "4",
+        "--horizon",
+        "5",
+        "--out",
+        p(&f("g.npz")),
+    ]));
+    let o = irl(&[
+        "plan",
+        "--mdp",
+        p(&f("g.npz")),
+        "--reward",
+        p(&f("mce.npz")),
+        "--out",
+        p(&f("pg.npz")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("one-hot"));
+    assert!(!f("pg.npz").exists());
+}

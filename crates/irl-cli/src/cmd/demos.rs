@@ -104,18 +104,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
         ));
     }
     let reward = match &args.reward {
-        Some(p) => {
-            let r = irl::io::read_vector(p, "reward")?;
-            if r.len() != mdp.n_states() {
-                return Err(bad_input(format!(
-                    "{}: reward of length {}, but the MDP has {} states",
-                    p.display(),
-                    r.len(),
-                    mdp.n_states()
-                )));
-            }
-            Some(r)
-        }
+        Some(p) => Some(super::reward_in::read_reward(p, &mdp, &args.mdp, ui)?),
         None => mdp.reward.clone(),
     };
     let teacher = match args.teacher {

@@ -64,16 +64,15 @@ fn json_num(x: Option<f64>) -> serde_json::Value {
     }
 }
 
-pub fn run(args: Args, _ui: &Ui) -> anyhow::Result<()> {
+pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
     let mdp = read_mdp(&args.mdp, args.horizon, args.discount)?;
-    let learned = irl::io::read_vector(&args.reward, "reward")?;
-    if learned.len() != mdp.n_states() {
-        return Err(crate::ui::bad_input(format!(
-            "{}: reward of length {}, but the MDP has {} states",
+    let (learned, model) = super::reward_in::reward_for(&args.reward, &mdp, &args.mdp)?;
+    if let Some(what) = model {
+        ui.note(&format!(
+            "{}: reward computed by the file's {what} model on {}'s features",
             args.reward.display(),
-            learned.len(),
-            mdp.n_states()
-        )));
+            args.mdp.display()
+        ));
     }
     let demos = args
         .demos
@@ -95,6 +94,7 @@ pub fn run(args: Args, _ui: &Ui) -> anyhow::Result<()> {
         "reward_pearson": json_num(s.reward_pearson),
         "feature_gap": json_num(s.feature_gap),
         "demo_nll": json_num(s.demo_nll),
+        "reward_from": model.unwrap_or("table"),
     });
     println!("{out}");
     Ok(())

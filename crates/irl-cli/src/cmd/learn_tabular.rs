@@ -9,6 +9,10 @@
 //! state features, `irl_deep::deep_maxent`) writes an empty `theta` and its network as
 //! `layers.{i}.weight` (out, in) / `layers.{i}.bias`, tanh between layers.
 //!
+//! `model` (UTF-8 bytes): `linear` (r = Fθ over the MDP's dense features), `network`
+//! (deep-maxent) or `table` (a per-state reward); `irl eval|plan|demos --reward` evaluate
+//! a model on the given MDP's features ([`super::reward_in`]).
+//!
 //! `--init mdp|demos`: plan from the MDP's initial distribution (default) or from the
 //! demonstrations' empirical first states (needed for exact feature matching when some
 //! states can only be visited at t = 0).
@@ -94,7 +98,7 @@ pub struct Args {
     /// maxent/mce/psi/deep-maxent: most iterations (default 500; psi 2000).
     #[arg(long)]
     max_iters: Option<usize>,
-    /// Relative tolerance (maxent/mce: feature matching; psi: the gradient, default 1e-8;
+    /// Relative tolerance (maxent/mce: feature matching; psi: the gradient, default 1e-6;
     /// projection/max-margin: margin).
     #[arg(long)]
     tol: Option<f64>,
@@ -278,8 +282,33 @@ fn run_with(
         "mdp": args.mdp.display().to_string(), "demos": args.demos.display().to_string(),
     })
     .to_string();
-    write_fitted(&args.out, &fit, net.as_ref(), args.seed, seconds, &settings)?;
+    let per_state = psi.is_some_and(|(p, _)| p != Psi::Linear);
+    let model = model_kind(&mdp, &fit, net.as_ref(), per_state);
+    write_fitted(
+        &args.out,
+        &fit,
+        net.as_ref(),
+        model,
+        args.seed,
+        seconds,
+        &settings,
+    )?;
     Ok(())
+}
+
+/// The file's `model` (see [`super::reward_in`]): `network` with deep-maxent's net, `linear`
+/// for θ over dense features, else `table` (one-hot features, a per-state reward).
+pub fn model_kind(
+    mdp: &irl::Mdp,
+    fit: &irl::learn::Fitted,
+    net: Option<&irl_deep::nn::Mlp>,
+    per_state: bool,
+) -> &'static str {
+    match (net, &mdp.features) {
+        (Some(_), _) => "network",
+        (None, irl::Features::Dense(f)) if !per_state && fit.theta.len() == f.ncols() => "linear",
+        _ => "table",
+    }
 }
 
 /// Write a fitted reward (the keys of the module doc) to `path`, atomically.
@@ -287,6 +316,7 @@ pub fn write_fitted(
     path: &std::path::Path,
     fit: &irl::learn::Fitted,
     net: Option<&irl_deep::nn::Mlp>,
+    model: &str,
     seed: u64,
     seconds: f64,
     settings: &str,
@@ -320,6 +350,7 @@ pub fn write_fitted(
             "final_state",
             &Array1::from(log.final_state.to_string().into_bytes()),
         )?;
+        o.add("model", &Array1::from(model.as_bytes().to_vec()))?;
         o.add("settings", &Array1::from(settings.as_bytes().to_vec()))
     })
 }

@@ -9,6 +9,7 @@ pub mod learn_imitation;
 pub mod learn_tabular;
 pub mod plan;
 pub mod plot;
+pub mod reward_in;
 pub mod rollout;
 pub mod settings;
 pub mod simulate;

@@ -60,20 +60,8 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         )));
     }
     let mdp = Mdp::read_npz(&args.mdp)?;
-    let n = mdp.n_states();
     let reward = match &args.reward {
-        Some(p) => {
-            let r = irl::io::read_vector(p, "reward")?;
-            if r.len() != n {
-                return Err(bad_input(format!(
-                    "{}: reward of length {}, expected one entry per state of {} ({n})",
-                    p.display(),
-                    r.len(),
-                    args.mdp.display()
-                )));
-            }
-            r
-        }
+        Some(p) => super::reward_in::read_reward(p, &mdp, &args.mdp, ui)?,
         None => mdp.reward.clone().ok_or_else(|| {
             bad_input(format!(
                 "{}: no `reward_matrix` in the MDP file, and no --reward given",

@@ -113,6 +113,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
             &dir.join(format!("reward_{name}.npz")),
             &fit,
             None,
+            super::learn_tabular::model_kind(&mdp, &fit, None, false),
             args.seed,
             seconds,
             &settings,

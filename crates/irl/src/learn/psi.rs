@@ -92,7 +92,8 @@ pub struct PsiConfig {
     /// `ga` have none.
     pub weight: Option<f64>,
     /// The ascent (L-BFGS); its `l2` / `l1` are set from `psi` and `weight`. The default
-    /// tolerance is tighter than MCE's: the saddle-point conditions are checked to 1e-4.
+    /// tolerance (1e-6 of max ρ_T on the gradient) is tighter than MCE's: the saddle-point
+    /// conditions are checked to 1e-4.
     pub optim: OptimConfig,
     /// Which initial distribution to plan from.
     pub init: InitDist,
@@ -106,7 +107,7 @@ impl Default for PsiConfig {
             psi: Psi::Ga,
             weight: None,
             optim: OptimConfig {
-                tol: 1e-8,
+                tol: 1e-6,
                 max_iters: 2000,
                 ..OptimConfig::default()
             },
