@@ -23,12 +23,15 @@ import subprocess
 import sys
 import tempfile
 
-# name → the `irl learn` arguments (mce-l2: MCE with a small L2 penalty, which gives the
-# likelihood a maximiser when the features separate the demonstrations)
+# name → the `irl learn` arguments (mce: no penalty, planned from the MDP's initial
+# distribution; mce-l2: a small L2 penalty, which gives the likelihood a maximiser when the
+# features separate the demonstrations; mce-auto: mce's defaults, the L2 weight chosen by
+# held-out likelihood and planning from the demonstrations' first states)
 ALGOS = {
     "maxent": ["maxent"],
-    "mce": ["mce"],
-    "mce-l2": ["mce", "--l2", "0.01"],
+    "mce": ["mce", "--l2", "0", "--init", "mdp"],
+    "mce-l2": ["mce", "--l2", "0.01", "--init", "mdp"],
+    "mce-auto": ["mce"],
     "projection": ["projection"],
     "max-margin": ["max-margin"],
 }

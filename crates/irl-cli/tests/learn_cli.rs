@@ -274,6 +274,12 @@ fn mce_reward_reproduces_the_whole_empirical_occupancy() {
         p(&d),
         "--out",
         p(&r),
+        // the unpenalised likelihood, planned from the MDP's initial distribution as
+        // `irl plan` below does (the defaults choose a weight and plan from the demos' starts)
+        "--l2",
+        "0",
+        "--init",
+        "mdp",
     ]));
     assert_eq!(
         irl::io::read_text(&r, "final_state").unwrap().as_deref(),

@@ -274,6 +274,8 @@ impl DeepMaxEnt {
                     mixture: None,
                     warnings,
                     final_state,
+                    l2: None,
+                    l2_selection: None,
                 },
             },
             net,

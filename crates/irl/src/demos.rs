@@ -200,6 +200,35 @@ impl Trajectories {
         Ok(())
     }
 
+    /// The trajectories `idx` (in that order), as a dataset of their own with the same source.
+    pub fn subset(&self, idx: &[usize]) -> Result<Self> {
+        let obs_range = |i: usize| self.starts[i] + i..=self.starts[i + 1] + i;
+        let act_range = |i: usize| self.starts[i]..self.starts[i + 1];
+        let obs = match &self.obs {
+            Observations::States(v) => {
+                Observations::States(idx.iter().flat_map(|&i| v[obs_range(i)].to_vec()).collect())
+            }
+            Observations::Vectors(m) => {
+                let rows: Vec<usize> = idx.iter().flat_map(|&i| obs_range(i)).collect();
+                Observations::Vectors(m.select(ndarray::Axis(0), &rows))
+            }
+        };
+        let rows: Vec<usize> = idx.iter().flat_map(|&i| act_range(i)).collect();
+        let acts = match &self.acts {
+            Actions::Discrete(v) => Actions::Discrete(rows.iter().map(|&k| v[k]).collect()),
+            Actions::Continuous(m) => Actions::Continuous(m.select(ndarray::Axis(0), &rows)),
+        };
+        let lengths: Vec<usize> = idx.iter().map(|&i| self.len_of(i)).collect();
+        let terminal = idx.iter().map(|&i| self.terminal[i]).collect();
+        let rews = self
+            .rews
+            .as_ref()
+            .map(|r| rows.iter().map(|&k| r[k]).collect());
+        let mut t = Trajectories::new(obs, acts, &lengths, terminal, rews)?;
+        t.source = self.source.clone();
+        Ok(t)
+    }
+
     /// Number of trajectories.
     pub fn n_traj(&self) -> usize {
         self.starts.len() - 1

@@ -162,6 +162,24 @@ pub fn demo_nll(
     demos: &Trajectories,
     final_state: FinalState,
 ) -> Result<f64> {
+    let per = demo_nll_per_trajectory(mdp, learned, demos, final_state)?;
+    let count = demos.n_actions_total();
+    if count == 0 {
+        return Err(Error::invalid(format!(
+            "{}: no actions to score",
+            demos.source()
+        )));
+    }
+    Ok(per.iter().sum::<f64>() / count as f64)
+}
+
+/// Σ_t −log π_soft(r̂)_t(a_t | s_t) of each demonstration.
+pub fn demo_nll_per_trajectory(
+    mdp: &Mdp,
+    learned: &Array1<f64>,
+    demos: &Trajectories,
+    final_state: FinalState,
+) -> Result<Vec<f64>> {
     check_problem(mdp)?;
     check_len("learned reward", learned, mdp.n_states())?;
     demos.validate_tabular(mdp, mdp.horizon)?;
@@ -185,24 +203,21 @@ pub fn demo_nll(
             .ok_or_else(|| Error::Numeric("planner returned no V".into()))?,
     );
     let steps = q.dim().0;
-    let (mut total, mut count) = (0.0, 0usize);
-    for i in 0..demos.n_traj() {
-        let s = demos.states(i).expect("validated");
-        let a = demos.discrete_actions(i).expect("validated");
-        for (t, (&st, &at)) in s.iter().zip(a).enumerate() {
-            let k = t.min(steps - 1);
+    Ok((0..demos.n_traj())
+        .map(|i| {
+            let s = demos.states(i).expect("validated");
+            let a = demos.discrete_actions(i).expect("validated");
             // log π = Q − V (counting-measure weights), computed without exponentiating.
-            total -= q[[k, st, at]] - v[[k, st]];
-            count += 1;
-        }
-    }
-    if count == 0 {
-        return Err(Error::invalid(format!(
-            "{}: no actions to score",
-            demos.source()
-        )));
-    }
-    Ok(total / count as f64)
+            s.iter()
+                .zip(a)
+                .enumerate()
+                .map(|(t, (&st, &at))| {
+                    let k = t.min(steps - 1);
+                    v[[k, st]] - q[[k, st, at]]
+                })
+                .sum()
+        })
+        .collect())
 }
 
 /// All four scores; the demonstration-based ones when `demos` is given.

@@ -7,7 +7,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use irl::learn::maxent::MaxEnt;
-use irl::learn::mce::Mce;
+use irl::learn::mce::{Mce, MceConfig};
 use irl::learn::{InitDist, Learner, Stop};
 use irl::plan::{FinalState, Keys, Method, PlanConfig, soft_plan_mdp};
 use irl::{Features, Mdp, NoProgress};
@@ -44,6 +44,19 @@ fn plan(
     (dcum, acting)
 }
 
+/// MCE as the theory states it: no penalty, planned from the MDP's initial distribution
+/// (the CLI's defaults choose the L2 weight by held-out likelihood and plan from the
+/// demonstrations' first states; see `default_mce_on_random_stochastic_mdps`).
+fn plain_mce() -> Mce {
+    Mce {
+        config: MceConfig {
+            select_l2: false,
+            init: InitDist::Mdp,
+            ..MceConfig::default()
+        },
+    }
+}
+
 fn linf(a: &Array1<f64>, b: &Array1<f64>) -> f64 {
     a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
 }
@@ -56,7 +69,7 @@ fn mce_matches_the_empirical_occupancy_on_random_stochastic_mdps() {
         let emp = demos.occupancy(30, 1.0, false).unwrap();
         let emp_act = demos.occupancy(30, 1.0, true).unwrap();
         // The default model rewards the final state too: the whole Dcum (s_0 .. s_H) is fitted.
-        let fit = Mce::default().fit(&m, &demos, &NoProgress).unwrap();
+        let fit = plain_mce().fit(&m, &demos, &NoProgress).unwrap();
         assert!(
             fit.log.matched,
             "seed {seed}: {:?} residual {}",
@@ -67,7 +80,7 @@ fn mce_matches_the_empirical_occupancy_on_random_stochastic_mdps() {
         assert!((d.sum() - 11.0).abs() < 1e-9);
         let err = linf(&d, &emp);
         // imitation's convention (Q_{H−1} = r) fits the acting states s_0 .. s_{H−1} only
-        let mut unrewarded = Mce::default();
+        let mut unrewarded = plain_mce();
         unrewarded.config.final_state = FinalState::Unrewarded;
         let fit_u = unrewarded.fit(&m, &demos, &NoProgress).unwrap();
         assert!(fit_u.log.matched);
@@ -89,7 +102,7 @@ fn mce_matches_the_empirical_occupancy_on_random_stochastic_mdps() {
 fn mce_matches_linear_features_on_a_slip_gridworld() {
     let m = with_random_features(slip_grid(8, 0.2, 20), 6, 7);
     let demos = soft_demos(&m, 300, 8);
-    let fit = Mce::default().fit(&m, &demos, &NoProgress).unwrap();
+    let fit = plain_mce().fit(&m, &demos, &NoProgress).unwrap();
     let Features::Dense(f) = &m.features else {
         unreachable!()
     };
@@ -155,7 +168,7 @@ fn maxent_on_a_stochastic_mdp_stops_finite_and_warns() {
     );
     assert_eq!(fit.log.warnings, warns);
     // MCE on the same data does match
-    let mce = Mce::default().fit(&m, &demos, &NoProgress).unwrap();
+    let mce = plain_mce().fit(&m, &demos, &NoProgress).unwrap();
     assert!(mce.log.matched);
 }
 
@@ -168,7 +181,7 @@ fn hard_optimal_demonstrations_are_detected_and_theta_stays_finite() {
     m.reward = Some(r.clone());
     let demos = hard_demos(&m, 300, 5);
     let w = Warnings::default();
-    let fit = Mce::default().fit(&m, &demos, &w).unwrap();
+    let fit = plain_mce().fit(&m, &demos, &w).unwrap();
     let norm = fit.theta.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     let evd = irl::metrics::evd(&m, &r, &fit.reward).unwrap();
     let vstar = irl::metrics::evd(&m, &r, &Array1::zeros(64)).unwrap();
@@ -180,7 +193,7 @@ fn hard_optimal_demonstrations_are_detected_and_theta_stays_finite() {
     assert!(!w.0.lock().unwrap().is_empty(), "no warning");
     assert!(!fit.log.matched);
     // with the L2 option there is a maximiser
-    let mut l2 = Mce::default();
+    let mut l2 = plain_mce();
     l2.config.optim.l2 = 1e-2;
     let fit2 = l2.fit(&m, &demos, &NoProgress).unwrap();
     assert_eq!(fit2.log.stop, Stop::Stationary, "{:?}", fit2.log.stop);
@@ -228,7 +241,7 @@ fn mce_gradient_matches_finite_differences() {
             .map(|_| rng.random::<f64>() - 0.5)
             .collect();
         for final_state in [FinalState::Rewarded, FinalState::Unrewarded] {
-            let mut learner = Mce::default();
+            let mut learner = plain_mce();
             learner.config.final_state = final_state;
             let g = learner.objective(m, &demos, &theta).unwrap().direction;
             let num = fd(
@@ -278,4 +291,43 @@ fn maxent_gradient_is_exact_on_deterministic_mdps_and_approximate_otherwise() {
             );
         }
     }
+}
+
+/// The defaults (L2 weight chosen by held-out likelihood, planned from the demonstrations'
+/// first states): on random stochastic MDPs with 1000 soft demonstrations the fitted policy's
+/// occupancy stays within 5e-2 of the demonstrations' (exactly matched where no penalty is
+/// chosen); on hard-optimal demonstrations, where no penalty means the θ bound, a penalty is
+/// chosen and the fit is stationary, without a warning.
+#[test]
+fn default_mce_on_random_stochastic_mdps() {
+    for seed in [1, 2, 3] {
+        let mut m = random_mdp(30, 4, 3, 10, seed);
+        let demos = soft_demos(&m, 1000, seed + 100);
+        let fit = Mce::default().fit(&m, &demos, &NoProgress).unwrap();
+        let l2 = fit.log.l2.unwrap();
+        let sel = fit.log.l2_selection.as_ref().unwrap();
+        assert_eq!(sel.len(), irl::learn::mce::L2_GRID.len());
+        assert!(sel.iter().any(|c| c.0 == l2));
+        assert!(sel.iter().all(|c| c.1.is_finite() && c.1 > 0.0));
+        m.initial = demos.initial_distribution(30).unwrap();
+        let err = linf(
+            &dcum(&m, &fit.reward, Method::Causal),
+            &demos.occupancy(30, 1.0, false).unwrap(),
+        );
+        eprintln!("seed {seed}: l2 {l2}, L∞ occupancy {err:.2e}");
+        assert!(
+            err <= if l2 == 0.0 { 1e-3 } else { 5e-2 },
+            "seed {seed}: {err}"
+        );
+    }
+    let mut m = slip_grid(8, 0.2, 20);
+    let mut r = Array1::zeros(64);
+    r[63] = 1.0;
+    m.reward = Some(r);
+    let demos = hard_demos(&m, 300, 5);
+    let w = Warnings::default();
+    let fit = Mce::default().fit(&m, &demos, &w).unwrap();
+    assert!(fit.log.l2.unwrap() > 0.0);
+    assert_eq!(fit.log.stop, Stop::Stationary);
+    assert!(w.0.lock().unwrap().is_empty(), "{:?}", w.0.lock().unwrap());
 }

@@ -139,6 +139,8 @@ fn linear_psi_is_mce() {
         let mce = Mce {
             config: MceConfig {
                 optim: optim.clone(),
+                select_l2: false,
+                init: irl::learn::InitDist::Mdp,
                 ..MceConfig::default()
             },
         }

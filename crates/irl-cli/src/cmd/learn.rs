@@ -25,7 +25,7 @@ enum Algo {
     MaxMargin(learn_tabular::Args),
     /// Deep MaxEnt IRL: a neural reward over state features (Wulfmeier et al. 2015).
     DeepMaxent(learn_tabular::Args),
-    /// The lecture's IL = RL∘IRL family, solved exactly: max_r E_T[r] − max_π(E_π[r] + H(π)) − ψ(r).
+    /// The lecture's IL = RL∘IRL family, solved exactly: max over r of E_T r − max_π (E_π r + H(π)) − ψ(r).
     Psi(learn_tabular::PsiArgs),
     /// GAIL (Ho & Ermon 2016): discriminator, reward −log D, TRPO generator, absorbing states.
     Gail(learn_imitation::GailArgs),

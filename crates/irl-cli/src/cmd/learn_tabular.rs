@@ -13,9 +13,13 @@
 //! (deep-maxent) or `table` (a per-state reward); `irl eval|plan|demos --reward` evaluate
 //! a model on the given MDP's features ([`super::reward_in`]).
 //!
-//! `--init mdp|demos`: plan from the MDP's initial distribution (default) or from the
-//! demonstrations' empirical first states (needed for exact feature matching when some
-//! states can only be visited at t = 0).
+//! `--init mdp|demos`: plan from the MDP's initial distribution or from the demonstrations'
+//! empirical first states (mce's default: the likelihood of the trajectories given their
+//! starts, which is what μ_D's first term counts; needed for exact feature matching when
+//! some states can only be visited at t = 0).
+//!
+//! mce's `--l2 auto` (its default) writes the weight chosen (`l2`) and the candidates'
+//! held-out negative log-likelihood per action (`l2_candidates`, `l2_heldout_nll`).
 
 use std::path::PathBuf;
 
@@ -53,6 +57,27 @@ enum Init {
     Demos,
 }
 
+/// `--l2 auto|λ`.
+#[derive(Clone, Copy, Debug)]
+enum L2 {
+    Auto,
+    Fixed(f64),
+}
+
+impl std::str::FromStr for L2 {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "auto" {
+            return Ok(L2::Auto);
+        }
+        s.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite() && *v >= 0.0)
+            .map(L2::Fixed)
+            .ok_or_else(|| format!("expected `auto` or a finite number ≥ 0, got `{s}`"))
+    }
+}
+
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum Opt {
     /// L-BFGS with a Moré–Thuente line search (argmin).
@@ -74,9 +99,9 @@ pub struct Args {
     /// Output reward file.
     #[arg(long)]
     out: PathBuf,
-    /// Initial distribution to plan from.
-    #[arg(long, value_enum, default_value_t = Init::Mdp)]
-    init: Init,
+    /// Initial distribution to plan from (default: `demos` for mce, `mdp` for the others).
+    #[arg(long, value_enum)]
+    init: Option<Init>,
     /// Override the file's horizon H.
     #[arg(long)]
     horizon: Option<usize>,
@@ -102,9 +127,11 @@ pub struct Args {
     /// projection/max-margin: margin).
     #[arg(long)]
     tol: Option<f64>,
-    /// maxent/mce: L2 penalty λ (objective − λ/2 ‖θ‖²).
-    #[arg(long, default_value_t = 0.0)]
-    l2: f64,
+    /// maxent/mce: L2 penalty λ (objective − λ/2 ‖θ‖²), or `auto` (mce's default): the λ of
+    /// {10, 1, 0.1, 0.01, 0.001, 0} whose fit on 3/4 of the demonstrations best predicts the
+    /// other quarter's actions.
+    #[arg(long)]
+    l2: Option<L2>,
     /// maxent/mce: L1 penalty λ (objective − λ ‖θ‖₁).
     #[arg(long, default_value_t = 0.0)]
     l1: f64,
@@ -153,11 +180,10 @@ pub struct PsiArgs {
 }
 
 pub fn run_psi(args: PsiArgs, ui: &Ui) -> anyhow::Result<()> {
-    if args.base.l2 != 0.0 || args.base.l1 != 0.0 {
+    if args.base.l2.is_some() || args.base.l1 != 0.0 {
         return Err(crate::ui::bad_input(
             "--l2 / --l1: psi's penalty is ψ itself (--psi l2 --weight λ, or --psi linear --weight λ)",
-        )
-        .into());
+        ));
     }
     run_with(Algo::Psi, args.base, Some((args.psi, args.weight)), ui)
 }
@@ -174,7 +200,16 @@ fn run_with(
 ) -> anyhow::Result<()> {
     let mdp = read_mdp(&args.mdp, args.horizon, args.discount)?;
     let demos = Trajectories::read(&args.demos)?;
-    let init = match args.init {
+    if matches!(args.l2, Some(L2::Auto)) && !matches!(algo, Algo::Mce) {
+        return Err(crate::ui::bad_input(format!(
+            "--l2 auto: only mce chooses its weight by held-out likelihood; give {} a number",
+            name(algo)
+        )));
+    }
+    let init = match args.init.unwrap_or(match algo {
+        Algo::Mce => Init::Demos,
+        _ => Init::Mdp,
+    }) {
         Init::Mdp => InitDist::Mdp,
         Init::Demos => InitDist::Demos,
     };
@@ -196,7 +231,10 @@ fn run_with(
             Algo::Psi => PsiConfig::default().optim.tol,
             _ => OptimConfig::default().tol,
         }),
-        l2: args.l2,
+        l2: match args.l2 {
+            Some(L2::Fixed(v)) => v,
+            _ => 0.0,
+        },
         l1: args.l1,
         theta_bound: args.theta_bound,
     };
@@ -222,6 +260,7 @@ fn run_with(
         Algo::Mce => Box::new(Mce {
             config: MceConfig {
                 optim: optim.clone(),
+                select_l2: !matches!(args.l2, Some(L2::Fixed(_))),
                 init,
                 final_state: args.final_state,
             },
@@ -273,9 +312,9 @@ fn run_with(
     bar.finish();
     let settings = serde_json::json!({
         "algo": name(algo),
-        "init": format!("{:?}", args.init).to_lowercase(),
+        "init": format!("{:?}", init).to_lowercase(),
         "optimizer": format!("{:?}", args.optimizer).to_lowercase(),
-        "lr": args.lr, "hidden": args.hidden, "weight_decay": args.weight_decay, "max_iters": optim.max_iters, "tol": optim.tol, "l2": args.l2, "l1": args.l1,
+        "lr": args.lr, "hidden": args.hidden, "weight_decay": args.weight_decay, "max_iters": optim.max_iters, "tol": optim.tol, "l2": fit.log.l2.unwrap_or(optim.l2), "l1": args.l1,
         "theta_bound": args.theta_bound, "rounds": args.rounds, "final_state": fit.log.final_state.to_string(),
         "psi": psi.map(|p| p.0.name()), "weight": psi.and_then(|p| p.1),
         "horizon": mdp.horizon, "discount": mdp.discount,
@@ -336,6 +375,19 @@ pub fn write_fitted(
         o.add_scalar("evaluations", log.evaluations as i64)?;
         o.add_scalar("seed", seed as i64)?;
         o.add_scalar("seconds", seconds)?;
+        if let Some(l2) = log.l2 {
+            o.add_scalar("l2", l2)?;
+        }
+        if let Some(sel) = &log.l2_selection {
+            o.add(
+                "l2_candidates",
+                &sel.iter().map(|c| c.0).collect::<Array1<f64>>(),
+            )?;
+            o.add(
+                "l2_heldout_nll",
+                &sel.iter().map(|c| c.1).collect::<Array1<f64>>(),
+            )?;
+        }
         if let Some(m) = &log.mixture {
             o.add("mixture", &Array1::from(m.clone()))?;
         }

@@ -226,6 +226,7 @@ fn mce_l2() -> Mce {
                 l2: MCE_L2,
                 ..OptimConfig::default()
             },
+            select_l2: false,
             ..MceConfig::default()
         },
     }

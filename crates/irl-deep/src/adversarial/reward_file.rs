@@ -67,7 +67,7 @@ pub struct LearnedReward {
     /// The generator's discount during learning (AIRL's shaping used it).
     pub gamma: f64,
     /// Weight w of the entropy term of the soft problem the reward was learned for: AIRL's
-    /// generator maximised g-shaped f − w·log π, so g is the reward of E[g] + w·H(π), and is
+    /// generator maximised g-shaped f − w·log π, so g is the reward of E\[g\] + w·H(π), and is
     /// re-optimised with the same bonus (0: GAIL, whose reward carries none).
     pub entropy_weight: f64,
 }

@@ -215,6 +215,8 @@ impl Learner for MaxMargin {
                 mixture: Some(weights),
                 warnings: Vec::new(),
                 final_state: crate::plan::FinalState::Unrewarded,
+                l2: None,
+                l2_selection: None,
             },
         })
     }

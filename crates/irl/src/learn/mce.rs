@@ -33,7 +33,11 @@ use crate::progress::{NoProgress, Progress};
 pub struct MceConfig {
     /// The ascent (L-BFGS by default), tolerance, penalties, θ bound.
     pub optim: OptimConfig,
-    /// Which initial distribution to plan from.
+    /// Choose `optim.l2` by held-out likelihood from [`L2_GRID`] (the default; see
+    /// [`select_l2`]) instead of taking it as given.
+    pub select_l2: bool,
+    /// Which initial distribution to plan from (default: the demonstrations' first states,
+    /// the likelihood of the trajectories given where they start).
     pub init: InitDist,
     /// Whether the final state's features count (default: yes, f_ξ over every state).
     pub final_state: FinalState,
@@ -43,10 +47,98 @@ impl Default for MceConfig {
     fn default() -> Self {
         MceConfig {
             optim: OptimConfig::default(),
-            init: InitDist::default(),
+            select_l2: true,
+            init: InitDist::Demos,
             final_state: FinalState::Rewarded,
         }
     }
+}
+
+/// The L2 weights [`select_l2`] chooses from (per-demonstration log-likelihood units).
+pub const L2_GRID: [f64; 6] = [10.0, 1.0, 0.1, 0.01, 1e-3, 0.0];
+
+/// The L2 weight of [`L2_GRID`] chosen by the likelihood its fit on three quarters of the
+/// demonstrations (all but every fourth) gives the held-out quarter under its soft policy:
+/// the weakest weight within one standard error of the best (paired over the held-out
+/// trajectories), with each weight's held-out negative log-likelihood per action.
+///
+/// Why: without a penalty the likelihood of near-deterministic or sparse demonstrations has
+/// no maximiser (θ runs to its bound, and on the tour's objectworld the EVD doubles), while a
+/// fixed weight suits one dataset size and one feature scale. Measured on the tour's world
+/// (32×32 objectworld, H = 50, 64 demonstrations, 5 seeds), the held-out choice (0.1 or 1)
+/// gave mean EVD 2.92 against 2.86 for the best fixed weight and 7.9 for none.
+pub fn select_l2(
+    cfg: &MceConfig,
+    mdp: &Mdp,
+    demos: &Trajectories,
+) -> Result<(f64, Vec<(f64, f64)>)> {
+    let n = demos.n_traj();
+    if n < 4 {
+        return Err(Error::invalid(format!(
+            "{}: {n} demonstrations; choosing the L2 weight by held-out likelihood needs at least 4 (give --l2)",
+            demos.source()
+        )));
+    }
+    let held: Vec<usize> = (0..n).filter(|i| i % 4 == 3).collect();
+    let kept: Vec<usize> = (0..n).filter(|i| i % 4 != 3).collect();
+    let (train, valid) = (demos.subset(&kept)?, demos.subset(&held)?);
+    let target = Target::with_final_state(mdp, &train, cfg.init, cfg.final_state)?;
+    let mut theta = vec![0.0; mdp.features.dim()];
+    let mut per_traj = Vec::new();
+    // From the strongest penalty down, each fit warm-started from the previous one.
+    for &l2 in &L2_GRID {
+        let optim = OptimConfig {
+            l2,
+            ..cfg.optim.clone()
+        };
+        let o = fit_theta(mdp, &target, &optim, theta.clone(), &NoProgress)?;
+        theta = o.theta;
+        let reward = reward_of(&mdp.features, ndarray::ArrayView1::from(&theta[..]));
+        let per =
+            crate::metrics::demo_nll_per_trajectory(mdp, &reward, &valid, target.final_state)?;
+        per_traj.push(per);
+    }
+    let actions = valid.n_actions_total().max(1) as f64;
+    let scores: Vec<(f64, f64)> = L2_GRID
+        .iter()
+        .zip(&per_traj)
+        .map(|(&l2, per)| (l2, per.iter().sum::<f64>() / actions))
+        .collect();
+    let best = (0..scores.len())
+        .min_by(|&a, &b| scores[a].1.total_cmp(&scores[b].1))
+        .expect("a non-empty grid");
+    // The weakest penalty whose held-out loss is within one standard error of the best's
+    // (paired over the held-out trajectories): a penalty has to earn its bias.
+    let within = |k: usize| {
+        let d: Vec<f64> = per_traj[k]
+            .iter()
+            .zip(&per_traj[best])
+            .map(|(a, b)| a - b)
+            .collect();
+        let m = d.len() as f64;
+        let mean = d.iter().sum::<f64>() / m;
+        let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0).max(1.0);
+        mean <= (var / m).sqrt()
+    };
+    let chosen = (best..scores.len())
+        .rev()
+        .find(|&k| within(k))
+        .unwrap_or(best);
+    Ok((scores[chosen].0, scores))
+}
+
+fn fit_theta(
+    mdp: &Mdp,
+    target: &Target,
+    optim: &OptimConfig,
+    theta0: Vec<f64>,
+    progress: &dyn Progress,
+) -> Result<optim::Optimum> {
+    let ws = Mutex::default();
+    let f = |theta: &[f64]| {
+        soft_objective(mdp, &mdp.features, target, Method::Causal, theta, &ws).map(|x| x.0)
+    };
+    optim::maximise(&f, theta0, target.scale(), optim, progress)
 }
 
 /// MCE IRL.
@@ -155,14 +247,25 @@ impl Learner for Mce {
     }
 
     fn fit(&self, mdp: &Mdp, demos: &Trajectories, progress: &dyn Progress) -> Result<Fitted> {
-        let target =
-            Target::with_final_state(mdp, demos, self.config.init, self.config.final_state)?;
-        let ws = Mutex::default();
-        let f = |theta: &[f64]| {
-            soft_objective(mdp, &mdp.features, &target, Method::Causal, theta, &ws).map(|x| x.0)
-        };
-        let theta0 = vec![0.0; mdp.features.dim()];
-        let o = optim::maximise(&f, theta0, target.scale(), &self.config.optim, progress)?;
-        Ok(finish("mce", mdp, &target, o, &self.config.optim, progress))
+        let cfg = &self.config;
+        let target = Target::with_final_state(mdp, demos, cfg.init, cfg.final_state)?;
+        let mut optim = cfg.optim.clone();
+        let mut selection = None;
+        if cfg.select_l2 {
+            let (l2, scores) = select_l2(cfg, mdp, demos)?;
+            optim.l2 = l2;
+            selection = Some(scores);
+        }
+        let o = fit_theta(
+            mdp,
+            &target,
+            &optim,
+            vec![0.0; mdp.features.dim()],
+            progress,
+        )?;
+        let mut fitted = finish("mce", mdp, &target, o, &optim, progress);
+        fitted.log.l2 = Some(optim.l2);
+        fitted.log.l2_selection = selection;
+        Ok(fitted)
     }
 }

@@ -79,6 +79,11 @@ pub struct FitLog {
     pub warnings: Vec<String>,
     /// The model's convention for the final state (plan with it to reproduce the fit).
     pub final_state: FinalState,
+    /// The L2 weight in force (the likelihood learners).
+    pub l2: Option<f64>,
+    /// When the weight was chosen by held-out likelihood: each candidate with the held-out
+    /// negative log-likelihood per action ([`mce::select_l2`]).
+    pub l2_selection: Option<Vec<(f64, f64)>>,
 }
 
 /// One shape for every tabular learner.
@@ -240,6 +245,8 @@ pub(crate) fn finish(
             mixture: None,
             warnings,
             final_state: target.final_state,
+            l2: Some(cfg.l2),
+            l2_selection: None,
         },
     }
 }

@@ -178,6 +178,8 @@ impl Learner for Projection {
                 mixture: Some(weights),
                 warnings: Vec::new(),
                 final_state: crate::plan::FinalState::Unrewarded,
+                l2: None,
+                l2_selection: None,
             },
         })
     }

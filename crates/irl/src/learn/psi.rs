@@ -285,6 +285,8 @@ impl Learner for PsiLearner {
                 mixture: None,
                 warnings,
                 final_state: target.final_state,
+                l2: None,
+                l2_selection: None,
             },
         })
     }
