@@ -80,10 +80,48 @@ impl NpzIn {
         self.reader.by_name::<ndarray::OwnedRepr<T>, IxDyn>(key)
     }
 
+    /// Refuse a member whose `.npy` header declares more data than the member holds, before
+    /// anything is allocated for it: its declared uncompressed size, and for a compressed
+    /// member at most what deflate can expand its compressed bytes to (1032:1).
+    fn check_size(&self, key: &str) -> Result<()> {
+        use std::io::Read;
+        let file = File::open(&self.path).map_err(|e| Error::io(&self.path, e))?;
+        let mut zip = zip::ZipArchive::new(BufReader::new(file))
+            .map_err(|e| self.err(key, format!("unreadable zip archive: {e}")))?;
+        let mut member = zip
+            .by_name(&format!("{key}.npy"))
+            .map_err(|e| self.err(key, format!("unreadable member: {e}")))?;
+        let stored = member.compression() == zip::CompressionMethod::Stored;
+        let limit = if stored {
+            member.size()
+        } else {
+            member
+                .size()
+                .min(member.compressed_size().saturating_mul(1032))
+        };
+        let mut head = Vec::new();
+        (&mut member)
+            .take(1 << 16)
+            .read_to_end(&mut head)
+            .map_err(|e| self.err(key, format!("unreadable member: {e}")))?;
+        let (header_end, bytes) = npy_data_bytes(&head).map_err(|m| self.err(key, m))?;
+        let holds = limit.saturating_sub(header_end as u64);
+        if bytes > holds as u128 {
+            return Err(self.err(
+                key,
+                format!(
+                    "the .npy header declares {bytes} bytes of data, but the member holds at most {holds}"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// A float array of dimension `D` (stored as f64 or f32); every entry must be finite
     /// unless `allow_nonfinite`.
     pub fn f64_array<D: Dimension>(&mut self, key: &str) -> Result<Array<f64, D>> {
         self.require(key)?;
+        self.check_size(key)?;
         let a: ArrayD<f64> = match self.read_dyn::<f64>(key) {
             Ok(a) => a,
             Err(first) => match self.read_dyn::<f32>(key) {
@@ -104,6 +142,7 @@ impl NpzIn {
     /// An integer array of dimension `D` (stored as any signed or unsigned integer type).
     pub fn i64_array<D: Dimension>(&mut self, key: &str) -> Result<Array<i64, D>> {
         self.require(key)?;
+        self.check_size(key)?;
         let a: ArrayD<i64> = if let Ok(a) = self.read_dyn::<i64>(key) {
             a
         } else if let Ok(a) = self.read_dyn::<i32>(key) {
@@ -135,6 +174,7 @@ impl NpzIn {
     /// A boolean array of dimension `D`.
     pub fn bool_array<D: Dimension>(&mut self, key: &str) -> Result<Array<bool, D>> {
         self.require(key)?;
+        self.check_size(key)?;
         let a = self
             .read_dyn::<bool>(key)
             .map_err(|e| self.err(key, format!("expected a bool array: {e}")))?;
@@ -179,9 +219,77 @@ impl NpzIn {
     }
 }
 
+/// Where a `.npy`'s data starts and how many bytes its header declares (shape × item size),
+/// from the file's first bytes; an error message when the header cannot be read.
+fn npy_data_bytes(b: &[u8]) -> std::result::Result<(usize, u128), String> {
+    let bad = |m: &str| format!("not a readable .npy header: {m}");
+    if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
+        return Err(bad("missing the \\x93NUMPY magic"));
+    }
+    let (len, off): (usize, usize) = match b[6] {
+        1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
+        2 | 3 => {
+            let l = b.get(8..12).ok_or_else(|| bad("truncated"))?;
+            (u32::from_le_bytes([l[0], l[1], l[2], l[3]]) as usize, 12)
+        }
+        v => return Err(bad(&format!("version {v}"))),
+    };
+    let text = b
+        .get(off..off.saturating_add(len))
+        .and_then(|h| std::str::from_utf8(h).ok())
+        .ok_or_else(|| bad("truncated or not text"))?;
+    let field = |name: &str| {
+        text.split(&format!("'{name}':"))
+            .nth(1)
+            .map(str::trim_start)
+            .ok_or_else(|| bad(&format!("no '{name}'")))
+    };
+    let descr = field("descr")?;
+    let descr = descr
+        .strip_prefix('\'')
+        .and_then(|d| d.split('\'').next())
+        .ok_or_else(|| bad("'descr' is not a string"))?;
+    let item: u128 = descr
+        .trim_start_matches(['<', '>', '|', '='])
+        .get(1..)
+        .and_then(|n| n.parse().ok())
+        .ok_or_else(|| bad(&format!("item size of '{descr}'")))?;
+    let shape = field("shape")?;
+    let shape = shape
+        .strip_prefix('(')
+        .and_then(|s| s.split(')').next())
+        .ok_or_else(|| bad("'shape' is not a tuple"))?;
+    let mut n: u128 = 1;
+    for d in shape.split(',').map(str::trim).filter(|d| !d.is_empty()) {
+        let d: u128 = d.parse().map_err(|_| bad(&format!("shape entry '{d}'")))?;
+        n = n.saturating_mul(d);
+    }
+    Ok((off + len, n.saturating_mul(item)))
+}
+
 /// Read a single-array `.npy` file as floats (f64 or f32), every entry finite.
 pub fn read_npy_f64<D: Dimension>(path: &Path) -> Result<Array<f64, D>> {
     let open = || File::open(path).map_err(|e| Error::io(path, e));
+    {
+        use std::io::Read;
+        let mut head = Vec::new();
+        open()?
+            .take(1 << 16)
+            .read_to_end(&mut head)
+            .map_err(|e| Error::io(path, e))?;
+        let len = std::fs::metadata(path)
+            .map_err(|e| Error::io(path, e))?
+            .len();
+        let (header_end, bytes) = npy_data_bytes(&head)
+            .map_err(|m| Error::invalid(format!("{}: {m}", path.display())))?;
+        let holds = len.saturating_sub(header_end as u64);
+        if bytes > holds as u128 {
+            return Err(Error::invalid(format!(
+                "{}: the .npy header declares {bytes} bytes of data, but the file holds {holds}",
+                path.display()
+            )));
+        }
+    }
     let a: ArrayD<f64> = match ndarray_npy::ReadNpyExt::read_npy(BufReader::new(open()?)) {
         Ok(a) => a,
         Err(first) => {
