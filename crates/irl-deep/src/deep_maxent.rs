@@ -27,6 +27,9 @@ pub struct DeepMaxEntConfig {
     /// Adam step size.
     pub lr: f64,
     /// L2 weight decay λ on the network parameters (the objective loses λ/2 ‖φ‖²).
+    /// Default 1e-2: on the tour's world (32×32 objectworld, H = 50, 64 demonstrations, 5
+    /// seeds, 500 steps, with `init` = demos) mean EVD 1.66, against 2.78 with 1e-4, 1.91
+    /// with 3e-2.
     pub weight_decay: f64,
     /// Gradient steps (one soft plan each).
     pub iterations: usize,
@@ -34,7 +37,8 @@ pub struct DeepMaxEntConfig {
     pub tol: f64,
     /// The planner's recursion: causal (default) or the lecture's MaxEnt Z recursion.
     pub method: Method,
-    /// Initial distribution to plan from.
+    /// Initial distribution to plan from (default: the demonstrations' first states; with
+    /// the MDP's, the tour's world gave mean EVD 4.08 against 2.78, weight decay 1e-4).
     pub init: InitDist,
     /// Seed of the network's initialisation.
     pub seed: u64,
@@ -47,11 +51,11 @@ impl Default for DeepMaxEntConfig {
         DeepMaxEntConfig {
             hidden: vec![32, 32],
             lr: 1e-2,
-            weight_decay: 1e-4,
+            weight_decay: 1e-2,
             iterations: 300,
             tol: 1e-3,
             method: Method::Causal,
-            init: InitDist::Mdp,
+            init: InitDist::Demos,
             seed: 0,
             final_state: FinalState::Rewarded,
         }

@@ -99,7 +99,8 @@ pub struct Args {
     /// Output reward file.
     #[arg(long)]
     out: PathBuf,
-    /// Initial distribution to plan from (default: `demos` for mce, `mdp` for the others).
+    /// Initial distribution to plan from (default: `demos` for mce and deep-maxent, `mdp` for
+    /// the others).
     #[arg(long, value_enum)]
     init: Option<Init>,
     /// Override the file's horizon H.
@@ -118,7 +119,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', default_values_t = [32usize, 32])]
     hidden: Vec<usize>,
     /// deep-maxent: L2 weight decay on the network parameters.
-    #[arg(long, default_value_t = 1e-4)]
+    #[arg(long, default_value_t = 1e-2)]
     weight_decay: f64,
     /// maxent/mce/psi/deep-maxent: most iterations (default 500; psi 2000).
     #[arg(long)]
@@ -207,7 +208,7 @@ fn run_with(
         )));
     }
     let init = match args.init.unwrap_or(match algo {
-        Algo::Mce => Init::Demos,
+        Algo::Mce | Algo::DeepMaxent => Init::Demos,
         _ => Init::Mdp,
     }) {
         Init::Mdp => InitDist::Mdp,
