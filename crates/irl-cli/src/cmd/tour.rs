@@ -273,11 +273,11 @@ fn report(args: &Args, mdp: &irl::Mdp, rows: &[Row]) -> String {
     let _ = writeln!(
         s,
         "\nEVD: expected value difference of the greedy policy for the learned reward, under the \
-         true reward (0 is best). `mce-l2` is `irl learn mce --l2 {MCE_L2}`: when the features \
-         separate the demonstrations from the other behaviours (indicator features often do), \
-         the unpenalised likelihood has no maximiser, and plain `mce` ends on its θ bound with \
-         the other weights not yet fitted. Files: `mdp.npz`, `demos.npz`, \
-         `reward_<learner>.npz`.\n"
+         true reward (0 is best). `mce` chooses its L2 weight by held-out likelihood (its \
+         default, `--l2 auto`); `mce-l2` is `irl learn mce --l2 {MCE_L2}`. A penalty is needed \
+         when the features separate the demonstrations from the other behaviours (indicator \
+         features often do): the unpenalised likelihood then has no maximiser, and `--l2 0` \
+         ends on its θ bound. Files: `mdp.npz`, `demos.npz`, `reward_<learner>.npz`.\n"
     );
     for r in rows {
         let _ = writeln!(s, "![{0} reward](reward_{0}.png)\n", r.name);
