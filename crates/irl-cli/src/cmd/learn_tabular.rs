@@ -139,6 +139,10 @@ pub struct Args {
     /// maxent/mce: iterates must stay in ‖θ‖∞ ≤ this (stops divergence when no maximiser exists).
     #[arg(long, default_value_t = 100.0)]
     theta_bound: f64,
+    /// maxent/mce/psi: stop when the best relative residual has not fallen by 1% over this
+    /// many iterations (maxent's default 5).
+    #[arg(long)]
+    patience: Option<usize>,
     /// projection/max-margin: most rounds.
     #[arg(long, default_value_t = 100)]
     rounds: usize,
@@ -238,6 +242,10 @@ fn run_with(
         },
         l1: args.l1,
         theta_bound: args.theta_bound,
+        patience: match algo {
+            Algo::Maxent => args.patience.or(MaxEntConfig::default().optim.patience),
+            _ => args.patience,
+        },
     };
     let deep_config = DeepMaxEntConfig {
         hidden: args.hidden.clone(),

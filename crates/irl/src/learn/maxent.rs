@@ -44,7 +44,14 @@ pub struct MaxEntConfig {
 impl Default for MaxEntConfig {
     fn default() -> Self {
         MaxEntConfig {
-            optim: OptimConfig::default(),
+            // Its direction is not a gradient on stochastic MDPs: once the residual plateaus
+            // the line searches fail trial after trial (about 40 evaluations per iteration).
+            // On the tour's world (5 seeds) patience 5 took 0.9–3.2 s for EVD 3.84, against
+            // 8–10 s and 3.56 without, and 10 about 3.6 s and 3.66.
+            optim: OptimConfig {
+                patience: Some(5),
+                ..OptimConfig::default()
+            },
             init: InitDist::default(),
             final_state: FinalState::Rewarded,
         }

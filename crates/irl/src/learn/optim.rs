@@ -7,7 +7,8 @@
 //! - `ThetaBound`: an iterate left the box ‖θ‖∞ ≤ `theta_bound` — the objective has no
 //!   maximiser in reach (deterministic demonstrations, or the MaxEnt approximation's missing
 //!   fixed point); the last iterate inside the box is kept, so the reward stays finite;
-//! - `Stalled`: the objective improved by less than 1e-13 (relative) over 20 iterations;
+//! - `Stalled`: the objective improved by less than 1e-13 (relative) over 20 iterations, or
+//!   (with `patience` k) the best residual did not fall by 1% over k iterations;
 //! - `LineSearch`: L-BFGS's line search failed (the direction is not an ascent direction of
 //!   the objective, as happens with MaxEnt's approximate gradient on stochastic MDPs);
 //! - `MaxIters`.
@@ -54,6 +55,10 @@ pub struct OptimConfig {
     pub l1: f64,
     /// Iterates must stay in ‖θ‖∞ ≤ theta_bound (see the module doc).
     pub theta_bound: f64,
+    /// Stop (`Stalled`) when the best relative residual has not fallen by 1% over this many
+    /// iterations (L-BFGS; None: no such test). MaxEnt's default, for a direction that is
+    /// not a gradient: its line searches fail trial after trial once the residual plateaus.
+    pub patience: Option<usize>,
 }
 
 impl Default for OptimConfig {
@@ -65,6 +70,7 @@ impl Default for OptimConfig {
             l2: 0.0,
             l1: 0.0,
             theta_bound: 100.0,
+            patience: None,
         }
     }
 }
@@ -72,6 +78,9 @@ impl Default for OptimConfig {
 impl OptimConfig {
     /// Check the numbers.
     pub fn validate(&self) -> Result<()> {
+        if self.patience == Some(0) {
+            return Err(Error::invalid("patience 0: expected at least 1 iteration"));
+        }
         let bad = |what: &str, v: f64| {
             Err(Error::invalid(format!(
                 "{what} = {v}: expected a finite non-negative number"
@@ -273,6 +282,15 @@ impl<F: Fn(&[f64]) -> Result<Eval>> Gradient for Neg<'_, F> {
     }
 }
 
+/// Whether the best residual of the last `k` records is above 99% of the best before them.
+fn plateaued(curve: &[Record], k: usize) -> bool {
+    let n = curve.len();
+    n > k && {
+        let best = |r: &[Record]| r.iter().map(|r| r.residual).fold(f64::INFINITY, f64::min);
+        best(&curve[n - k..]) > 0.99 * best(&curve[..n - k])
+    }
+}
+
 /// Maximise `f` from `theta0`. `scale` = max|μ_D| sets the tolerance's unit.
 pub fn maximise<F>(
     f: &F,
@@ -412,7 +430,7 @@ where
                     stop = Stop::Stationary;
                     break;
                 }
-                if stalled(&curve) {
+                if stalled(&curve) || cfg.patience.is_some_and(|k| plateaued(&curve, k)) {
                     stop = Stop::Stalled;
                     break;
                 }
