@@ -132,7 +132,10 @@ impl std::fmt::Display for Stop {
         match self {
             Stop::Stationary => write!(f, "stationary (ascent direction below tolerance)"),
             Stop::ThetaBound => write!(f, "theta bound reached (no maximiser in reach)"),
-            Stop::Stalled => write!(f, "stalled (no improvement over 20 iterations)"),
+            Stop::Stalled => write!(
+                f,
+                "stalled (no progress: the objective over 20 iterations, or the residual over the patience window)"
+            ),
             Stop::LineSearch(m) => write!(f, "line search failed ({m})"),
             Stop::MaxIters => write!(f, "maximum number of iterations"),
             Stop::Rounds(m) => write!(f, "{m}"),
