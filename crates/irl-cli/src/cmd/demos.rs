@@ -104,7 +104,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
         ));
     }
     let reward = match &args.reward {
-        Some(p) => Some(super::reward_in::read_reward(p, &mdp, &args.mdp, ui)?),
+        Some(p) => Some(super::reward_in::read_reward(p, &mdp, &args.mdp, ui)?.0),
         None => mdp.reward.clone(),
     };
     let teacher = match args.teacher {

@@ -66,14 +66,7 @@ fn json_num(x: Option<f64>) -> serde_json::Value {
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
     let mdp = read_mdp(&args.mdp, args.horizon, args.discount)?;
-    let (learned, model) = super::reward_in::reward_for(&args.reward, &mdp, &args.mdp)?;
-    if let Some(what) = model {
-        ui.note(&format!(
-            "{}: reward computed by the file's {what} model on {}'s features",
-            args.reward.display(),
-            args.mdp.display()
-        ));
-    }
+    let (learned, model) = super::reward_in::read_reward(&args.reward, &mdp, &args.mdp, ui)?;
     let demos = args
         .demos
         .as_deref()

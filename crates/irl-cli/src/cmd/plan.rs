@@ -61,7 +61,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     }
     let mdp = Mdp::read_npz(&args.mdp)?;
     let reward = match &args.reward {
-        Some(p) => super::reward_in::read_reward(p, &mdp, &args.mdp, ui)?,
+        Some(p) => super::reward_in::read_reward(p, &mdp, &args.mdp, ui)?.0,
         None => mdp.reward.clone().ok_or_else(|| {
             bad_input(format!(
                 "{}: no `reward_matrix` in the MDP file, and no --reward given",

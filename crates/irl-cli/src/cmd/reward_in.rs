@@ -16,14 +16,14 @@ use crate::ui::{Ui, bad_input};
 use irl::{Features, Mdp};
 use irl_deep::nn::Mlp;
 
-/// The per-state reward of `path` for `mdp` (read from `mdp_path`), and what it came from;
-/// says on stderr when it was computed from a model.
+/// The per-state reward of `path` for `mdp` (read from `mdp_path`) and the kind of model it
+/// was computed by (`None`: the file's table); says so on stderr when it was a model.
 pub fn read_reward(
     path: &Path,
     mdp: &Mdp,
     mdp_path: &Path,
     ui: &Ui,
-) -> anyhow::Result<Array1<f64>> {
+) -> anyhow::Result<(Array1<f64>, Option<&'static str>)> {
     let (r, from) = reward_for(path, mdp, mdp_path)?;
     if let Some(what) = from {
         ui.note(&format!(
@@ -32,11 +32,11 @@ pub fn read_reward(
             mdp_path.display()
         ));
     }
-    Ok(r)
+    Ok((r, from))
 }
 
-/// [`read_reward`] without the note: the reward and, when computed from a model, its kind.
-pub fn reward_for(
+/// [`read_reward`] without the note.
+fn reward_for(
     path: &Path,
     mdp: &Mdp,
     mdp_path: &Path,

@@ -352,15 +352,7 @@ pub fn log_sigmoid(z: f64) -> f64 {
     }
 }
 
-/// σ(z) without overflow.
-pub fn sigmoid(z: f64) -> f64 {
-    if z >= 0.0 {
-        1.0 / (1.0 + (-z).exp())
-    } else {
-        let e = z.exp();
-        e / (1.0 + e)
-    }
-}
+pub use irl::learn::psi::sigmoid;
 
 /// The discriminator's cross-entropy (to minimise) on learner logits `z_l` and teacher
 /// logits `z_t`, D = σ(z) = p(learner):
