@@ -2,9 +2,7 @@
 //! Each verb parses its flags, calls the library and writes its outputs atomically.
 //! Exit status: 0 on success, 2 on bad input or usage (one line on stderr), 1 otherwise.
 
-mod cmd;
-mod plot;
-mod ui;
+use irl_cli::{cmd, ui};
 
 use clap::{Parser, Subcommand};
 

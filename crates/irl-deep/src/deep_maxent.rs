@@ -230,6 +230,7 @@ impl DeepMaxEnt {
                 theta_norm: reward.iter().fold(0.0f64, |m, v| m.max(v.abs())),
             });
             progress.inc(1);
+            progress.check()?;
             progress.message(&format!("residual {residual:.2e}"));
             if !objective.is_finite() {
                 return Err(Error::Numeric("deep-maxent: objective not finite".into()));

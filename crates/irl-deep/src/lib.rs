@@ -6,3 +6,5 @@ pub mod netfile;
 pub mod nn;
 pub mod policy;
 pub mod rl;
+pub mod settings;
+pub mod tabular;

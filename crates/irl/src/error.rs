@@ -22,6 +22,9 @@ pub enum Error {
     /// A numerical failure that valid input should never cause.
     #[error("numerical failure: {0}")]
     Numeric(String),
+    /// The caller asked to stop ([`crate::Progress::interrupted`]).
+    #[error("interrupted")]
+    Interrupted,
 }
 
 impl Error {

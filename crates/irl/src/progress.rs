@@ -11,6 +11,20 @@ pub trait Progress: Sync {
     fn message(&self, _msg: &str) {}
     /// A warning the user must see (the CLI prints it on stderr).
     fn warn(&self, _msg: &str) {}
+    /// Whether the caller asked to stop (Python's Ctrl-C). Long loops ask at every step
+    /// through [`Progress::check`] and stop with [`crate::Error::Interrupted`], writing
+    /// nothing.
+    fn interrupted(&self) -> bool {
+        false
+    }
+    /// `Err(Interrupted)` once [`Progress::interrupted`].
+    fn check(&self) -> crate::Result<()> {
+        if self.interrupted() {
+            Err(crate::Error::Interrupted)
+        } else {
+            Ok(())
+        }
+    }
 }
 
 /// Reports nothing.

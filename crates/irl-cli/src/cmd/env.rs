@@ -11,6 +11,7 @@ use irl::worlds::{
 };
 use irl::{Features, Mdp, Progress};
 
+use super::settings;
 use crate::ui::{Ui, bad_input};
 
 #[derive(clap::Args)]
@@ -233,9 +234,24 @@ impl From<FormArg> for MdpForm {
 /// Dense `transition_matrix` beyond this many entries (2 GiB of f64) is refused.
 const DENSE_LIMIT: usize = 1 << 28;
 
-pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
-    let bar = ui.bar(2, "env");
-    let (mdp, common, what) = match args.world {
+/// The world of `irl env WORLD FLAGS..` (without `--out`), built in memory: Python's
+/// `irl.worlds`, with the command line's flags, defaults and checks.
+pub fn world_from_args(argv: &[String]) -> anyhow::Result<Mdp> {
+    #[derive(clap::Parser)]
+    #[command(name = "irl env", no_binary_name = true)]
+    struct Cli {
+        #[command(subcommand)]
+        world: World,
+    }
+    let mut argv = argv.to_vec();
+    argv.extend(["--out".to_string(), "-".to_string()]);
+    let cli = <Cli as clap::Parser>::try_parse_from(&argv)
+        .map_err(|e| bad_input(settings::one_line(&e.to_string())))?;
+    Ok(build(cli.world)?.0)
+}
+
+fn build(world: World) -> anyhow::Result<(Mdp, Common, String)> {
+    Ok(match world {
         World::Gridworld(g) => {
             let features = match g.features {
                 GridFeaturesArg::Onehot | GridFeaturesArg::Coords if g.n_features.is_some() => {
@@ -317,7 +333,12 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
             let what = format!("random MDP (b = {}, α = {})", r.branching, r.alpha);
             (irl::worlds::random_mdp(&cfg)?, r.common, what)
         }
-    };
+    })
+}
+
+pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
+    let bar = ui.bar(2, "env");
+    let (mdp, common, what) = build(args.world)?;
     bar.inc(1);
     let form = MdpForm::from(common.form);
     let (s, a) = (mdp.n_states(), mdp.n_actions());

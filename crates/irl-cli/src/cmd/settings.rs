@@ -8,14 +8,13 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use crate::ui::bad_input;
 
-/// User settings: tables of keys with where each came from (a file, or one `--set` flag).
-pub type Layers = Vec<(toml::Table, String)>;
+pub use irl_deep::settings::{Layers, merge, one_line, split_generator};
 
 /// The layers of a `--config` file and of the `--set` flags, in that order. A file may hold
 /// its keys at the top level or under one `[what]` table.
@@ -54,21 +53,6 @@ pub fn layers(file: Option<&Path>, sets: &[String], what: &str) -> Result<Layers
     Ok(out)
 }
 
-/// The learner's layers and its generator's (`[generator]` in a file, `generator.KEY` in a
-/// `--set`).
-pub fn split_generator(layers: Layers) -> (Layers, Layers) {
-    let (mut own, mut generator) = (Layers::new(), Layers::new());
-    for (mut t, from) in layers {
-        if let Some(toml::Value::Table(g)) = t.remove("generator") {
-            generator.push((g, from.clone()));
-        }
-        if !t.is_empty() {
-            own.push((t, from));
-        }
-    }
-    (own, generator)
-}
-
 /// `defaults`, overridden by the file's keys, then by the `--set` pairs (interfaces §7).
 pub fn merged<C: Serialize + DeserializeOwned>(
     defaults: &C,
@@ -76,53 +60,9 @@ pub fn merged<C: Serialize + DeserializeOwned>(
     sets: &[String],
     what: &str,
 ) -> Result<C> {
-    merge(
+    Ok(merge(
         defaults,
         layers(file.map(|p| p.as_path()), sets, what)?,
         what,
-    )
-}
-
-/// `defaults` overridden by each layer in order; an error names the first user key that fails
-/// on its own and where it came from.
-pub fn merge<C: Serialize + DeserializeOwned>(
-    defaults: &C,
-    layers: Layers,
-    what: &str,
-) -> Result<C> {
-    let base = toml::Table::try_from(defaults).context("serialising the defaults")?;
-    let mut table = base.clone();
-    let mut user_keys: Vec<(String, String)> = Vec::new();
-    for (t, from) in layers {
-        for (k, v) in t {
-            user_keys.push((k.clone(), from.clone()));
-            table.insert(k, v);
-        }
-    }
-    let parse = |t: &toml::Table| -> std::result::Result<C, String> {
-        let text = toml::to_string(t).map_err(|e| e.to_string())?;
-        toml::from_str::<C>(&text).map_err(|e| one_line(&e.to_string()))
-    };
-    parse(&table).map_err(|e| {
-        for (k, from) in &user_keys {
-            let mut t = base.clone();
-            if let Some(v) = table.get(k) {
-                t.insert(k.clone(), v.clone());
-            }
-            if let Err(e1) = parse(&t) {
-                return bad_input(format!("{from}: {what} setting `{k}`: {e1}"));
-            }
-        }
-        bad_input(format!("{what} settings: {e}"))
-    })
-}
-
-/// A multi-line parser message as one line (the detail is the last non-empty line).
-pub fn one_line(e: &str) -> String {
-    let lines: Vec<&str> = e.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
-    match lines.as_slice() {
-        [] => String::new(),
-        [one] => one.to_string(),
-        [first, .., last] => format!("{first}: {last}"),
-    }
+    )?)
 }

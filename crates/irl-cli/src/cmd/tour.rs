@@ -23,9 +23,9 @@ use irl::plan::{FinalState, Keys, PlanConfig, soft_plan_mdp};
 use irl::worlds::{ObjectworldConfig, objectworld};
 use irl_deep::deep_maxent::DeepMaxEnt;
 
-use super::learn_tabular::write_fitted;
 use crate::plot::{Heatmap, Series, curves, heatmaps};
 use crate::ui::{Ui, bad_input};
+use irl_deep::tabular::{TabularFit, model_kind};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -108,16 +108,16 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         let seconds = t0.elapsed().as_secs_f64();
         bar.finish();
         let scores = score(&mdp, &fit.reward, Some(&demos), fit.log.final_state)?;
-        let settings = serde_json::json!({"algo": name, "source": "irl tour"}).to_string();
-        write_fitted(
-            &dir.join(format!("reward_{name}.npz")),
-            &fit,
-            None,
-            super::learn_tabular::model_kind(&mdp, &fit, None, false),
-            args.seed,
+        let file = TabularFit {
+            model: model_kind(&mdp, &fit, None, false),
+            fitted: fit,
+            net: None,
             seconds,
-            &settings,
-        )?;
+            settings: serde_json::json!({"algo": name, "source": "irl tour"}),
+            seed: args.seed,
+        };
+        file.write(&dir.join(format!("reward_{name}.npz")))?;
+        let fit = file.fitted;
         rows.push(Row {
             name,
             fit,

@@ -81,7 +81,7 @@ pub struct Args {
 }
 
 /// The reward to train on: the simulator's, a constant, or a learned reward file.
-fn reward_source(
+pub fn reward_source(
     spec: Option<&str>,
     entropy: Option<f64>,
     env: &str,

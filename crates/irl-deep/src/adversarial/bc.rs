@@ -216,6 +216,7 @@ impl Bc {
                 k += 1;
                 self.updates += 1;
                 progress.inc(1);
+                progress.check()?;
             }
             let kf = k as f64;
             let e = BcEpoch {

@@ -195,6 +195,7 @@ pub fn train_dagger(
             r.samples
         ));
         progress.inc(1);
+        progress.check()?;
         rounds.push(r);
     }
     let mut policy = bc.expect("at least one round").policy;

@@ -203,6 +203,7 @@ pub fn train(
             progress,
             per,
         );
+        progress.check()?;
     }
     let (mut policy, value) = match learner {
         Learner::Trpo(t) => (t.policy, t.value),

@@ -189,6 +189,7 @@ impl Learner for MaxMargin {
             }
             let mu = optimal_feature_counts(mdp, &target, &reward_of(&mdp.features, w.view()))?;
             progress.inc(1);
+            progress.check()?;
             let gap = norm2(&(&mu_e - &mu));
             if gap < best.0 {
                 best = (gap, w.clone());

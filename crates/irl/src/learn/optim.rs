@@ -415,6 +415,7 @@ where
                 s.update();
                 s.increment_iter();
                 progress.inc(1);
+                progress.check()?;
                 let p = s.get_param().cloned().unwrap_or_default();
                 if inf_norm(&p) > cfg.theta_bound {
                     stop = Stop::ThetaBound;
@@ -478,6 +479,7 @@ where
                     next.iter_mut().zip(&dir).for_each(|(t, g)| *t += lr * g);
                 }
                 progress.inc(1);
+                progress.check()?;
                 if inf_norm(&next) > cfg.theta_bound {
                     stop = Stop::ThetaBound;
                     break;

@@ -144,6 +144,7 @@ impl Learner for Projection {
             }
             let mu_i = optimal_feature_counts(mdp, &target, &reward_of(&mdp.features, w.view()))?;
             progress.inc(1);
+            progress.check()?;
             let gap = norm2(&(&mu_e - &mu_i));
             if gap < best.0 {
                 best = (gap, w.clone());

@@ -71,6 +71,12 @@ impl Psi {
     }
 }
 
+impl std::fmt::Display for Psi {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl std::str::FromStr for Psi {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {

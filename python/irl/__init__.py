@@ -1,0 +1,264 @@
+"""irl: inverse reinforcement learning and imitation, exact and fast.
+
+The Rust crates do the work; this package is a thin layer that takes and gives numpy arrays.
+The data path reads like the lecture:
+
+    problem (Mdp, worlds, gym) -> demonstrations (Trajectories, sample_demos)
+    -> learner (learn, imitate) -> reward -> planner / RL (plan, train) -> policy -> metrics
+
+Every function releases the GIL while it computes and stops on Ctrl-C (KeyboardInterrupt,
+nothing written). Bad input raises ValueError (FileNotFoundError for a missing file) with the
+command line's one-line message. Settings are the command line's flags as keyword arguments
+(`irl learn mce --max-iters 200` is `irl.learn("mce", mdp, demos, max_iters=200)`).
+"""
+
+from __future__ import annotations
+
+import json as _json
+from typing import Any, Optional, Sequence, Union
+
+import numpy as _np
+
+from . import _irl
+from ._irl import LearnedReward, LearnResult, Mdp, Policy, Trajectories, __version__
+
+__all__ = [
+    "Mdp",
+    "Trajectories",
+    "Policy",
+    "LearnResult",
+    "LearnedReward",
+    "plan",
+    "sample_demos",
+    "learn",
+    "evaluate_reward",
+    "train",
+    "imitate",
+    "worlds",
+    "gym",
+    "TABULAR_ALGOS",
+    "ENV_IDS",
+    "__version__",
+]
+
+#: The tabular learners of `learn`.
+TABULAR_ALGOS = ("maxent", "mce", "projection", "max-margin", "deep-maxent", "psi")
+#: The simulators of `irl.gym`, `train` and `imitate` (Gymnasium ids).
+ENV_IDS = tuple(_irl.ENV_IDS)
+
+
+def _settings_json(settings: dict) -> str:
+    def plain(v: Any, key: str) -> Any:
+        if isinstance(v, _np.generic):
+            v = v.item()
+        if isinstance(v, float) and not _np.isfinite(v):
+            raise ValueError(f"setting `{key}` = {v}: expected a finite number")
+        if isinstance(v, _np.ndarray):
+            v = v.tolist()
+        if isinstance(v, (list, tuple)):
+            return [plain(x, key) for x in v]
+        if isinstance(v, dict):
+            return {k: plain(x, f"{key}.{k}") for k, x in v.items()}
+        return v
+
+    clean = {}
+    for k, v in settings.items():
+        if v is None:
+            continue
+        clean[k] = plain(v, k)
+    try:
+        return _json.dumps(clean)
+    except TypeError as e:
+        raise ValueError(f"settings: {e}") from None
+
+
+def plan(
+    mdp: Mdp,
+    reward: Any,
+    *,
+    method: str = "causal",
+    horizon: Union[int, str, None] = None,
+    discount: Optional[float] = None,
+    reference_policy: Any = None,
+    final_state: str = "unrewarded",
+    keys: Sequence[str] = ("V", "Q", "pi", "D", "Dcum"),
+    tol: float = 1e-10,
+    quiet: bool = True,
+) -> dict:
+    """Soft planning (control as inference), as `irl plan`: a dict of numpy arrays.
+
+    `horizon` overrides the MDP's (`"inf"` for the infinite-horizon discounted problem);
+    finite horizons give V (H+1, S), Q and pi (H, S, A), D and Dcum (H+1, S) / (S,);
+    infinite ones the stationary V (S,), Q and pi (S, A) and Dcum (S,).
+    """
+    reward = _np.ascontiguousarray(reward, dtype=_np.float64)
+    if reference_policy is not None:
+        reference_policy = _np.ascontiguousarray(reference_policy, dtype=_np.float64)
+    infinite = isinstance(horizon, str) and horizon in ("inf", "none")
+    if isinstance(horizon, str) and not infinite:
+        raise ValueError(f"horizon {horizon!r}: expected a positive number of steps or 'inf'")
+    keys = list(keys)
+    if infinite or (horizon is None and mdp.horizon is None):
+        keys = [k for k in keys if k != "D"] or keys
+    return _irl.plan(
+        mdp,
+        reward,
+        method=method,
+        horizon=None if infinite else horizon,
+        infinite=infinite,
+        discount=discount,
+        reference_policy=reference_policy,
+        final_state=final_state,
+        keys=keys,
+        tol=tol,
+        quiet=quiet,
+    )
+
+
+def sample_demos(
+    mdp: Mdp,
+    reward: Any = None,
+    episodes: int = 64,
+    seed: int = 0,
+    *,
+    teacher: str = "soft",
+    beta: float = 1.0,
+    method: str = "causal",
+    epsilon: float = 0.1,
+    policy: Any = None,
+    length: Optional[int] = None,
+    quiet: bool = True,
+) -> Trajectories:
+    """Demonstrations from a teacher on a tabular MDP, as `irl demos`.
+
+    `teacher`: "soft" (soft-optimal for beta * reward), "optimal", "fallible" (a random
+    action with probability `epsilon`) or "policy" (the (S, A) or (H, S, A) array `policy`).
+    `reward` defaults to the MDP's true reward.
+    """
+    if reward is not None:
+        reward = _np.ascontiguousarray(reward, dtype=_np.float64)
+    return _irl.sample_demos(
+        mdp,
+        reward,
+        episodes=episodes,
+        seed=seed,
+        teacher=teacher,
+        beta=beta,
+        method=method,
+        epsilon=epsilon,
+        policy=policy,
+        length=length,
+        quiet=quiet,
+    )
+
+
+def learn(algo: str, mdp: Mdp, demos: Trajectories, *, quiet: bool = True, **settings: Any) -> LearnResult:
+    """Learn a reward with a tabular learner, as `irl learn ALGO`.
+
+    `algo` is one of TABULAR_ALGOS. Settings are `irl learn`'s flags: `init` ("mdp" or
+    "demos"), `horizon`, `discount`, `optimizer` ("lbfgs", "adam", "gd"), `lr`, `hidden`,
+    `weight_decay`, `max_iters`, `tol`, `l2` (a number, or "auto" for mce), `l1`,
+    `theta_bound`, `patience`, `rounds`, `final_state` ("rewarded", "unrewarded"), `seed`,
+    `psi` ("none", "linear", "ga", "l2") and `weight`. The result's `.save(path)` writes the
+    same reward file as the command line.
+    """
+    return _irl.learn(algo, mdp, demos, _settings_json(settings), quiet)
+
+
+def evaluate_reward(mdp: Mdp, reward: Any, demos: Optional[Trajectories] = None, *, final_state: Optional[str] = None) -> dict:
+    """Score a learned tabular reward against the MDP's true one, as `irl eval`.
+
+    `reward`: an (S,) array or a LearnResult (whose `final_state` is then the default).
+    Returns `evd`, `reward_pearson` (None for a constant reward), and with demonstrations
+    `feature_gap` and `demo_nll`.
+    """
+    if isinstance(reward, LearnResult):
+        final_state = final_state or reward.final_state
+        reward = reward.reward
+    reward = _np.ascontiguousarray(reward, dtype=_np.float64)
+    return _irl.evaluate_reward(mdp, reward, demos, final_state or "unrewarded")
+
+
+def train(
+    algo: str,
+    env_id: str,
+    steps: int = 100_000,
+    seed: int = 0,
+    *,
+    reward: Union[str, LearnedReward, None] = None,
+    reward_entropy: Optional[float] = None,
+    quiet: bool = True,
+    **settings: Any,
+) -> Policy:
+    """Reinforcement learning ("ppo" or "trpo") on a simulator, as `irl train`.
+
+    Settings are the keys of `irl train --show-config` over the environment's defaults.
+    `reward`: train on a learned reward (a LearnedReward, or a reward file's path) or
+    "constant:C" instead of the simulator's. The policy's `.info` holds the training log.
+    """
+    spec = reward
+    tmp = None
+    if isinstance(reward, LearnedReward):
+        import os
+        import tempfile
+
+        fd, tmp = tempfile.mkstemp(suffix=".safetensors")
+        os.close(fd)
+        reward.save(tmp)
+        spec = tmp
+    try:
+        policy, info = _irl.train(
+            algo, env_id, int(steps), int(seed), _settings_json(settings), None if spec is None else str(spec), reward_entropy, quiet
+        )
+    finally:
+        if tmp is not None:
+            import os
+
+            os.unlink(tmp)
+    policy.info = info
+    return policy
+
+
+def imitate(
+    algo: str,
+    env_id: str,
+    demos: Optional[Trajectories] = None,
+    *,
+    steps: int = 300_000,
+    seed: int = 0,
+    generator: str = "trpo",
+    generator_settings: Optional[dict] = None,
+    expert: Optional[Policy] = None,
+    quiet: bool = True,
+    **settings: Any,
+):
+    """Imitation on a simulator, as `irl learn gail|airl|bc|dagger`.
+
+    gail / airl return `(policy, reward)`: the generator's policy and the learned reward (for
+    `train(..., reward=reward)`); bc / dagger return the policy. `generator` ("trpo" or
+    "ppo") and `generator_settings` set the adversarial learners' policy optimiser;
+    `expert` is dagger's teacher. The policy's `.info` holds the training log.
+    """
+    if isinstance(demos, (list, tuple)):
+        demos = Trajectories.from_imitation(demos)
+    if generator_settings:
+        settings = dict(settings, generator=dict(generator_settings))
+    policy, reward, info = _irl.imitate(
+        algo, env_id, demos, int(steps), int(seed), _settings_json(settings), generator, expert, quiet
+    )
+    policy.info = info
+    if algo in ("gail", "airl"):
+        return policy, reward
+    return policy
+
+
+from . import worlds  # noqa: E402
+
+
+def __getattr__(name: str):
+    # `irl.gym` imports Gymnasium: only when asked for.
+    if name == "gym":
+        import importlib
+
+        return importlib.import_module(".gym", __name__)
+    raise AttributeError(f"module 'irl' has no attribute {name!r}")

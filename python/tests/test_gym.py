@@ -1,0 +1,167 @@
+"""Simulators: Gymnasium's own env checker, a stepped-state comparison with Gymnasium's
+environments, the vector env's same-step autoreset, policies against the CLI's files."""
+
+import numpy as np
+import pytest
+
+import gymnasium
+from gymnasium.utils.env_checker import check_env
+
+import irl
+import irl.gym
+
+
+@pytest.mark.parametrize("env_id", irl.ENV_IDS)
+def test_gymnasium_env_checker(env_id):
+    env = irl.gym.make(env_id)
+    check_env(env, skip_render_check=True)
+    assert isinstance(gymnasium.make(irl.gym.registered_id(env_id)).unwrapped, irl.gym.IrlEnv)
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v1", "Acrobot-v1", "MountainCar-v0", "Pendulum-v1", "MountainCarContinuous-v0"])
+def test_steps_equal_gymnasium_from_set_states(env_id):
+    rng = np.random.default_rng(0)
+    ours = irl.gym.make(env_id)
+    theirs = gymnasium.make(env_id).unwrapped
+    ours.reset(seed=1)
+    theirs.reset(seed=1)
+    for episode in range(5):
+        state = np.asarray(theirs.state, dtype=np.float64) + rng.normal(scale=0.05, size=len(theirs.state))
+        theirs.state = state.copy()
+        ours.state = state.copy()
+        for t in range(40):
+            a = theirs.action_space.sample()
+            if isinstance(a, np.ndarray):
+                a = (a * 1.5).astype(np.float64)  # beyond the bounds: both clip
+            o2, r2, term2, _, _ = theirs.step(a)
+            o1, r1, term1, _, _ = ours.step(a)
+            np.testing.assert_allclose(ours.state, np.asarray(theirs.state, dtype=np.float64), rtol=0, atol=1e-12)
+            np.testing.assert_allclose(o1, np.asarray(o2, dtype=np.float64), rtol=0, atol=1e-6)
+            assert r1 == pytest.approx(float(r2), abs=1e-9)
+            assert term1 == term2
+            if term2:
+                break
+
+
+def test_vector_env_same_step_autoreset():
+    v = irl.gym.make_vec("CartPole-v1", 16, seed=3)
+    assert isinstance(v, gymnasium.vector.VectorEnv)
+    obs, _ = v.reset(seed=3)
+    assert obs.shape == (16, 4) and obs.dtype == np.float64
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(300):
+        actions = rng.integers(0, 2, size=16)
+        obs, rew, term, trunc, info = v.step(actions)
+        assert rew.shape == (16,) and term.dtype == bool
+        done = term | trunc
+        if done.any():
+            ended += int(done.sum())
+            assert info["_final_obs"].tolist() == done.tolist()
+            for i in np.flatnonzero(done):
+                # the reached observation is out of bounds (a termination), the new one a reset
+                assert info["final_obs"][i].shape == (4,)
+                assert np.all(np.abs(obs[i]) <= 0.05)
+        else:
+            assert info == {}
+    assert ended > 0
+    # same seed, same stream; env i's stream does not depend on the vector's size
+    a, _ = irl.gym.make_vec("CartPole-v1", 4, seed=9).reset()
+    b, _ = irl.gym.make_vec("CartPole-v1", 16, seed=9).reset()
+    np.testing.assert_array_equal(a, b[:4])
+    w = gymnasium.make_vec(irl.gym.registered_id("Pendulum-v1"), num_envs=3, vectorization_mode="vector_entry_point")
+    assert isinstance(w, irl.gym.IrlVectorEnv)
+    o, _ = w.reset(seed=0)
+    o, r, *_ = w.step(np.zeros((3, 1)))
+    assert o.shape == (3, 3) and r.shape == (3,)
+    with pytest.raises(ValueError):
+        v.step(np.full(16, 7))
+
+
+def test_train_equals_the_cli_policy_file(tmp_path, cli):
+    cli("train", "ppo", "--env", "CartPole-v1", "--steps", 4096, "--seed", 1, "--out", tmp_path / "cli.safetensors")
+    policy = irl.train("ppo", "CartPole-v1", 4096, seed=1)
+    policy.save(tmp_path / "py.safetensors")
+    assert (tmp_path / "py.safetensors").read_bytes() == (tmp_path / "cli.safetensors").read_bytes()
+    assert policy.info["steps"] == 4096
+    loaded = irl.Policy.load(tmp_path / "cli.safetensors")
+    obs, _ = irl.gym.make_vec("CartPole-v1", 8, seed=0).reset()
+    acts = loaded.act(obs)
+    assert acts.dtype == np.int64 and acts.shape == (8,)
+    np.testing.assert_array_equal(acts, policy.act(obs))
+    assert int(loaded.act(obs[0])) == acts[0]
+    with pytest.raises(ValueError, match="columns"):
+        loaded.act(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="learning_rate"):
+        irl.train("ppo", "CartPole-v1", 100, learning_rate=-1.0)
+    with pytest.raises(ValueError, match="unknown environment"):
+        irl.train("ppo", "Nope-v0", 100)
+
+
+def test_gail_and_bc_learn_cartpole():
+    expert = irl.train("ppo", "CartPole-v1", 60_000, seed=0)
+    demos = rollouts(expert, "CartPole-v1", 10)
+    returns = [len(demos.acts(i)) for i in range(len(demos))]
+    assert np.mean(returns) > 400, returns
+    policy, reward = irl.imitate("gail", "CartPole-v1", demos, steps=150_000, seed=0)
+    assert isinstance(reward, irl.LearnedReward)
+    assert mean_return(policy, "CartPole-v1") > 0.9 * np.mean(returns)
+    bc = irl.imitate("bc", "CartPole-v1", demos, seed=0)
+    assert mean_return(bc, "CartPole-v1") > 0.9 * np.mean(returns)
+
+
+def test_imitate_equals_the_cli_policy_files(tmp_path, cli):
+    expert = irl.train("ppo", "CartPole-v1", 8192, seed=0)
+    expert.save(tmp_path / "expert.safetensors")
+    demos = rollouts(expert, "CartPole-v1", 4)
+    demos.save(tmp_path / "d.npz")
+    common = ["--env", "CartPole-v1", "--demos", tmp_path / "d.npz", "--seed", 2]
+    cli("learn", "gail", *common, "--steps", 3072, "--generator", "ppo", "--disc-lr", "0.002",
+        "--out", tmp_path / "g.safetensors", "--reward-out", tmp_path / "gr.safetensors")
+    policy, reward = irl.imitate("gail", "CartPole-v1", demos, steps=3072, seed=2, generator="ppo", disc_lr=0.002)
+    policy.save(tmp_path / "g_py.safetensors")
+    reward.save(tmp_path / "gr_py.safetensors")
+    assert (tmp_path / "g_py.safetensors").read_bytes() == (tmp_path / "g.safetensors").read_bytes()
+    assert (tmp_path / "gr_py.safetensors").read_bytes() == (tmp_path / "gr.safetensors").read_bytes()
+    cli("learn", "bc", *common, "--out", tmp_path / "b.safetensors")
+    irl.imitate("bc", "CartPole-v1", demos, seed=2).save(tmp_path / "b_py.safetensors")
+    assert (tmp_path / "b_py.safetensors").read_bytes() == (tmp_path / "b.safetensors").read_bytes()
+    cli("learn", "dagger", "--env", "CartPole-v1", "--expert", tmp_path / "expert.safetensors", "--rounds", 2,
+        "--seed", 2, "--out", tmp_path / "dg.safetensors")
+    dagger = irl.imitate("dagger", "CartPole-v1", expert=expert, rounds=2, seed=2)
+    dagger.save(tmp_path / "dg_py.safetensors")
+    assert (tmp_path / "dg_py.safetensors").read_bytes() == (tmp_path / "dg.safetensors").read_bytes()
+    with pytest.raises(ValueError, match="disc_lr"):
+        irl.imitate("gail", "CartPole-v1", demos, steps=100, disc_lr=-1.0)
+    with pytest.raises(ValueError, match="needs demos"):
+        irl.imitate("airl", "CartPole-v1", steps=100)
+
+
+def rollouts(policy, env_id, n, seed=0):
+    env = irl.gym.make(env_id)
+    obs, acts = [], []
+    for k in range(n):
+        o, _ = env.reset(seed=seed + k)
+        os_, as_ = [o], []
+        while True:
+            a = int(policy.act(o))
+            o, r, term, trunc, _ = env.step(a)
+            os_.append(o)
+            as_.append(a)
+            if term or trunc:
+                break
+        obs.append(np.array(os_))
+        acts.append(np.array(as_))
+    return irl.Trajectories(obs, acts, [True] * n)
+
+
+def mean_return(policy, env_id, episodes=20):
+    v = irl.gym.make_vec(env_id, episodes, seed=123)
+    o, _ = v.reset()
+    ret = np.zeros(episodes)
+    alive = np.ones(episodes, bool)
+    while alive.any():
+        o, r, term, trunc, _ = v.step(policy.act(o))
+        ret += r * alive
+        alive &= ~(term | trunc)
+    return ret.mean()
