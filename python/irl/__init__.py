@@ -179,23 +179,52 @@ def evaluate_reward(mdp: Mdp, reward: Any, demos: Optional[Trajectories] = None,
     return _irl.evaluate_reward(mdp, reward, demos, final_state or "unrewarded")
 
 
+def _env_arg(env: Any, max_episode_steps: Optional[int]):
+    """A built-in id, or a user's Gymnasium VectorEnv with its time limit."""
+    if isinstance(env, str):
+        return env, None
+    if not hasattr(env, "single_action_space") or not hasattr(env, "num_envs"):
+        raise ValueError(
+            f"env: expected a Gymnasium id among irl.ENV_IDS or a gymnasium.vector.VectorEnv, got {type(env).__name__}"
+        )
+    if max_episode_steps is None:
+        spec = getattr(env, "spec", None)
+        max_episode_steps = getattr(spec, "max_episode_steps", None)
+    if max_episode_steps is None:
+        try:
+            specs = env.get_attr("spec")
+            max_episode_steps = getattr(specs[0], "max_episode_steps", None)
+        except Exception:
+            max_episode_steps = None
+    if max_episode_steps is None:
+        raise ValueError("env: a custom VectorEnv needs max_episode_steps= (its episodes' time limit)")
+    return env, int(max_episode_steps)
+
+
 def train(
     algo: str,
-    env_id: str,
+    env: Any,
     steps: int = 100_000,
     seed: int = 0,
     *,
     reward: Union[str, LearnedReward, None] = None,
     reward_entropy: Optional[float] = None,
+    max_episode_steps: Optional[int] = None,
+    tuned_for: Optional[str] = None,
     quiet: bool = True,
     **settings: Any,
 ) -> Policy:
-    """Reinforcement learning ("ppo" or "trpo") on a simulator, as `irl train`.
+    """Reinforcement learning ("ppo" or "trpo"), as `irl train`.
 
+    `env`: a Gymnasium id among ENV_IDS (the Rust simulators), or any
+    `gymnasium.vector.VectorEnv` with same-step (or disabled) autoreset, stepped from Rust
+    through Python (its `num_envs` sets `n_envs`; `max_episode_steps` defaults to its spec's;
+    `tuned_for` picks a built-in task's tuned defaults, else generic ones).
     Settings are the keys of `irl train --show-config` over the environment's defaults.
     `reward`: train on a learned reward (a LearnedReward, or a reward file's path) or
-    "constant:C" instead of the simulator's. The policy's `.info` holds the training log.
+    "constant:C" instead of the environment's. The policy's `.info` holds the training log.
     """
+    env, limit = _env_arg(env, max_episode_steps)
     spec = reward
     tmp = None
     if isinstance(reward, LearnedReward):
@@ -208,7 +237,16 @@ def train(
         spec = tmp
     try:
         policy, info = _irl.train(
-            algo, env_id, int(steps), int(seed), _settings_json(settings), None if spec is None else str(spec), reward_entropy, quiet
+            algo,
+            env,
+            int(steps),
+            int(seed),
+            _settings_json(settings),
+            None if spec is None else str(spec),
+            reward_entropy,
+            limit,
+            tuned_for,
+            quiet,
         )
     finally:
         if tmp is not None:
@@ -221,7 +259,7 @@ def train(
 
 def imitate(
     algo: str,
-    env_id: str,
+    env: Any,
     demos: Optional[Trajectories] = None,
     *,
     steps: int = 300_000,
@@ -229,22 +267,27 @@ def imitate(
     generator: str = "trpo",
     generator_settings: Optional[dict] = None,
     expert: Optional[Policy] = None,
+    max_episode_steps: Optional[int] = None,
+    tuned_for: Optional[str] = None,
     quiet: bool = True,
     **settings: Any,
 ):
-    """Imitation on a simulator, as `irl learn gail|airl|bc|dagger`.
+    """Imitation, as `irl learn gail|airl|bc|dagger`.
 
     gail / airl return `(policy, reward)`: the generator's policy and the learned reward (for
-    `train(..., reward=reward)`); bc / dagger return the policy. `generator` ("trpo" or
-    "ppo") and `generator_settings` set the adversarial learners' policy optimiser;
-    `expert` is dagger's teacher. The policy's `.info` holds the training log.
+    `train(..., reward=reward)`); bc / dagger return the policy. `env` as in `train` (a
+    built-in id or a user's VectorEnv; dagger needs an id). `demos`: Trajectories, or
+    imitation's trajectories. `generator` ("trpo" or "ppo") and `generator_settings` set the
+    adversarial learners' policy optimiser; `expert` is dagger's teacher. The policy's
+    `.info` holds the training log.
     """
+    env, limit = _env_arg(env, max_episode_steps)
     if isinstance(demos, (list, tuple)):
         demos = Trajectories.from_imitation(demos)
     if generator_settings:
         settings = dict(settings, generator=dict(generator_settings))
     policy, reward, info = _irl.imitate(
-        algo, env_id, demos, int(steps), int(seed), _settings_json(settings), generator, expert, quiet
+        algo, env, demos, int(steps), int(seed), _settings_json(settings), generator, expert, limit, tuned_for, quiet
     )
     policy.info = info
     if algo in ("gail", "airl"):

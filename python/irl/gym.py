@@ -85,7 +85,6 @@ class IrlVectorEnv(VectorEnv):
         self.single_action_space = _space(self._env.action_space)
         self.observation_space = gymnasium.vector.utils.batch_space(self.single_observation_space, self.num_envs)
         self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, self.num_envs)
-        self._step = self._env.step
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         if isinstance(seed, (list, tuple)):
@@ -94,14 +93,8 @@ class IrlVectorEnv(VectorEnv):
         return self._env.reset(None if seed is None else int(seed)), {}
 
     def step(self, actions):
-        obs, rewards, terminated, truncated, final_obs = self._step(actions)
-        done = terminated | truncated
-        if done.any():
-            fo = np.full(self.num_envs, None, dtype=object)
-            for i in np.flatnonzero(done):
-                fo[i] = final_obs[i]
-            return obs, rewards, terminated, truncated, {"final_obs": fo, "_final_obs": done}
-        return obs, rewards, terminated, truncated, {}
+        """One step of every environment: (obs, rewards, terminated, truncated, info)."""
+        return self._env.step(actions)
 
 
 def make(env_id: str) -> IrlEnv:

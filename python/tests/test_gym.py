@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import gymnasium
+from gymnasium.envs.classic_control import CartPoleEnv
 from gymnasium.utils.env_checker import check_env
 
 import irl
@@ -165,3 +166,38 @@ def mean_return(policy, env_id, episodes=20):
         ret += r * alive
         alive &= ~(term | trunc)
     return ret.mean()
+
+
+class PythonCartPole(CartPoleEnv):
+    """A user's own environment: Gymnasium's pure-Python CartPole, float64 observations."""
+
+    def step(self, action):
+        obs, r, term, trunc, info = super().step(action)
+        return np.asarray(self.state, dtype=np.float64), r, term, trunc, info
+
+    def reset(self, **kw):
+        super().reset(**kw)
+        return np.asarray(self.state, dtype=np.float64), {}
+
+
+def python_cartpole_vec(n, mode=gymnasium.vector.AutoresetMode.SAME_STEP):
+    from gymnasium.wrappers import TimeLimit
+
+    return gymnasium.vector.SyncVectorEnv([lambda: TimeLimit(PythonCartPole(), 500)] * n, autoreset_mode=mode)
+
+
+def test_gail_learns_on_a_user_defined_gymnasium_env():
+    expert = irl.train("ppo", "CartPole-v1", 60_000, seed=0)
+    demos = rollouts(expert, "CartPole-v1", 10)
+    venv = python_cartpole_vec(2)
+    policy, reward = irl.imitate("gail", venv, demos, steps=150_000, seed=0, tuned_for="CartPole-v1", max_episode_steps=500)
+    assert policy.info["steps"] >= 150_000
+    assert mean_return(policy, "CartPole-v1") > 450
+    # PPO through the same adapter, and autoreset DISABLED handled by masked resets
+    ppo = irl.train("ppo", python_cartpole_vec(8, gymnasium.vector.AutoresetMode.DISABLED), 30_000, seed=0,
+                    tuned_for="CartPole-v1", max_episode_steps=500)
+    assert ppo.info["train_mean_return_last100"] > 100
+    with pytest.raises(ValueError, match="next step"):
+        irl.train("ppo", python_cartpole_vec(2, gymnasium.vector.AutoresetMode.NEXT_STEP), 1000, max_episode_steps=500)
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        irl.train("ppo", gymnasium.vector.SyncVectorEnv([PythonCartPole] * 2, autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP), 1000)

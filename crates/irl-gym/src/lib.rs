@@ -63,7 +63,7 @@ pub use mountain_car::MountainCar;
 pub use pendulum::Pendulum;
 pub use seals_cartpole::SealsCartPole;
 pub use seals_mountain_car::SealsMountainCar;
-pub use vec_env::{Actions, VecEnv, VecStep};
+pub use vec_env::{Actions, VecEnv, VecStep, VectorEnv};
 
 pub use rand_chacha::ChaCha8Rng;
 

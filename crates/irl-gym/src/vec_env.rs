@@ -43,9 +43,70 @@ pub struct VecStep {
 }
 
 impl VecStep {
+    /// Buffers for `n` environments with observations of width `obs_dim`.
+    pub fn new(n: usize, obs_dim: usize) -> Self {
+        VecStep {
+            obs: vec![0.0; n * obs_dim],
+            final_obs: vec![0.0; n * obs_dim],
+            rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            episode_return: vec![0.0; n],
+            episode_len: vec![0; n],
+        }
+    }
+
     /// Whether env `i`'s episode ended in this step.
     pub fn done(&self, i: usize) -> bool {
         self.terminated[i] || self.truncated[i]
+    }
+}
+
+/// What the learners step: `n` environments with same-step autoreset, written into a
+/// [`VecStep`]. [`VecEnv`] (the built-in simulators) is one; the Python package adapts a
+/// user's Gymnasium `VectorEnv`, so PPO, TRPO, GAIL and AIRL run on environments `irl` does
+/// not ship.
+pub trait VectorEnv: Send {
+    /// Number of environments.
+    fn num_envs(&self) -> usize;
+    /// Observation width.
+    fn obs_dim(&self) -> usize;
+    /// Action components per environment (1 for discrete).
+    fn act_dim(&self) -> usize;
+    fn observation_space(&self) -> Space;
+    fn action_space(&self) -> Space;
+    /// The time limit of an episode.
+    fn max_episode_steps(&self) -> usize;
+    /// Reset every environment; writes `obs` (and `final_obs`), clears the rest.
+    fn reset(&mut self, out: &mut VecStep) -> Result<(), Error>;
+    /// Step every environment with its action; same-step autoreset.
+    fn step(&mut self, actions: Actions<'_>, out: &mut VecStep) -> Result<(), Error>;
+}
+
+impl VectorEnv for VecEnv {
+    fn num_envs(&self) -> usize {
+        VecEnv::num_envs(self)
+    }
+    fn obs_dim(&self) -> usize {
+        VecEnv::obs_dim(self)
+    }
+    fn act_dim(&self) -> usize {
+        VecEnv::act_dim(self)
+    }
+    fn observation_space(&self) -> Space {
+        VecEnv::observation_space(self)
+    }
+    fn action_space(&self) -> Space {
+        VecEnv::action_space(self)
+    }
+    fn max_episode_steps(&self) -> usize {
+        VecEnv::max_episode_steps(self)
+    }
+    fn reset(&mut self, out: &mut VecStep) -> Result<(), Error> {
+        VecEnv::reset(self, out)
+    }
+    fn step(&mut self, actions: Actions<'_>, out: &mut VecStep) -> Result<(), Error> {
+        VecEnv::step(self, actions, out)
     }
 }
 
@@ -132,16 +193,7 @@ impl VecEnv {
 
     /// Buffers of the right sizes for [`VecEnv::reset`] / [`VecEnv::step`].
     pub fn buffers(&self) -> VecStep {
-        let n = self.num_envs();
-        VecStep {
-            obs: vec![0.0; n * self.obs_dim],
-            final_obs: vec![0.0; n * self.obs_dim],
-            rewards: vec![0.0; n],
-            terminated: vec![false; n],
-            truncated: vec![false; n],
-            episode_return: vec![0.0; n],
-            episode_len: vec![0; n],
-        }
+        VecStep::new(self.num_envs(), self.obs_dim)
     }
 
     fn check_buffers(&self, out: &VecStep) -> Result<(), Error> {

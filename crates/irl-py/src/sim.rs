@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 
 use ndarray::{Array2, ArrayView2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rand::SeedableRng;
@@ -17,7 +19,7 @@ use irl_deep::adversarial::bc::{BcConfig, train_bc};
 use irl_deep::adversarial::dagger::{DaggerConfig, train_dagger};
 use irl_deep::adversarial::gail::{GailConfig, train_gail};
 use irl_deep::adversarial::reward_file::LearnedReward;
-use irl_deep::adversarial::{Generator, expert_data};
+use irl_deep::adversarial::{Generator, expert_data, expert_data_for};
 use irl_deep::policy::Policy;
 use irl_deep::rl::rollout::action_space_of;
 use irl_deep::rl::{PpoConfig, Trained, TrpoConfig, train_ppo, train_trpo};
@@ -168,17 +170,12 @@ pub struct PyVecEnv {
 }
 
 impl PyVecEnv {
-    fn arrays<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>) {
+    fn obs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let d = self.out.obs.len() / self.out.rewards.len().max(1);
         let n = self.out.rewards.len();
-        let shape = |v: &Vec<f64>| Array2::from_shape_vec((n, d), v.clone()).expect("n × d");
-        (
-            shape(&self.out.obs).into_pyarray(py),
-            shape(&self.out.final_obs).into_pyarray(py),
-        )
+        Array2::from_shape_vec((n, d), self.out.obs.clone())
+            .expect("n × d")
+            .into_pyarray(py)
     }
 }
 
@@ -213,10 +210,13 @@ impl PyVecEnv {
         }
         let env = self.env.get_mut().unwrap_or_else(|p| p.into_inner());
         env.reset(&mut self.out).map_err(gym_err)?;
-        Ok(self.arrays(py).0)
+        Ok(self.obs(py))
     }
 
-    /// One step of every environment: `(obs, rewards, terminated, truncated, final_obs)`.
+    /// One step of every environment: `(obs, rewards, terminated, truncated, info)`, with
+    /// Gymnasium's same-step `info`: where an episode ended, `info["final_obs"]` (an object
+    /// array) holds the observation the step reached and `info["_final_obs"]` masks it;
+    /// `{}` when none ended.
     #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
@@ -227,30 +227,58 @@ impl PyVecEnv {
         Bound<'py, PyArray1<f64>>,
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyDict>,
     )> {
-        let np = py.import("numpy")?;
         let env = self.env.get_mut().unwrap_or_else(|p| p.into_inner());
         if self.discrete {
-            let a = np.call_method1("ascontiguousarray", (actions, "int64"))?;
-            let a = a.cast::<PyArray1<i64>>()?.readonly();
+            // Fast path: an int64 array as it comes; anything else through numpy.
+            let a = match actions.cast::<PyArray1<i64>>() {
+                Ok(a) if a.is_c_contiguous() => a.clone(),
+                _ => py
+                    .import("numpy")?
+                    .call_method1("ascontiguousarray", (actions, "int64"))?
+                    .cast_into::<PyArray1<i64>>()?,
+            };
+            let a = a.readonly();
             env.step(Actions::Discrete(a.as_slice()?), &mut self.out)
                 .map_err(gym_err)?;
         } else {
-            let a = np
+            let a = py
+                .import("numpy")?
                 .call_method1("ascontiguousarray", (actions, "float64"))?
                 .call_method0("ravel")?;
             let a = a.cast::<PyArray1<f64>>()?.readonly();
             env.step(Actions::Continuous(a.as_slice()?), &mut self.out)
                 .map_err(gym_err)?;
         }
-        let (obs, final_obs) = self.arrays(py);
+        let n = self.out.rewards.len();
+        let d = self.out.obs.len() / n.max(1);
+        let obs = self.obs(py);
+        let info = PyDict::new(py);
+        let done: Vec<bool> = (0..n).map(|i| self.out.done(i)).collect();
+        if done.iter().any(|&x| x) {
+            let rows: Vec<Py<PyAny>> = (0..n)
+                .map(|i| {
+                    if done[i] {
+                        self.out.final_obs[i * d..(i + 1) * d]
+                            .to_vec()
+                            .into_pyarray(py)
+                            .into_any()
+                            .unbind()
+                    } else {
+                        py.None()
+                    }
+                })
+                .collect();
+            info.set_item("final_obs", PyArray1::from_vec(py, rows))?;
+            info.set_item("_final_obs", done.into_pyarray(py))?;
+        }
         Ok((
             obs,
             self.out.rewards.clone().into_pyarray(py),
             self.out.terminated.clone().into_pyarray(py),
             self.out.truncated.clone().into_pyarray(py),
-            final_obs,
+            info,
         ))
     }
 
@@ -469,24 +497,121 @@ fn info_of<'py>(py: Python<'py>, t: &Trained, seconds: f64) -> PyResult<Bound<'p
     Ok(d)
 }
 
+/// What the learner steps: a built-in simulator by id, or the user's Gymnasium VectorEnv.
+enum Target {
+    Id(String),
+    Custom(GymVectorEnv),
+}
+
+impl Target {
+    fn of(env: &Bound<'_, PyAny>, time_limit: Option<usize>, seed: u64) -> PyResult<Self> {
+        if let Ok(id) = env.extract::<String>() {
+            known_env(&id)?;
+            return Ok(Target::Id(id));
+        }
+        let limit = time_limit.ok_or_else(|| {
+            bad("a custom VectorEnv needs its episodes' time limit (max_episode_steps)")
+        })?;
+        Ok(Target::Custom(GymVectorEnv::new(env, limit, seed)?))
+    }
+
+    /// The id whose tuned defaults apply (`tuned_for`, else generic defaults).
+    fn defaults_id(&self, tuned_for: Option<&str>) -> PyResult<String> {
+        match (self, tuned_for) {
+            (Target::Id(id), _) => Ok(id.clone()),
+            (Target::Custom(_), Some(t)) => {
+                known_env(t)?;
+                Ok(t.to_string())
+            }
+            (Target::Custom(_), None) => Ok("custom".to_string()),
+        }
+    }
+
+    fn flag(&self) -> Option<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+        match self {
+            Target::Custom(g) => Some(g.interrupted.clone()),
+            Target::Id(_) => None,
+        }
+    }
+
+    fn spaces(&self) -> PyResult<(Space, Space, usize)> {
+        match self {
+            Target::Id(id) => {
+                let e = irl_gym::make(id).map_err(gym_err)?;
+                Ok((
+                    e.observation_space(),
+                    e.action_space(),
+                    e.max_episode_steps(),
+                ))
+            }
+            Target::Custom(g) => {
+                use irl_gym::VectorEnv as _;
+                Ok((
+                    g.observation_space(),
+                    g.action_space(),
+                    g.max_episode_steps(),
+                ))
+            }
+        }
+    }
+
+    /// The id (`custom` for the user's env) and the user's env, if any.
+    fn into_parts(self) -> (String, Option<GymVectorEnv>) {
+        match self {
+            Target::Id(id) => (id, None),
+            Target::Custom(g) => ("custom".to_string(), Some(g)),
+        }
+    }
+}
+
+fn simulator(id: &str, custom: Option<GymVectorEnv>) -> irl_deep::rl::Simulator<'_> {
+    match custom {
+        Some(g) => irl_deep::rl::Simulator::Custom(Box::new(g)),
+        None => irl_deep::rl::Simulator::Id(id),
+    }
+}
+
+/// A KeyboardInterrupt raised inside the user's environment ends the call as one.
+fn interrupted_or(flag: &Option<std::sync::Arc<std::sync::atomic::AtomicBool>>, e: PyErr) -> PyErr {
+    match flag {
+        Some(f) if f.load(std::sync::atomic::Ordering::Relaxed) => {
+            pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
+        }
+        _ => e,
+    }
+}
+
 /// Reinforcement learning: `(policy, info)`.
 #[pyfunction]
-#[pyo3(signature = (algo, env_id, steps, seed=0, settings_json="{}", reward=None, reward_entropy=None, quiet=true))]
+#[pyo3(signature = (algo, env, steps, seed=0, settings_json="{}", reward=None, reward_entropy=None, time_limit=None, tuned_for=None, quiet=true))]
 #[allow(clippy::too_many_arguments)]
 fn train<'py>(
     py: Python<'py>,
     algo: &str,
-    env_id: &str,
+    env: &Bound<'py, PyAny>,
     steps: u64,
     seed: u64,
     settings_json: &str,
     reward: Option<String>,
     reward_entropy: Option<f64>,
+    time_limit: Option<usize>,
+    tuned_for: Option<&str>,
     quiet: bool,
 ) -> PyResult<(PyPolicy, Bound<'py, PyDict>)> {
-    known_env(env_id)?;
+    let target = Target::of(env, time_limit, seed)?;
+    let defaults = target.defaults_id(tuned_for)?;
     if steps == 0 {
         return Err(bad("steps must be at least 1"));
+    }
+    let custom = matches!(target, Target::Custom(_));
+    if custom
+        && reward
+            .as_deref()
+            .is_some_and(|r| !r.starts_with("constant:"))
+    {
+        return Err(bad(
+            "reward: a learned reward file needs the built-in simulator it was learned on",
+        ));
     }
     let layers = layer_of(settings_json, algo)?;
     enum Cfg {
@@ -495,7 +620,8 @@ fn train<'py>(
     }
     let (cfg, text) = match algo {
         "ppo" => {
-            let c: PpoConfig = merge(&PpoConfig::for_env(env_id), layers, algo).map_err(py_err)?;
+            let c: PpoConfig =
+                merge(&PpoConfig::for_env(&defaults), layers, algo).map_err(py_err)?;
             c.validate()
                 .map_err(|m| bad(format!("ppo settings: {m}")))?;
             let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
@@ -503,7 +629,7 @@ fn train<'py>(
         }
         "trpo" => {
             let c: TrpoConfig =
-                merge(&TrpoConfig::for_env(env_id), layers, algo).map_err(py_err)?;
+                merge(&TrpoConfig::for_env(&defaults), layers, algo).map_err(py_err)?;
             c.validate()
                 .map_err(|m| bad(format!("trpo settings: {m}")))?;
             let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
@@ -515,22 +641,25 @@ fn train<'py>(
             )));
         }
     };
+    let flag = target.flag();
+    let (env_id, user_env) = target.into_parts();
     let start = std::time::Instant::now();
     let spec = reward.clone();
+    let id = env_id.as_str();
     let trained = detached(py, quiet, &format!("train {algo}"), move |p| {
-        let mut source =
-            irl_cli::cmd::train::reward_source(spec.as_deref(), reward_entropy, env_id).map_err(
-                |e| match e.downcast::<irl::Error>() {
-                    Ok(e) => e,
-                    Err(e) => irl::Error::invalid(format!("{e:#}")),
-                },
-            )?;
+        let sim = simulator(id, user_env);
+        let mut source = irl_cli::cmd::train::reward_source(spec.as_deref(), reward_entropy, id)
+            .map_err(|e| match e.downcast::<irl::Error>() {
+                Ok(e) => e,
+                Err(e) => irl::Error::invalid(format!("{e:#}")),
+            })?;
         p.set_len(steps);
         match &cfg {
-            Cfg::Ppo(c) => train_ppo(env_id, c, steps, seed, source.as_mut(), p),
-            Cfg::Trpo(c) => train_trpo(env_id, c, steps, seed, source.as_mut(), p),
+            Cfg::Ppo(c) => train_ppo(sim, c, steps, seed, source.as_mut(), p),
+            Cfg::Trpo(c) => train_trpo(sim, c, steps, seed, source.as_mut(), p),
         }
-    })?;
+    })
+    .map_err(|e| interrupted_or(&flag, e))?;
     let seconds = start.elapsed().as_secs_f64();
     let meta = vec![
         ("algo".to_string(), algo.to_string()),
@@ -540,7 +669,7 @@ fn train<'py>(
         ("reward".to_string(), reward.unwrap_or_else(|| "env".into())),
     ];
     let info = info_of(py, &trained, seconds)?;
-    Ok((policy_of(&trained, env_id, meta), info))
+    Ok((policy_of(&trained, &env_id, meta), info))
 }
 
 /// A learned reward on a simulator (GAIL's discriminator, AIRL's g and h).
@@ -596,24 +725,38 @@ fn generator_of(env_id: &str, name: &str, layers: Layers) -> PyResult<Generator>
 
 /// Imitation on a simulator: `(policy, learned reward or None, info)`.
 #[pyfunction]
-#[pyo3(signature = (algo, env_id, demos, steps=300_000, seed=0, settings_json="{}", generator="trpo", expert=None, quiet=true))]
+#[pyo3(signature = (algo, env, demos, steps=300_000, seed=0, settings_json="{}", generator="trpo", expert=None, time_limit=None, tuned_for=None, quiet=true))]
 #[allow(clippy::too_many_arguments)]
 fn imitate<'py>(
     py: Python<'py>,
     algo: &str,
-    env_id: &str,
+    env: &Bound<'py, PyAny>,
     demos: Option<&PyTrajectories>,
     steps: u64,
     seed: u64,
     settings_json: &str,
     generator: &str,
     expert: Option<&PyPolicy>,
+    time_limit: Option<usize>,
+    tuned_for: Option<&str>,
     quiet: bool,
 ) -> PyResult<(PyPolicy, Option<PyLearnedReward>, Bound<'py, PyDict>)> {
-    known_env(env_id)?;
-    let env = irl_gym::make(env_id).map_err(gym_err)?;
+    let target = Target::of(env, time_limit, seed)?;
+    let defaults = target.defaults_id(tuned_for)?;
+    let (obs_space, act_space, limit) = target.spaces()?;
+    let custom = matches!(target, Target::Custom(_));
     let layers = layer_of(settings_json, algo)?;
-    let expert_of = |d: &PyTrajectories| expert_data(&d.inner, env.as_ref()).map_err(py_err);
+    let expert_of = |d: &PyTrajectories| -> PyResult<irl_deep::adversarial::ExpertData> {
+        match &target {
+            Target::Id(id) => {
+                let e = irl_gym::make(id).map_err(gym_err)?;
+                expert_data(&d.inner, e.as_ref()).map_err(py_err)
+            }
+            Target::Custom(_) => {
+                expert_data_for(&d.inner, &obs_space, &act_space, limit, &|_| false).map_err(py_err)
+            }
+        }
+    };
     let start = std::time::Instant::now();
     let base = |name: &str, steps: u64| {
         vec![
@@ -622,6 +765,7 @@ fn imitate<'py>(
             ("steps".to_string(), steps.to_string()),
         ]
     };
+    let flag = target.flag();
     match algo {
         "gail" | "airl" => {
             if steps == 0 {
@@ -630,37 +774,40 @@ fn imitate<'py>(
             let d = demos.ok_or_else(|| bad(format!("{algo} needs demos")))?;
             let expert = expert_of(d)?;
             let (own, gen_layers) = split_generator(layers);
-            let g = generator_of(env_id, generator, gen_layers)?;
+            let g = generator_of(&defaults, generator, gen_layers)?;
+            let (env_id, user_env) = target.into_parts();
+            let id = env_id.as_str();
             let (trained, learned, text) = if algo == "gail" {
                 // As the command line: the learner's defaults of the TRPO setup, the
                 // generator replaced.
                 let cfg = GailConfig {
                     generator: g,
-                    ..merge(&GailConfig::trpo(env_id), own, "gail").map_err(py_err)?
+                    ..merge(&GailConfig::trpo(&defaults), own, "gail").map_err(py_err)?
                 };
                 cfg.validate()
                     .map_err(|m| bad(format!("gail settings: {m}")))?;
                 let text = settings_toml(&cfg, &cfg.generator)?;
                 let fit = detached(py, quiet, "learn gail", |p| {
                     p.set_len(steps);
-                    train_gail(env_id, &expert, &cfg, steps, seed, p)
-                })?;
-                let learned = fit.reward.learned(env_id);
+                    train_gail(simulator(id, user_env), &expert, &cfg, steps, seed, p)
+                })
+                .map_err(|e| interrupted_or(&flag, e))?;
+                let learned = fit.reward.learned(id);
                 (fit.trained, learned, text)
             } else {
                 let cfg = AirlConfig {
                     generator: g,
-                    ..merge(&AirlConfig::trpo(env_id), own, "airl").map_err(py_err)?
+                    ..merge(&AirlConfig::trpo(&defaults), own, "airl").map_err(py_err)?
                 };
                 cfg.validate()
                     .map_err(|m| bad(format!("airl settings: {m}")))?;
                 let text = settings_toml(&cfg, &cfg.generator)?;
-                let space = env.action_space();
                 let fit = detached(py, quiet, "learn airl", |p| {
                     p.set_len(steps);
-                    train_airl(env_id, &expert, &cfg, steps, seed, p)
-                })?;
-                let learned = fit.reward.learned(env_id, &space);
+                    train_airl(simulator(id, user_env), &expert, &cfg, steps, seed, p)
+                })
+                .map_err(|e| interrupted_or(&flag, e))?;
+                let learned = fit.reward.learned(id, &act_space);
                 (fit.trained, learned, text)
             };
             let mut meta = base(algo, trained.steps);
@@ -670,7 +817,7 @@ fn imitate<'py>(
                 inner: learned,
                 metadata: meta.clone(),
             };
-            Ok((policy_of(&trained, env_id, meta), Some(reward), info))
+            Ok((policy_of(&trained, &env_id, meta), Some(reward), info))
         }
         "bc" => {
             let d = demos.ok_or_else(|| bad("bc needs demos"))?;
@@ -678,7 +825,7 @@ fn imitate<'py>(
             let cfg: BcConfig = merge(&BcConfig::default(), layers, "bc").map_err(py_err)?;
             cfg.validate()
                 .map_err(|m| bad(format!("bc settings: {m}")))?;
-            let space = action_space_of(&env.action_space());
+            let space = action_space_of(&act_space);
             let fit = detached(py, quiet, "learn bc", |p| {
                 train_bc(&expert, space, &cfg, seed, p)
             })?;
@@ -696,25 +843,32 @@ fn imitate<'py>(
                 fit.epochs.iter().map(|e| e.loss).collect::<Vec<_>>(),
             )?;
             info.set_item("seconds", start.elapsed().as_secs_f64())?;
-            let mut metadata = vec![("env".to_string(), env_id.to_string())];
+            let env_id = target.into_parts().0;
+            let mut metadata = vec![("env".to_string(), env_id.clone())];
             metadata.extend(meta);
             let policy = PyPolicy {
                 inner: fit.policy,
-                env: env_id.to_string(),
+                env: env_id,
                 metadata,
             };
             Ok((policy, None, info))
         }
         "dagger" => {
+            if custom {
+                return Err(bad(
+                    "dagger: queries its expert on a built-in simulator; give an env id",
+                ));
+            }
             let teacher = expert.ok_or_else(|| bad("dagger needs expert= a Policy to query"))?;
             let extra = demos.map(expert_of).transpose()?;
+            let env_id = target.into_parts().0;
             let cfg: DaggerConfig =
                 merge(&DaggerConfig::default(), layers, "dagger").map_err(py_err)?;
             cfg.validate()
                 .map_err(|m| bad(format!("dagger settings: {m}")))?;
             let fit = detached(py, quiet, "learn dagger", |p| {
                 p.set_len(cfg.rounds as u64);
-                train_dagger(env_id, &teacher.inner, extra.as_ref(), &cfg, seed, p)
+                train_dagger(&env_id, &teacher.inner, extra.as_ref(), &cfg, seed, p)
             })?;
             let mut meta = base("dagger", fit.steps);
             meta.push((
@@ -728,11 +882,11 @@ fn imitate<'py>(
                 fit.rounds.iter().map(|r| r.mean_return).collect::<Vec<_>>(),
             )?;
             info.set_item("seconds", start.elapsed().as_secs_f64())?;
-            let mut metadata = vec![("env".to_string(), env_id.to_string())];
+            let mut metadata = vec![("env".to_string(), env_id.clone())];
             metadata.extend(meta);
             let policy = PyPolicy {
                 inner: fit.policy,
-                env: env_id.to_string(),
+                env: env_id,
                 metadata,
             };
             Ok((policy, None, info))
@@ -752,4 +906,259 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(imitate, m)?)?;
     m.add("ENV_IDS", irl_gym::ENV_IDS.to_vec())?;
     Ok(())
+}
+
+/// A user's Gymnasium `VectorEnv`, stepped from Rust: the GIL is held only inside
+/// `reset` / `step`. Same-step autoreset is what the learners expect: an env in
+/// `AutoresetMode.SAME_STEP` gives the reached observation in `info["final_obs"]`; one with
+/// autoreset `DISABLED` is reset here (`reset(options={"reset_mask": done})`); next-step
+/// autoreset (Gymnasium's default) would spend an action on every reset and is refused.
+pub(crate) struct GymVectorEnv {
+    env: Py<PyAny>,
+    n: usize,
+    obs_dim: usize,
+    obs_space: Space,
+    act_space: Space,
+    act_dtype: Py<PyAny>,
+    time_limit: usize,
+    same_step: bool,
+    seed: u64,
+    ret: Vec<f64>,
+    len: Vec<usize>,
+    /// Set when the environment's Python code raised KeyboardInterrupt.
+    pub(crate) interrupted: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+fn box_of(space: &Bound<'_, PyAny>, what: &str) -> PyResult<Space> {
+    let np = space.py().import("numpy")?;
+    let flat = |k: &str| -> PyResult<Vec<f64>> {
+        np.call_method1("asarray", (space.getattr(k)?, "float64"))?
+            .call_method0("ravel")?
+            .extract()
+    };
+    let shape: Vec<usize> = space.getattr("shape")?.extract()?;
+    if shape.len() != 1 {
+        return Err(bad(format!(
+            "{what}: a Box of shape {shape:?}; the learners take flat (1-D) boxes"
+        )));
+    }
+    Ok(Space::Box {
+        low: flat("low")?,
+        high: flat("high")?,
+    })
+}
+
+impl GymVectorEnv {
+    pub(crate) fn new(env: &Bound<'_, PyAny>, time_limit: usize, seed: u64) -> PyResult<Self> {
+        let py = env.py();
+        let spaces = py.import("gymnasium.spaces")?;
+        let n: usize = env.getattr("num_envs")?.extract()?;
+        if n == 0 {
+            return Err(bad("the VectorEnv has no environments"));
+        }
+        let obs = env.getattr("single_observation_space")?;
+        if !obs.is_instance(&spaces.getattr("Box")?)? {
+            return Err(bad(
+                "single_observation_space: expected a gymnasium.spaces.Box",
+            ));
+        }
+        let obs_space = box_of(&obs, "single_observation_space")?;
+        let act = env.getattr("single_action_space")?;
+        let act_space = if act.is_instance(&spaces.getattr("Discrete")?)? {
+            let start: i64 = act.getattr("start")?.extract()?;
+            if start != 0 {
+                return Err(bad("single_action_space: a Discrete space must start at 0"));
+            }
+            Space::Discrete {
+                n: act.getattr("n")?.extract()?,
+            }
+        } else if act.is_instance(&spaces.getattr("Box")?)? {
+            box_of(&act, "single_action_space")?
+        } else {
+            return Err(bad(
+                "single_action_space: expected gymnasium.spaces.Discrete or Box",
+            ));
+        };
+        let mode = env
+            .getattr("metadata")?
+            .call_method1("get", ("autoreset_mode",))?;
+        let modes = py.import("gymnasium.vector")?.getattr("AutoresetMode")?;
+        let same_step = if mode.is_none() || mode.eq(modes.getattr("NEXT_STEP")?)? {
+            return Err(bad(
+                "the VectorEnv resets on the next step (Gymnasium's default); make it with autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP (or DISABLED)",
+            ));
+        } else {
+            mode.eq(modes.getattr("SAME_STEP")?)?
+        };
+        Ok(GymVectorEnv {
+            env: env.clone().unbind(),
+            n,
+            obs_dim: obs_space.dim(),
+            obs_space,
+            act_dtype: act.getattr("dtype")?.unbind(),
+            act_space,
+            time_limit,
+            same_step,
+            seed,
+            ret: vec![0.0; n],
+            len: vec![0; n],
+            interrupted: Default::default(),
+        })
+    }
+
+    fn err(&self, py: Python<'_>, e: PyErr) -> irl_gym::Error {
+        if e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py) {
+            self.interrupted
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        irl_gym::Error::Invalid(format!("the environment raised {e}"))
+    }
+
+    fn rows(&self, x: &Bound<'_, PyAny>, out: &mut [f64], what: &str) -> PyResult<()> {
+        let np = x.py().import("numpy")?;
+        let a = np.call_method1("ascontiguousarray", (x, "float64"))?;
+        let a = a.call_method0("ravel")?;
+        let a = a.cast::<PyArray1<f64>>()?.readonly();
+        let a = a.as_slice()?;
+        if a.len() != out.len() {
+            return Err(bad(format!(
+                "{what}: {} numbers, expected {} ({} environments × {})",
+                a.len(),
+                out.len(),
+                self.n,
+                out.len() / self.n
+            )));
+        }
+        if let Some(v) = a.iter().find(|v| !v.is_finite()) {
+            return Err(bad(format!(
+                "{what}: an entry is {v}, expected finite numbers"
+            )));
+        }
+        out.copy_from_slice(a);
+        Ok(())
+    }
+}
+
+impl irl_gym::VectorEnv for GymVectorEnv {
+    fn num_envs(&self) -> usize {
+        self.n
+    }
+    fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+    fn act_dim(&self) -> usize {
+        self.act_space.dim()
+    }
+    fn observation_space(&self) -> Space {
+        self.obs_space.clone()
+    }
+    fn action_space(&self) -> Space {
+        self.act_space.clone()
+    }
+    fn max_episode_steps(&self) -> usize {
+        self.time_limit
+    }
+
+    fn reset(&mut self, out: &mut VecStep) -> Result<(), irl_gym::Error> {
+        Python::attach(|py| -> PyResult<()> {
+            let kw = PyDict::new(py);
+            kw.set_item("seed", self.seed)?;
+            let r = self.env.bind(py).call_method("reset", (), Some(&kw))?;
+            let obs = r.get_item(0)?;
+            self.rows(&obs, &mut out.obs, "reset's observations")
+        })
+        .map_err(|e| Python::attach(|py| self.err(py, e)))?;
+        out.final_obs.copy_from_slice(&out.obs);
+        out.rewards.fill(0.0);
+        out.terminated.fill(false);
+        out.truncated.fill(false);
+        out.episode_return.fill(0.0);
+        out.episode_len.fill(0);
+        self.ret.fill(0.0);
+        self.len.fill(0);
+        Ok(())
+    }
+
+    fn step(&mut self, actions: Actions<'_>, out: &mut VecStep) -> Result<(), irl_gym::Error> {
+        let d = self.obs_dim;
+        Python::attach(|py| -> PyResult<()> {
+            let np = py.import("numpy")?;
+            let a = match actions {
+                Actions::Discrete(a) => a.to_vec().into_pyarray(py).into_any(),
+                Actions::Continuous(a) => {
+                    let k = self.act_space.dim();
+                    Array2::from_shape_vec((self.n, k), a.to_vec())
+                        .map_err(|e| bad(e.to_string()))?
+                        .into_pyarray(py)
+                        .into_any()
+                }
+            };
+            let a = np.call_method1("asarray", (a, self.act_dtype.bind(py)))?;
+            let r = self.env.bind(py).call_method1("step", (a,))?;
+            let (obs, rew, term, trunc, info) = (
+                r.get_item(0)?,
+                r.get_item(1)?,
+                r.get_item(2)?,
+                r.get_item(3)?,
+                r.get_item(4)?,
+            );
+            self.rows(&obs, &mut out.obs, "step's observations")?;
+            self.rows(&rew, &mut out.rewards, "step's rewards")?;
+            let flags = |x: &Bound<'_, PyAny>| -> PyResult<Vec<bool>> {
+                np.call_method1("asarray", (x, "bool"))?
+                    .call_method0("ravel")?
+                    .extract()
+            };
+            let (te, tr) = (flags(&term)?, flags(&trunc)?);
+            if te.len() != self.n || tr.len() != self.n {
+                return Err(bad(
+                    "step's terminations / truncations: one flag per environment expected",
+                ));
+            }
+            out.terminated.copy_from_slice(&te);
+            out.truncated.copy_from_slice(&tr);
+            out.final_obs.copy_from_slice(&out.obs);
+            let done: Vec<bool> = te.iter().zip(&tr).map(|(a, b)| *a || *b).collect();
+            if !done.iter().any(|&x| x) {
+                return Ok(());
+            }
+            if self.same_step {
+                let fo = info.get_item("final_obs").map_err(|_| {
+                    bad("step: an episode ended but info has no `final_obs` (same-step autoreset)")
+                })?;
+                for i in (0..self.n).filter(|&i| done[i]) {
+                    let row = fo.get_item(i)?;
+                    self.rows(
+                        &row,
+                        &mut out.final_obs[i * d..(i + 1) * d],
+                        "info[\"final_obs\"]",
+                    )?;
+                }
+            } else {
+                let kw = PyDict::new(py);
+                let opts = PyDict::new(py);
+                opts.set_item("reset_mask", done.clone().into_pyarray(py))?;
+                kw.set_item("options", opts)?;
+                let r = self.env.bind(py).call_method("reset", (), Some(&kw))?;
+                let mut fresh = vec![0.0; self.n * d];
+                self.rows(&r.get_item(0)?, &mut fresh, "reset's observations")?;
+                for i in (0..self.n).filter(|&i| done[i]) {
+                    out.obs[i * d..(i + 1) * d].copy_from_slice(&fresh[i * d..(i + 1) * d]);
+                }
+            }
+            Ok(())
+        })
+        .map_err(|e| Python::attach(|py| self.err(py, e)))?;
+        for i in 0..self.n {
+            self.ret[i] += out.rewards[i];
+            self.len[i] += 1;
+            if out.terminated[i] || out.truncated[i] {
+                out.episode_return[i] = self.ret[i];
+                out.episode_len[i] = self.len[i];
+                self.ret[i] = 0.0;
+                self.len[i] = 0;
+            }
+        }
+        Ok(())
+    }
 }

@@ -749,9 +749,10 @@ pub struct AirlFit {
     pub reward: AirlReward,
 }
 
-/// AIRL on `env_id` from `expert` for (at least) `total_steps` environment steps.
-pub fn train_airl(
-    env_id: &str,
+/// AIRL on `sim` (a simulator id, or the caller's environments) from `expert` for (at
+/// least) `total_steps` environment steps.
+pub fn train_airl<'a>(
+    sim: impl Into<crate::rl::Simulator<'a>>,
     expert: &ExpertData,
     cfg: &AirlConfig,
     total_steps: u64,
@@ -765,7 +766,7 @@ pub fn train_airl(
     crate::nn::ensure_fits(n_in, &cfg.potential_hidden, 1)?;
     let mut reward = AirlReward::new(cfg.clone(), expert, seed);
     let trained = crate::rl::train(
-        env_id,
+        sim,
         &cfg.generator,
         total_steps,
         seed,

@@ -330,9 +330,10 @@ pub struct GailFit {
     pub reward: GailReward,
 }
 
-/// GAIL on `env_id` from `expert` for (at least) `total_steps` environment steps.
-pub fn train_gail(
-    env_id: &str,
+/// GAIL on `sim` (a simulator id, or the caller's environments) from `expert` for (at least)
+/// `total_steps` environment steps.
+pub fn train_gail<'a>(
+    sim: impl Into<crate::rl::Simulator<'a>>,
     expert: &ExpertData,
     cfg: &GailConfig,
     total_steps: u64,
@@ -341,21 +342,22 @@ pub fn train_gail(
 ) -> Result<GailFit> {
     cfg.validate()
         .map_err(|m| irl::Error::invalid(format!("GAIL settings: {m}")))?;
-    let env = irl_gym::make(env_id).map_err(|e| irl::Error::invalid(e.to_string()))?;
-    if expert.obs.ncols() != env.obs_dim() {
+    let sim = sim.into();
+    let (obs_space, space, _) = sim.spaces()?;
+    if expert.obs.ncols() != obs_space.dim() {
         return Err(irl::Error::invalid(format!(
-            "GAIL: demonstrations of width {}, but {env_id}'s observations have width {}",
+            "GAIL: demonstrations of width {}, but {}'s observations have width {}",
             expert.obs.ncols(),
-            env.obs_dim()
+            sim.name(),
+            obs_space.dim()
         )));
     }
     // The discriminator's inputs: observation, action (one-hot when discrete), indicator.
-    let space = env.action_space();
-    let n_in = env.obs_dim() + space.n().unwrap_or(space.dim()) + usize::from(cfg.absorbing);
+    let n_in = obs_space.dim() + space.n().unwrap_or(space.dim()) + usize::from(cfg.absorbing);
     crate::nn::ensure_fits(n_in, &cfg.disc_hidden, 1)?;
     let mut reward = GailReward::new(cfg.clone(), expert, &space, seed);
     let trained = crate::rl::train(
-        env_id,
+        sim,
         &cfg.generator,
         total_steps,
         seed,

@@ -206,7 +206,25 @@ pub fn obs_normalizer_of(obs: ArrayView2<'_, f64>) -> ObsNormalizer {
 /// limit or its final observation satisfies the environment's termination test
 /// ([`Env::terminates_at`]); otherwise it was truncated, and it gets no absorbing state.
 pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
-    let (obs_space, act_space) = (&env.observation_space(), &env.action_space());
+    expert_data_for(
+        demos,
+        &env.observation_space(),
+        &env.action_space(),
+        env.max_episode_steps(),
+        &|o| env.terminates_at(o),
+    )
+}
+
+/// [`expert_data`] for an environment known by its spaces, time limit and termination test
+/// (a user's Gymnasium environment: `|_| false`, so a flagged trajectory counts as terminated
+/// when it is shorter than the time limit).
+pub fn expert_data_for(
+    demos: &Trajectories,
+    obs_space: &Space,
+    act_space: &Space,
+    time_limit: usize,
+    terminates_at: &dyn Fn(&[f64]) -> bool,
+) -> Result<ExpertData> {
     let src = demos.source();
     let obs_dim = obs_space.dim();
     let first = demos
@@ -284,10 +302,7 @@ pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
                 .slice_mut(ndarray::s![k..k + t, ..])
                 .assign(&demos.act_rows(i).expect("continuous actions")),
         }
-        if t > 0
-            && demos.terminal()[i]
-            && (t < env.max_episode_steps() || env.terminates_at(&o.row(t).to_vec()))
-        {
+        if t > 0 && demos.terminal()[i] && (t < time_limit || terminates_at(&o.row(t).to_vec())) {
             terminal[k + t - 1] = true;
             episode_len[k + t - 1] = t;
         }
@@ -304,7 +319,7 @@ pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
         next_obs,
         terminal,
         episode_len,
-        time_limit: env.max_episode_steps(),
+        time_limit,
         n_traj: demos.n_traj(),
     })
 }

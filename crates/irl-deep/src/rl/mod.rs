@@ -37,8 +37,54 @@ pub use rollout::{
 pub use trpo::{Trpo, train_trpo};
 
 use irl::{Error, Progress};
+use irl_gym::{Space, VectorEnv};
 
 use crate::policy::{Policy, ValueNet};
+
+/// Where the rollouts come from.
+pub enum Simulator<'a> {
+    /// A built-in simulator by its Gymnasium id: the settings' `n_envs` copies, env `i`
+    /// resetting from stream `i` of the seed.
+    Id(&'a str),
+    /// Environments the caller made (the Python package adapts a Gymnasium `VectorEnv`);
+    /// their number replaces the settings' `n_envs`.
+    Custom(Box<dyn VectorEnv>),
+}
+
+impl<'a> From<&'a str> for Simulator<'a> {
+    fn from(id: &'a str) -> Self {
+        Simulator::Id(id)
+    }
+}
+
+impl Simulator<'_> {
+    /// The observation and action spaces and the time limit.
+    pub fn spaces(&self) -> irl::Result<(Space, Space, usize)> {
+        Ok(match self {
+            Simulator::Id(id) => {
+                let env = irl_gym::make(id).map_err(gym_err)?;
+                (
+                    env.observation_space(),
+                    env.action_space(),
+                    env.max_episode_steps(),
+                )
+            }
+            Simulator::Custom(v) => (
+                v.observation_space(),
+                v.action_space(),
+                v.max_episode_steps(),
+            ),
+        })
+    }
+
+    /// The id for messages and files (`custom` for the caller's environments).
+    pub fn name(&self) -> &str {
+        match self {
+            Simulator::Id(id) => id,
+            Simulator::Custom(_) => "custom",
+        }
+    }
+}
 
 /// What a training run produced.
 #[derive(Clone, Debug)]

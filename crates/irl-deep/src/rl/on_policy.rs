@@ -19,7 +19,9 @@ use irl::{Error, Progress, Result};
 
 use crate::policy::{Policy, ValueNet};
 use crate::rl::rollout::{Collector, RewardSource, RolloutBuffer, action_space_of};
-use crate::rl::{Ppo, PpoConfig, Trained, Trpo, TrpoConfig, UpdateStats, gym_err, report};
+use crate::rl::{
+    Ppo, PpoConfig, Simulator, Trained, Trpo, TrpoConfig, UpdateStats, gym_err, report,
+};
 
 /// Which on-policy optimiser, with its settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -76,6 +78,16 @@ impl OnPolicy {
         .map_err(|m| Error::invalid(format!("{} settings: {m}", self.name())))
     }
 
+    /// The same settings with `n` environments.
+    pub fn with_n_envs(&self, n: usize) -> OnPolicy {
+        let mut o = self.clone();
+        match &mut o {
+            OnPolicy::Trpo(c) => c.n_envs = n,
+            OnPolicy::Ppo(c) => c.n_envs = n,
+        }
+        o
+    }
+
     fn settings(&self) -> LoopSettings {
         macro_rules! of {
             ($c:expr) => {
@@ -118,16 +130,26 @@ impl Learner {
     }
 }
 
-/// Train `algo` on `env_id` for (at least) `total_steps` environment steps with the rewards
-/// of `reward`. The returned policy carries the frozen observation normaliser.
-pub fn train(
-    env_id: &str,
+/// Train `algo` on `sim` (a simulator id, or the caller's environments) for (at least)
+/// `total_steps` environment steps with the rewards of `reward`. The returned policy carries
+/// the frozen observation normaliser.
+pub fn train<'a>(
+    sim: impl Into<Simulator<'a>>,
     algo: &OnPolicy,
     total_steps: u64,
     seed: u64,
     reward: &mut dyn RewardSource,
     progress: &dyn Progress,
 ) -> Result<Trained> {
+    let sim = sim.into();
+    let custom;
+    let algo = match &sim {
+        Simulator::Custom(v) => {
+            custom = algo.with_n_envs(v.num_envs());
+            &custom
+        }
+        Simulator::Id(_) => algo,
+    };
     algo.validate()?;
     let s = algo.settings();
     // Each environment's state, then the rollout's rows (observations, actions and a dozen
@@ -139,13 +161,18 @@ pub fn train(
             s.n_steps, s.n_envs
         ),
     )?;
-    let mut collector = Collector::new(
-        env_id,
-        s.n_envs,
-        seed,
-        s.norm_obs,
-        s.norm_reward.then_some(s.gamma),
-    )
+    let mut collector = match sim {
+        Simulator::Id(env_id) => Collector::new(
+            env_id,
+            s.n_envs,
+            seed,
+            s.norm_obs,
+            s.norm_reward.then_some(s.gamma),
+        ),
+        Simulator::Custom(venv) => {
+            Collector::on(venv, seed, s.norm_obs, s.norm_reward.then_some(s.gamma))
+        }
+    }
     .map_err(gym_err)?;
     let obs_dim = collector.venv.obs_dim();
     let space = action_space_of(&collector.venv.action_space());

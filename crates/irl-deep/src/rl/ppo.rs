@@ -300,8 +300,8 @@ impl Part {
 /// Train PPO on `env_id` for (at least) `total_steps` environment steps with rewards from
 /// `reward` (the one loop, [`crate::rl::on_policy::train`]). The returned policy carries the
 /// frozen observation normaliser.
-pub fn train_ppo(
-    env_id: &str,
+pub fn train_ppo<'a>(
+    env: impl Into<crate::rl::Simulator<'a>>,
     cfg: &PpoConfig,
     total_steps: u64,
     seed: u64,
@@ -309,5 +309,5 @@ pub fn train_ppo(
     progress: &dyn Progress,
 ) -> Result<Trained> {
     let algo = crate::rl::OnPolicy::Ppo(cfg.clone());
-    crate::rl::on_policy::train(env_id, &algo, total_steps, seed, reward, progress)
+    crate::rl::on_policy::train(env, &algo, total_steps, seed, reward, progress)
 }

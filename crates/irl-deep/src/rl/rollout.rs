@@ -16,7 +16,7 @@ use ndarray::{Array2, ArrayView2, Axis};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use irl_gym::{Actions, Space, VecEnv, VecStep};
+use irl_gym::{Actions, Space, VecEnv, VecStep, VectorEnv};
 
 use crate::nn::Workspace;
 use crate::policy::{ActionSpace, ObsNormalizer, Policy, RunningObsNorm, ValueNet};
@@ -177,9 +177,10 @@ pub fn action_space_of(space: &Space) -> ActionSpace {
     }
 }
 
-/// Drives a [`VecEnv`] with a policy, keeping the running statistics across rollouts.
+/// Drives a vector of environments with a policy, keeping the running statistics across
+/// rollouts.
 pub struct Collector {
-    pub venv: VecEnv,
+    pub venv: Box<dyn VectorEnv>,
     step: VecStep,
     /// Running observation statistics (when normalising observations).
     pub obs_norm: Option<RunningObsNorm>,
@@ -208,8 +209,19 @@ impl Collector {
         norm_obs: bool,
         norm_reward: Option<f64>,
     ) -> Result<Self, irl_gym::Error> {
-        let mut venv = VecEnv::new(env_id, n_envs, seed)?;
-        let mut step = venv.buffers();
+        let venv = VecEnv::new(env_id, n_envs, seed)?;
+        Collector::on(Box::new(venv), seed, norm_obs, norm_reward)
+    }
+
+    /// A collector over `venv` (reset here); actions from stream 2³² of `seed`.
+    pub fn on(
+        mut venv: Box<dyn VectorEnv>,
+        seed: u64,
+        norm_obs: bool,
+        norm_reward: Option<f64>,
+    ) -> Result<Self, irl_gym::Error> {
+        let n_envs = venv.num_envs();
+        let mut step = VecStep::new(n_envs, venv.obs_dim());
         venv.reset(&mut step)?;
         let d = venv.obs_dim();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -210,8 +210,8 @@ impl Trpo {
 /// Train TRPO on `env_id` for (at least) `total_steps` environment steps with rewards from
 /// `reward` (the one loop, [`crate::rl::on_policy::train`]). The returned policy carries the
 /// frozen observation normaliser.
-pub fn train_trpo(
-    env_id: &str,
+pub fn train_trpo<'a>(
+    env: impl Into<crate::rl::Simulator<'a>>,
     cfg: &TrpoConfig,
     total_steps: u64,
     seed: u64,
@@ -219,5 +219,5 @@ pub fn train_trpo(
     progress: &dyn Progress,
 ) -> Result<Trained> {
     let algo = crate::rl::OnPolicy::Trpo(cfg.clone());
-    crate::rl::on_policy::train(env_id, &algo, total_steps, seed, reward, progress)
+    crate::rl::on_policy::train(env, &algo, total_steps, seed, reward, progress)
 }
