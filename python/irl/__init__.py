@@ -34,6 +34,8 @@ __all__ = [
     "evaluate_reward",
     "train",
     "imitate",
+    "rollout",
+    "evaluate_policy",
     "worlds",
     "gym",
     "TABULAR_ALGOS",
@@ -293,6 +295,19 @@ def imitate(
     if algo in ("gail", "airl"):
         return policy, reward
     return policy
+
+
+def rollout(policy: Policy, env: Optional[str] = None, episodes: int = 10, seed: int = 0, *, deterministic: bool = False) -> Trajectories:
+    """Demonstrations from a policy on a simulator, as `irl rollout` (episode e resets from
+    stream e of `seed`; actions sampled unless `deterministic`). `env` defaults to the
+    policy's."""
+    return _irl.rollout(policy, env, int(episodes), int(seed), deterministic)
+
+
+def evaluate_policy(policy: Policy, env: Optional[str] = None, episodes: int = 50, seed: int = 0, *, deterministic: bool = True) -> dict:
+    """A policy's returns on a simulator, as `irl evaluate`: `mean_return`, `std_return`,
+    `mean_length`, `returns`."""
+    return _irl.evaluate_policy(policy, env, int(episodes), int(seed), deterministic)
 
 
 from . import worlds  # noqa: E402

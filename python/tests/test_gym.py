@@ -109,6 +109,22 @@ def test_gail_and_bc_learn_cartpole():
     assert mean_return(policy, "CartPole-v1") > 0.9 * np.mean(returns)
     bc = irl.imitate("bc", "CartPole-v1", demos, seed=0)
     assert mean_return(bc, "CartPole-v1") > 0.9 * np.mean(returns)
+    assert irl.evaluate_policy(bc, episodes=10)["mean_return"] > 0.9 * np.mean(returns)
+
+
+def test_rollout_and_evaluate_equal_the_cli(tmp_path, cli):
+    import json
+
+    expert = irl.train("ppo", "CartPole-v1", 8192, seed=3)
+    expert.save(tmp_path / "p.safetensors")
+    cli("rollout", "--policy", tmp_path / "p.safetensors", "--episodes", 5, "--seed", 4, "--out", tmp_path / "d.npz")
+    irl.rollout(expert, episodes=5, seed=4).save(tmp_path / "d_py.npz")
+    a, b = np.load(tmp_path / "d.npz"), np.load(tmp_path / "d_py.npz")
+    for k in ("obs", "acts", "indices", "terminal", "rews"):
+        assert a[k].tobytes() == b[k].tobytes(), k
+    want = json.loads(cli("evaluate", "--policy", tmp_path / "p.safetensors", "--episodes", 7))
+    got = irl.evaluate_policy(expert, episodes=7)
+    assert got["returns"] == want["returns"] and got["mean_return"] == want["mean_return"]
 
 
 def test_imitate_equals_the_cli_policy_files(tmp_path, cli):

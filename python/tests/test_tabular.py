@@ -193,3 +193,21 @@ def test_trajectories_layouts():
         irl.Trajectories([np.array([0, 1, 2])], [np.array([1, 0, 1])])
     with pytest.raises(IndexError):
         d.obs(5)
+
+
+def test_stubs_and_docstrings_cover_the_public_api():
+    import ast
+    import inspect
+    import pathlib
+
+    import irl._irl as native
+
+    stub = ast.parse((pathlib.Path(irl.__file__).parent / "_irl.pyi").read_text())
+    stubbed = {n.name for n in stub.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+    stubbed |= {t.id for n in stub.body if isinstance(n, ast.AnnAssign) for t in [n.target]}
+    public = {k for k in dir(native) if not k.startswith("_")} | {"__version__"}
+    assert public - stubbed == set(), public - stubbed
+    for name in irl.__all__:
+        obj = getattr(irl, name)
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            assert (obj.__doc__ or "").strip(), f"irl.{name} has no docstring"

@@ -170,12 +170,13 @@ pub struct PyVecEnv {
 }
 
 impl PyVecEnv {
+    /// The observations as a new numpy array (copied straight into numpy's memory: cheaper
+    /// per step than handing over a Vec).
     fn obs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let d = self.out.obs.len() / self.out.rewards.len().max(1);
         let n = self.out.rewards.len();
-        Array2::from_shape_vec((n, d), self.out.obs.clone())
-            .expect("n × d")
-            .into_pyarray(py)
+        let d = self.out.obs.len() / n.max(1);
+        let view = ArrayView2::from_shape((n, d), &self.out.obs).expect("n × d");
+        PyArray2::from_array(py, &view)
     }
 }
 
@@ -260,9 +261,7 @@ impl PyVecEnv {
             let rows: Vec<Py<PyAny>> = (0..n)
                 .map(|i| {
                     if done[i] {
-                        self.out.final_obs[i * d..(i + 1) * d]
-                            .to_vec()
-                            .into_pyarray(py)
+                        PyArray1::from_slice(py, &self.out.final_obs[i * d..(i + 1) * d])
                             .into_any()
                             .unbind()
                     } else {
@@ -271,13 +270,13 @@ impl PyVecEnv {
                 })
                 .collect();
             info.set_item("final_obs", PyArray1::from_vec(py, rows))?;
-            info.set_item("_final_obs", done.into_pyarray(py))?;
+            info.set_item("_final_obs", PyArray1::from_slice(py, &done))?;
         }
         Ok((
             obs,
-            self.out.rewards.clone().into_pyarray(py),
-            self.out.terminated.clone().into_pyarray(py),
-            self.out.truncated.clone().into_pyarray(py),
+            PyArray1::from_slice(py, &self.out.rewards),
+            PyArray1::from_slice(py, &self.out.terminated),
+            PyArray1::from_slice(py, &self.out.truncated),
             info,
         ))
     }
@@ -897,7 +896,75 @@ fn imitate<'py>(
     }
 }
 
+fn episodes_of(
+    py: Python<'_>,
+    policy: &PyPolicy,
+    env: Option<&str>,
+    episodes: usize,
+    seed: u64,
+    deterministic: bool,
+) -> PyResult<(String, irl_deep::rl::EpisodeSet)> {
+    if episodes == 0 {
+        return Err(bad("episodes must be at least 1"));
+    }
+    let id = env.unwrap_or(&policy.env).to_string();
+    known_env(&id)?;
+    let p = &policy.inner;
+    let set = detached(py, true, "episodes", |_| {
+        irl_deep::rl::run_episodes(p, &id, episodes, seed, deterministic)
+    })?;
+    Ok((id, set))
+}
+
+/// Demonstrations from a policy on a simulator (`irl rollout`).
+#[pyfunction]
+#[pyo3(signature = (policy, env=None, episodes=10, seed=0, deterministic=false))]
+fn rollout(
+    py: Python<'_>,
+    policy: &PyPolicy,
+    env: Option<&str>,
+    episodes: usize,
+    seed: u64,
+    deterministic: bool,
+) -> PyResult<PyTrajectories> {
+    let (_, set) = episodes_of(py, policy, env, episodes, seed, deterministic)?;
+    let t = set
+        .to_trajectories(policy.inner.space().is_discrete())
+        .map_err(py_err)?;
+    Ok(PyTrajectories { inner: t })
+}
+
+/// A policy's returns on a simulator (`irl evaluate`).
+#[pyfunction]
+#[pyo3(signature = (policy, env=None, episodes=50, seed=0, deterministic=true))]
+fn evaluate_policy<'py>(
+    py: Python<'py>,
+    policy: &PyPolicy,
+    env: Option<&str>,
+    episodes: usize,
+    seed: u64,
+    deterministic: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (id, set) = episodes_of(py, policy, env, episodes, seed, deterministic)?;
+    let (mean, std) = set.mean_std_return();
+    let lengths: Vec<usize> = set.rews.iter().map(Vec::len).collect();
+    let d = PyDict::new(py);
+    d.set_item("env", id)?;
+    d.set_item("episodes", episodes)?;
+    d.set_item("deterministic", deterministic)?;
+    d.set_item("mean_return", mean)?;
+    d.set_item("std_return", std)?;
+    d.set_item(
+        "mean_length",
+        lengths.iter().sum::<usize>() as f64 / lengths.len() as f64,
+    )?;
+    d.set_item("returns", set.returns())?;
+    Ok(d)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_policy, m)?)?;
     m.add_class::<PyEnv>()?;
     m.add_class::<PyVecEnv>()?;
     m.add_class::<PyPolicy>()?;

@@ -395,7 +395,8 @@ impl Transitions {
                         "P({j} | s = {s}, a = {a}) = {p}: expected a probability in [0, 1]"
                     )));
                 }
-                let sum: f64 = prob.iter().sum();
+                // (+ 0.0: an empty row sums to −0)
+                let sum: f64 = prob.iter().sum::<f64>() + 0.0;
                 if (sum - 1.0).abs() > ROW_SUM_TOL {
                     return Err(Error::invalid(format!(
                         "row (s = {s}, a = {a}) of the transitions sums to {sum}, expected 1 (within 1e-8)"

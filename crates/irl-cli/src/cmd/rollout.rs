@@ -10,10 +10,8 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use irl::demos::{Actions, Observations, Trajectories};
 use irl_deep::policy::Policy;
 use irl_deep::rl::run_episodes;
-use ndarray::{Array2, Axis, concatenate};
 
 use crate::cmd::evaluate::resolve_env;
 use crate::ui::{Ui, bad_input};
@@ -48,28 +46,8 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let env = resolve_env(args.env.as_deref(), &meta, &args.policy, ui)?;
     let set = run_episodes(&policy, &env, args.episodes, args.seed, args.deterministic)
         .with_context(|| args.policy.display().to_string())?;
+    let traj = set.to_trajectories(policy.space().is_discrete())?;
     let lengths: Vec<usize> = set.rews.iter().map(Vec::len).collect();
-    let obs_views: Vec<_> = set.obs.iter().map(|o| o.view()).collect();
-    let obs: Array2<f64> = concatenate(Axis(0), &obs_views)?;
-    let acts = if policy.space().is_discrete() {
-        Actions::Discrete(
-            set.acts
-                .iter()
-                .flat_map(|a| a.column(0).iter().map(|&v| v as usize).collect::<Vec<_>>())
-                .collect(),
-        )
-    } else {
-        let views: Vec<_> = set.acts.iter().map(|a| a.view()).collect();
-        Actions::Continuous(concatenate(Axis(0), &views)?)
-    };
-    let rews: Vec<f64> = set.rews.iter().flatten().copied().collect();
-    let traj = Trajectories::new(
-        Observations::Vectors(obs),
-        acts,
-        &lengths,
-        set.terminal.clone(),
-        Some(rews),
-    )?;
     traj.write(&args.out)?;
     let (mean, std) = set.mean_std_return();
     let line = serde_json::json!({

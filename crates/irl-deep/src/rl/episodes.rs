@@ -31,6 +31,39 @@ pub struct EpisodeSet {
 }
 
 impl EpisodeSet {
+    /// The episodes as demonstrations (imitation's layout: `terminal` marks true
+    /// terminations, `rews` the rewards); `discrete` when the actions are indices.
+    pub fn to_trajectories(&self, discrete: bool) -> Result<irl::demos::Trajectories> {
+        use irl::demos::{Actions, Observations, Trajectories};
+        use ndarray::{Axis, concatenate};
+        let lengths: Vec<usize> = self.rews.iter().map(Vec::len).collect();
+        let views: Vec<_> = self.obs.iter().map(|o| o.view()).collect();
+        let obs = concatenate(Axis(0), &views)
+            .map_err(|e| Error::invalid(format!("episodes' observations: {e}")))?;
+        let acts = if discrete {
+            Actions::Discrete(
+                self.acts
+                    .iter()
+                    .flat_map(|a| a.column(0).iter().map(|&v| v as usize).collect::<Vec<_>>())
+                    .collect(),
+            )
+        } else {
+            let views: Vec<_> = self.acts.iter().map(|a| a.view()).collect();
+            Actions::Continuous(
+                concatenate(Axis(0), &views)
+                    .map_err(|e| Error::invalid(format!("episodes' actions: {e}")))?,
+            )
+        };
+        let rews: Vec<f64> = self.rews.iter().flatten().copied().collect();
+        Trajectories::new(
+            Observations::Vectors(obs),
+            acts,
+            &lengths,
+            self.terminal.clone(),
+            Some(rews),
+        )
+    }
+
     /// Undiscounted return of each episode.
     pub fn returns(&self) -> Vec<f64> {
         self.rews.iter().map(|r| r.iter().sum()).collect()
