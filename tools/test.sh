@@ -17,6 +17,7 @@ cargo test --workspace --release --exclude irl-py
 echo "== Python: pip install . into target/py-venv, pytest python/tests" >&2
 venv=target/py-venv
 [ -x "$venv/bin/python" ] || "${PYTHON:-python3}" -m venv "$venv"
+export PATH="$PWD/$venv/bin:$PATH" # (maturin's build hook calls the maturin binary)
 "$venv/bin/pip" install --quiet --disable-pip-version-check "maturin>=1.9,<2" numpy scipy "gymnasium==1.4.0" pytest "ray[tune]"
 "$venv/bin/pip" install --quiet --disable-pip-version-check --no-build-isolation .
 IRL_BIN=target/release/irl "$venv/bin/python" -m pytest -q python/tests

@@ -85,7 +85,7 @@ def plan(
     final_state: str = "unrewarded",
     keys: Sequence[str] = ("V", "Q", "pi", "D", "Dcum"),
     tol: float = 1e-10,
-    quiet: bool = True,
+    quiet: bool = False,
 ) -> dict:
     """Soft planning (control as inference), as `irl plan`: a dict of numpy arrays.
 
@@ -129,7 +129,7 @@ def sample_demos(
     epsilon: float = 0.1,
     policy: Any = None,
     length: Optional[int] = None,
-    quiet: bool = True,
+    quiet: bool = False,
 ) -> Trajectories:
     """Demonstrations from a teacher on a tabular MDP, as `irl demos`.
 
@@ -154,7 +154,7 @@ def sample_demos(
     )
 
 
-def learn(algo: str, mdp: Mdp, demos: Trajectories, *, quiet: bool = True, **settings: Any) -> LearnResult:
+def learn(algo: str, mdp: Mdp, demos: Trajectories, *, quiet: bool = False, **settings: Any) -> LearnResult:
     """Learn a reward with a tabular learner, as `irl learn ALGO`.
 
     `algo` is one of TABULAR_ALGOS. Settings are `irl learn`'s flags: `init` ("mdp" or
@@ -213,7 +213,7 @@ def train(
     reward_entropy: Optional[float] = None,
     max_episode_steps: Optional[int] = None,
     tuned_for: Optional[str] = None,
-    quiet: bool = True,
+    quiet: bool = False,
     **settings: Any,
 ) -> Policy:
     """Reinforcement learning ("ppo" or "trpo"), as `irl train`.
@@ -271,7 +271,7 @@ def imitate(
     expert: Optional[Policy] = None,
     max_episode_steps: Optional[int] = None,
     tuned_for: Optional[str] = None,
-    quiet: bool = True,
+    quiet: bool = False,
     **settings: Any,
 ):
     """Imitation, as `irl learn gail|airl|bc|dagger`.
