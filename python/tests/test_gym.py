@@ -17,6 +17,8 @@ def test_gymnasium_env_checker(env_id):
     env = irl.gym.make(env_id)
     check_env(env, skip_render_check=True)
     assert isinstance(gymnasium.make(irl.gym.registered_id(env_id)).unwrapped, irl.gym.IrlEnv)
+    # the module-qualified id imports irl.gym itself
+    assert isinstance(gymnasium.make("irl.gym:" + irl.gym.registered_id(env_id)).unwrapped, irl.gym.IrlEnv)
 
 
 @pytest.mark.parametrize("env_id", ["CartPole-v1", "Acrobot-v1", "MountainCar-v0", "Pendulum-v1", "MountainCarContinuous-v0"])

@@ -140,6 +140,8 @@ def test_learn_gives_the_cli_reward_bytes(tmp_path, cli):
         ("maxent", ["--l2", "0.01"], {"l2": 0.01}),
         ("psi", ["--psi", "l2", "--weight", "2"], {"psi": "l2", "weight": 2.0}),
         ("deep-maxent", ["--max-iters", "20", "--seed", "4"], {"max_iters": 20, "seed": 4}),
+        ("projection", ["--rounds", "10"], {"rounds": 10}),
+        ("max-margin", ["--rounds", "5", "--init", "demos"], {"rounds": 5, "init": "demos"}),
     ]:
         cli("learn", algo, "--mdp", tmp_path / "m.npz", "--demos", tmp_path / "d.npz", "--out", tmp_path / "r.npz", *flags)
         want = np.load(tmp_path / "r.npz")

@@ -269,8 +269,11 @@ impl PyVecEnv {
                     }
                 })
                 .collect();
-            info.set_item("final_obs", PyArray1::from_vec(py, rows))?;
-            info.set_item("_final_obs", PyArray1::from_slice(py, &done))?;
+            info.set_item(pyo3::intern!(py, "final_obs"), PyArray1::from_vec(py, rows))?;
+            info.set_item(
+                pyo3::intern!(py, "_final_obs"),
+                PyArray1::from_slice(py, &done),
+            )?;
         }
         Ok((
             obs,
