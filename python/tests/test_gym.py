@@ -208,9 +208,10 @@ def test_gail_learns_on_a_user_defined_gymnasium_env():
     expert = irl.train("ppo", "CartPole-v1", 60_000, seed=0)
     demos = rollouts(expert, "CartPole-v1", 10)
     venv = python_cartpole_vec(2)
-    policy, reward = irl.imitate("gail", venv, demos, steps=150_000, seed=0, tuned_for="CartPole-v1", max_episode_steps=500)
-    assert policy.info["steps"] >= 150_000
-    assert mean_return(policy, "CartPole-v1") > 450
+    # the command line's budget (300k): seeds 0, 1, 2 all reach 500 (at 150k: 497, 333, 167)
+    policy, reward = irl.imitate("gail", venv, demos, steps=300_000, seed=0, tuned_for="CartPole-v1", max_episode_steps=500)
+    assert policy.info["steps"] >= 300_000
+    assert mean_return(policy, "CartPole-v1") > 475
     # PPO through the same adapter, and autoreset DISABLED handled by masked resets
     ppo = irl.train("ppo", python_cartpole_vec(8, gymnasium.vector.AutoresetMode.DISABLED), 30_000, seed=0,
                     tuned_for="CartPole-v1", max_episode_steps=500)
