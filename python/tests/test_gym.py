@@ -88,6 +88,8 @@ def test_train_equals_the_cli_policy_file(tmp_path, cli):
     assert (tmp_path / "py.safetensors").read_bytes() == (tmp_path / "cli.safetensors").read_bytes()
     assert policy.info["steps"] == 4096
     loaded = irl.Policy.load(tmp_path / "cli.safetensors")
+    loaded.save(tmp_path / "resaved.safetensors")
+    assert (tmp_path / "resaved.safetensors").read_bytes() == (tmp_path / "cli.safetensors").read_bytes()
     obs, _ = irl.gym.make_vec("CartPole-v1", 8, seed=0).reset()
     acts = loaded.act(obs)
     assert acts.dtype == np.int64 and acts.shape == (8,)

@@ -334,12 +334,12 @@ impl PyPolicy {
         })
     }
 
-    /// Write the policy file, atomically, with its metadata.
+    /// Write the policy file, atomically, with its metadata (a loaded policy's metadata also
+    /// holds the keys the file derives from the network; they are the same values).
     fn save(&self, path: PathBuf) -> PyResult<()> {
         let extra: Vec<(&str, &str)> = self
             .metadata
             .iter()
-            .filter(|(k, _)| !is_structural(k))
             .map(|(k, v)| (k.as_str(), v.as_str()))
             .collect();
         self.inner.save(&path, &self.env, &extra).map_err(py_err)
@@ -395,10 +395,8 @@ impl PyPolicy {
         } else {
             acts.into_pyarray(py).into_any()
         };
+        // One observation in, one action out (an int, or a row).
         if ndim == 1 {
-            if discrete {
-                return out.get_item(0);
-            }
             return out.get_item(0);
         }
         Ok(out)
@@ -429,25 +427,6 @@ impl PyPolicy {
             self.inner.obs_dim()
         )
     }
-}
-
-/// Keys the policy file writes itself (not run metadata).
-fn is_structural(k: &str) -> bool {
-    matches!(
-        k,
-        "format"
-            | "env"
-            | "obs_dim"
-            | "act_dim"
-            | "action_space"
-            | "hidden"
-            | "activation"
-            | "n_actions"
-            | "low"
-            | "high"
-            | "obs_norm"
-            | "version"
-    ) || k.starts_with("irl_")
 }
 
 fn act(p: &Policy, x: ArrayView2<'_, f64>, deterministic: bool, seed: u64) -> Array2<f64> {
