@@ -103,9 +103,15 @@ def test_train_equals_the_cli_policy_file(tmp_path, cli):
         irl.train("ppo", "Nope-v0", 100)
 
 
-def test_gail_and_bc_learn_cartpole():
+@pytest.fixture(scope="module")
+def expert_demos():
+    """10 trajectories of a PPO expert on CartPole-v1 (return 500), shared by the learning tests."""
     expert = irl.train("ppo", "CartPole-v1", 60_000, seed=0)
-    demos = rollouts(expert, "CartPole-v1", 10)
+    return rollouts(expert, "CartPole-v1", 10)
+
+
+def test_gail_and_bc_learn_cartpole(expert_demos):
+    demos = expert_demos
     returns = [len(demos.acts(i)) for i in range(len(demos))]
     assert np.mean(returns) > 400, returns
     policy, reward = irl.imitate("gail", "CartPole-v1", demos, steps=150_000, seed=0)
@@ -206,9 +212,8 @@ def python_cartpole_vec(n, mode=gymnasium.vector.AutoresetMode.SAME_STEP):
     return gymnasium.vector.SyncVectorEnv([lambda: TimeLimit(PythonCartPole(), 500)] * n, autoreset_mode=mode)
 
 
-def test_gail_learns_on_a_user_defined_gymnasium_env():
-    expert = irl.train("ppo", "CartPole-v1", 60_000, seed=0)
-    demos = rollouts(expert, "CartPole-v1", 10)
+def test_gail_learns_on_a_user_defined_gymnasium_env(expert_demos):
+    demos = expert_demos
     venv = python_cartpole_vec(2)
     # the command line's budget (300k): seeds 0, 1, 2 all reach 500 (at 150k: 497, 333, 167)
     policy, reward = irl.imitate("gail", venv, demos, steps=300_000, seed=0, tuned_for="CartPole-v1", max_episode_steps=500)
