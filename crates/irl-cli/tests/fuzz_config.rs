@@ -8,6 +8,10 @@ use std::process::Command;
 
 use proptest::prelude::*;
 
+#[path = "../../irl/tests/common/mutate.rs"]
+mod mutate;
+use mutate::{apply, cases, mutation};
+
 /// (the verb's arguments before `--config`, its `--show-config` output)
 fn originals() -> Vec<(Vec<&'static str>, Vec<u8>)> {
     let verbs: [&[&str]; 4] = [
@@ -48,59 +52,12 @@ fn originals() -> Vec<(Vec<&'static str>, Vec<u8>)> {
         .collect()
 }
 
-#[derive(Clone, Debug)]
-struct Mutation {
-    writes: Vec<(f64, u8)>,
-    cut: Option<f64>,
-    insert: Option<(f64, Vec<u8>)>,
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    // Printable bytes most of the time (TOML is text), any byte sometimes.
-    let byte = prop_oneof![4 => 0x20u8..0x7f, 1 => any::<u8>()];
-    (
-        prop::collection::vec((0.0..1.0f64, byte.clone()), 0..6),
-        prop::option::of(0.0..1.0f64),
-        prop::option::of((0.0..1.0f64, prop::collection::vec(byte, 1..12))),
-    )
-        .prop_map(|(writes, cut, insert)| Mutation {
-            writes,
-            cut,
-            insert,
-        })
-}
-
-fn apply(bytes: &[u8], m: &Mutation) -> Vec<u8> {
-    let mut b = bytes.to_vec();
-    let at = |f: f64, n: usize| ((f * n as f64) as usize).min(n.saturating_sub(1));
-    for &(f, v) in &m.writes {
-        let n = b.len();
-        if n > 0 {
-            b[at(f, n)] = v;
-        }
-    }
-    if let Some((f, ins)) = &m.insert {
-        let k = at(*f, b.len());
-        b.splice(k..k, ins.iter().copied());
-    }
-    if let Some(f) = m.cut {
-        b.truncate((f * b.len() as f64) as usize);
-    }
-    b
-}
-
-fn cases() -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(60)
-}
-
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(60), failure_persistence: None, ..ProptestConfig::default() })]
 
+    // Printable bytes most of the time (TOML is text), any byte sometimes.
     #[test]
-    fn mutated_configs_are_read_or_refused(which in 0usize..4, m in mutation()) {
+    fn mutated_configs_are_read_or_refused(which in 0usize..4, m in mutation(prop_oneof![4 => 0x20u8..0x7f, 1 => any::<u8>()], 6, 12)) {
         let files = originals();
         let (verb, bytes) = &files[which % files.len()];
         let dir = tempfile::tempdir().unwrap();

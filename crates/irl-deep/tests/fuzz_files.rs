@@ -9,6 +9,10 @@ use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use proptest::prelude::*;
+
+#[path = "../../irl/tests/common/mutate.rs"]
+mod mutate;
+use mutate::{apply, cases, mutation};
 use rand::SeedableRng;
 
 use irl_deep::adversarial::RewardForm;
@@ -110,57 +114,11 @@ fn originals(dir: &Path) -> Vec<(Vec<u8>, Reader)> {
     out
 }
 
-#[derive(Clone, Debug)]
-struct Mutation {
-    writes: Vec<(f64, u8)>,
-    cut: Option<f64>,
-    insert: Option<(f64, Vec<u8>)>,
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    (
-        prop::collection::vec((0.0..1.0f64, any::<u8>()), 0..8),
-        prop::option::of(0.0..1.0f64),
-        prop::option::of((0.0..1.0f64, prop::collection::vec(any::<u8>(), 1..16))),
-    )
-        .prop_map(|(writes, cut, insert)| Mutation {
-            writes,
-            cut,
-            insert,
-        })
-}
-
-fn apply(bytes: &[u8], m: &Mutation) -> Vec<u8> {
-    let mut b = bytes.to_vec();
-    let at = |f: f64, n: usize| ((f * n as f64) as usize).min(n.saturating_sub(1));
-    for &(f, v) in &m.writes {
-        let n = b.len();
-        if n > 0 {
-            b[at(f, n)] = v;
-        }
-    }
-    if let Some((f, ins)) = &m.insert {
-        let k = at(*f, b.len());
-        b.splice(k..k, ins.iter().copied());
-    }
-    if let Some(f) = m.cut {
-        b.truncate((f * b.len() as f64) as usize);
-    }
-    b
-}
-
-fn cases() -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(300)
-}
-
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(300), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
-    fn mutated_files_are_read_or_refused(which in 0usize..4, m in mutation()) {
+    fn mutated_files_are_read_or_refused(which in 0usize..4, m in mutation(any::<u8>(), 8, 16)) {
         let dir = tempfile::tempdir().unwrap();
         let files = originals(dir.path());
         let (bytes, reader) = &files[which % files.len()];

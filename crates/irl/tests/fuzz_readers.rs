@@ -13,6 +13,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use proptest::prelude::*;
 
+#[path = "common/mutate.rs"]
+mod mutate;
+use mutate::{apply, cases, mutation};
+
 use irl::Mdp;
 use irl::demos::Trajectories;
 use irl::mdp::MdpForm;
@@ -101,46 +105,6 @@ fn originals(dir: &Path) -> Vec<(Vec<u8>, Reader)> {
     out
 }
 
-/// A mutation: overwrite bytes at fractional positions, then optionally cut or insert.
-#[derive(Clone, Debug)]
-struct Mutation {
-    writes: Vec<(f64, u8)>,
-    cut: Option<f64>,
-    insert: Option<(f64, Vec<u8>)>,
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    (
-        prop::collection::vec((0.0..1.0f64, any::<u8>()), 0..8),
-        prop::option::of(0.0..1.0f64),
-        prop::option::of((0.0..1.0f64, prop::collection::vec(any::<u8>(), 1..16))),
-    )
-        .prop_map(|(writes, cut, insert)| Mutation {
-            writes,
-            cut,
-            insert,
-        })
-}
-
-fn apply(bytes: &[u8], m: &Mutation) -> Vec<u8> {
-    let mut b = bytes.to_vec();
-    let at = |f: f64, n: usize| ((f * n as f64) as usize).min(n.saturating_sub(1));
-    for &(f, v) in &m.writes {
-        let n = b.len();
-        if n > 0 {
-            b[at(f, n)] = v;
-        }
-    }
-    if let Some((f, ins)) = &m.insert {
-        let k = at(*f, b.len());
-        b.splice(k..k, ins.iter().copied());
-    }
-    if let Some(f) = m.cut {
-        b.truncate((f * b.len() as f64) as usize);
-    }
-    b
-}
-
 /// Read `path` with `reader`; Ok(()) for a value or an irl error alike.
 fn read(reader: Reader, path: &Path) {
     match reader {
@@ -163,18 +127,11 @@ fn read(reader: Reader, path: &Path) {
     }
 }
 
-fn cases() -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(300)
-}
-
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(300), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
-    fn mutated_files_are_read_or_refused(which in 0usize..6, m in mutation()) {
+    fn mutated_files_are_read_or_refused(which in 0usize..6, m in mutation(any::<u8>(), 8, 16)) {
         let dir = tempfile::tempdir().unwrap();
         let files = originals(dir.path());
         let (bytes, reader) = &files[which % files.len()];
