@@ -12,6 +12,8 @@ use serde::de::DeserializeOwned;
 
 use irl::{Error, Result};
 
+use crate::rl::{OnPolicy, PpoConfig, TrpoConfig};
+
 /// User settings: tables of keys with where each came from (a file, one `--set` flag, a
 /// keyword argument).
 pub type Layers = Vec<(toml::Table, String)>;
@@ -63,6 +65,35 @@ pub fn merge<C: Serialize + DeserializeOwned>(
         }
         Error::invalid(format!("{what} settings: {e}"))
     })
+}
+
+/// The on-policy optimiser `name` (`trpo` or `ppo`) with `env_id`'s tuned defaults, then
+/// `layers` (a learner's generator: the `[generator]` tables).
+pub fn on_policy(name: &str, env_id: &str, layers: Layers) -> Result<OnPolicy> {
+    Ok(match name {
+        "trpo" => OnPolicy::Trpo(merge(&TrpoConfig::for_env(env_id), layers, "generator")?),
+        "ppo" => OnPolicy::Ppo(merge(&PpoConfig::for_env(env_id), layers, "generator")?),
+        _ => {
+            return Err(Error::invalid(format!(
+                "generator `{name}`: expected trpo or ppo"
+            )));
+        }
+    })
+}
+
+/// A learner's settings and its generator's as the TOML its output files record: the
+/// learner's keys, then the generator's under `[generator]`.
+pub fn toml_with_generator<C: Serialize>(cfg: &C, generator: &OnPolicy) -> Result<String> {
+    let text = |e: toml::ser::Error| Error::Numeric(format!("settings as TOML: {e}"));
+    let g = match generator {
+        OnPolicy::Trpo(c) => toml::to_string(c),
+        OnPolicy::Ppo(c) => toml::to_string(c),
+    }
+    .map_err(text)?;
+    Ok(format!(
+        "{}\n[generator]\n{g}",
+        toml::to_string(cfg).map_err(text)?
+    ))
 }
 
 /// A multi-line parser message as one line (the detail is the last non-empty line).

@@ -19,7 +19,7 @@ use irl_deep::adversarial::bc::{BcConfig, train_bc};
 use irl_deep::adversarial::dagger::{DaggerConfig, train_dagger};
 use irl_deep::adversarial::gail::{GailConfig, train_gail};
 use irl_deep::adversarial::reward_file::LearnedReward;
-use irl_deep::adversarial::{Generator, expert_data, expert_data_for};
+use irl_deep::adversarial::{expert_data, expert_data_for};
 use irl_deep::policy::Policy;
 use irl_deep::rl::rollout::action_space_of;
 use irl_deep::rl::{PpoConfig, Trained, TrpoConfig, train_ppo, train_trpo};
@@ -452,11 +452,12 @@ fn layer_of(settings_json: &str, what: &str) -> PyResult<Layers> {
     })
 }
 
-fn policy_of(t: &Trained, env: &str, meta: Vec<(String, String)>) -> PyPolicy {
+/// A policy with its run's metadata (`env` first, then `meta`), as the CLI writes it.
+fn policy_of(inner: Policy, env: &str, meta: Vec<(String, String)>) -> PyPolicy {
     let mut metadata = vec![("env".to_string(), env.to_string())];
     metadata.extend(meta);
     PyPolicy {
-        inner: t.policy.clone(),
+        inner,
         env: env.to_string(),
         metadata,
     }
@@ -650,7 +651,7 @@ fn train<'py>(
         ("reward".to_string(), reward.unwrap_or_else(|| "env".into())),
     ];
     let info = info_of(py, &trained, seconds)?;
-    Ok((policy_of(&trained, &env_id, meta), info))
+    Ok((policy_of(trained.policy, &env_id, meta), info))
 }
 
 /// A learned reward on a simulator (GAIL's discriminator, AIRL's g and h).
@@ -680,28 +681,6 @@ impl PyLearnedReward {
     fn env_id(&self) -> &str {
         &self.inner.env
     }
-}
-
-fn settings_toml<C: serde::Serialize>(cfg: &C, generator: &Generator) -> PyResult<String> {
-    let g = match generator {
-        Generator::Trpo(c) => toml::to_string(c),
-        Generator::Ppo(c) => toml::to_string(c),
-    }
-    .map_err(|e| bad(e.to_string()))?;
-    let own = toml::to_string(cfg).map_err(|e| bad(e.to_string()))?;
-    Ok(format!("{own}\n[generator]\n{g}"))
-}
-
-fn generator_of(env_id: &str, name: &str, layers: Layers) -> PyResult<Generator> {
-    Ok(match name {
-        "trpo" => Generator::Trpo(
-            merge(&TrpoConfig::for_env(env_id), layers, "generator").map_err(py_err)?,
-        ),
-        "ppo" => {
-            Generator::Ppo(merge(&PpoConfig::for_env(env_id), layers, "generator").map_err(py_err)?)
-        }
-        _ => return Err(bad(format!("generator `{name}`: expected trpo or ppo"))),
-    })
 }
 
 /// Imitation on a simulator: `(policy, learned reward or None, info)`.
@@ -755,7 +734,8 @@ fn imitate<'py>(
             let d = demos.ok_or_else(|| bad(format!("{algo} needs demos")))?;
             let expert = expert_of(d)?;
             let (own, gen_layers) = split_generator(layers);
-            let g = generator_of(&defaults, generator, gen_layers)?;
+            let g =
+                irl_deep::settings::on_policy(generator, &defaults, gen_layers).map_err(py_err)?;
             let (env_id, user_env) = target.into_parts();
             let id = env_id.as_str();
             let (trained, learned, text) = if algo == "gail" {
@@ -767,7 +747,8 @@ fn imitate<'py>(
                 };
                 cfg.validate()
                     .map_err(|m| bad(format!("gail settings: {m}")))?;
-                let text = settings_toml(&cfg, &cfg.generator)?;
+                let text = irl_deep::settings::toml_with_generator(&cfg, &cfg.generator)
+                    .map_err(py_err)?;
                 let fit = detached(py, quiet, "learn gail", |p| {
                     p.set_len(steps);
                     train_gail(simulator(id, user_env), &expert, &cfg, steps, seed, p)
@@ -782,7 +763,8 @@ fn imitate<'py>(
                 };
                 cfg.validate()
                     .map_err(|m| bad(format!("airl settings: {m}")))?;
-                let text = settings_toml(&cfg, &cfg.generator)?;
+                let text = irl_deep::settings::toml_with_generator(&cfg, &cfg.generator)
+                    .map_err(py_err)?;
                 let fit = detached(py, quiet, "learn airl", |p| {
                     p.set_len(steps);
                     train_airl(simulator(id, user_env), &expert, &cfg, steps, seed, p)
@@ -798,7 +780,7 @@ fn imitate<'py>(
                 inner: learned,
                 metadata: meta.clone(),
             };
-            Ok((policy_of(&trained, &env_id, meta), Some(reward), info))
+            Ok((policy_of(trained.policy, &env_id, meta), Some(reward), info))
         }
         "bc" => {
             let d = demos.ok_or_else(|| bad("bc needs demos"))?;
@@ -825,14 +807,7 @@ fn imitate<'py>(
             )?;
             info.set_item("seconds", start.elapsed().as_secs_f64())?;
             let env_id = target.into_parts().0;
-            let mut metadata = vec![("env".to_string(), env_id.clone())];
-            metadata.extend(meta);
-            let policy = PyPolicy {
-                inner: fit.policy,
-                env: env_id,
-                metadata,
-            };
-            Ok((policy, None, info))
+            Ok((policy_of(fit.policy, &env_id, meta), None, info))
         }
         "dagger" => {
             if custom {
@@ -863,14 +838,7 @@ fn imitate<'py>(
                 fit.rounds.iter().map(|r| r.mean_return).collect::<Vec<_>>(),
             )?;
             info.set_item("seconds", start.elapsed().as_secs_f64())?;
-            let mut metadata = vec![("env".to_string(), env_id.clone())];
-            metadata.extend(meta);
-            let policy = PyPolicy {
-                inner: fit.policy,
-                env: env_id,
-                metadata,
-            };
-            Ok((policy, None, info))
+            Ok((policy_of(fit.policy, &env_id, meta), None, info))
         }
         _ => Err(bad(format!(
             "unknown imitation learner `{algo}`: expected gail, airl, bc or dagger"

@@ -787,27 +787,15 @@ impl PyLearnResult {
     fn curves<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = &self.fit.fitted.log.curve;
         let d = PyDict::new(py);
-        d.set_item(
-            "objective",
-            c.iter()
-                .map(|r| r.objective)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "residual",
-            c.iter()
-                .map(|r| r.residual)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "theta_norm",
-            c.iter()
-                .map(|r| r.theta_norm)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
+        type Field = fn(&irl::learn::Record) -> f64;
+        let keys: [(&str, Field); 3] = [
+            ("objective", |r| r.objective),
+            ("residual", |r| r.residual),
+            ("theta_norm", |r| r.theta_norm),
+        ];
+        for (key, f) in keys {
+            d.set_item(key, c.iter().map(f).collect::<Vec<_>>().into_pyarray(py))?;
+        }
         Ok(d)
     }
     /// The settings in force, as JSON text.

@@ -25,7 +25,6 @@ use irl_deep::adversarial::gail::{GailConfig, train_gail};
 use irl_deep::adversarial::{ExpertData, Generator, RewardForm, expert_data};
 use irl_deep::policy::Policy;
 use irl_deep::rl::rollout::action_space_of;
-use irl_deep::rl::{PpoConfig, TrpoConfig};
 
 use super::settings::{Layers, layers, merge, split_generator};
 use super::write_csv;
@@ -321,11 +320,15 @@ fn finish(
 /// The generator's settings: the environment's tuned ones, then the `[generator]` layers.
 fn generator(args: &AdversarialArgs, mut layers: Layers) -> Result<Generator> {
     flag(&mut layers, "ent_coef", "ent-coef", args.ent_coef);
-    let id = &args.common.env;
-    Ok(match args.generator {
-        GenAlgo::Trpo => Generator::Trpo(merge(&TrpoConfig::for_env(id), layers, "generator")?),
-        GenAlgo::Ppo => Generator::Ppo(merge(&PpoConfig::for_env(id), layers, "generator")?),
-    })
+    let name = match args.generator {
+        GenAlgo::Trpo => "trpo",
+        GenAlgo::Ppo => "ppo",
+    };
+    Ok(irl_deep::settings::on_policy(
+        name,
+        &args.common.env,
+        layers,
+    )?)
 }
 
 fn adversarial_layers(a: &AdversarialArgs, own: &mut Layers) {
@@ -367,15 +370,6 @@ fn adversarial_layers(a: &AdversarialArgs, own: &mut Layers) {
         "no-absorbing",
         a.no_absorbing.then_some(false),
     );
-}
-
-/// The settings as TOML: the learner's, then the generator's under `[generator]`.
-fn settings_toml<C: serde::Serialize>(cfg: &C, generator: &Generator) -> Result<String> {
-    let g = match generator {
-        Generator::Trpo(c) => toml::to_string(c)?,
-        Generator::Ppo(c) => toml::to_string(c)?,
-    };
-    Ok(format!("{}\n[generator]\n{g}", toml::to_string(cfg)?))
 }
 
 pub fn run_gail(args: GailArgs, ui: &Ui) -> Result<()> {
@@ -434,8 +428,14 @@ fn run_adversarial(
     learner: Learner,
 ) -> Result<()> {
     let (name, settings) = match &learner {
-        Learner::Gail(c) => ("gail", settings_toml(c, &c.generator)?),
-        Learner::Airl(c) => ("airl", settings_toml(c, &c.generator)?),
+        Learner::Gail(c) => (
+            "gail",
+            irl_deep::settings::toml_with_generator(c, &c.generator)?,
+        ),
+        Learner::Airl(c) => (
+            "airl",
+            irl_deep::settings::toml_with_generator(c, &c.generator)?,
+        ),
     };
     if a.common.show_config {
         print!("{settings}");
