@@ -96,6 +96,9 @@ impl Dynamics for Acrobot {
     const MAX_EPISODE_STEPS: usize = 500;
     const OBS_DIM: usize = 6;
     const STATE_DIM: usize = 4;
+    // Measured: a CartPole step is ~0.1 µs, an Acrobot step ~1 µs (four RK4 stages of
+    // trigonometry); splitting pays only when every thread gets a good share.
+    const MIN_ENVS_PER_THREAD: usize = 128;
 
     fn observation_space() -> Space {
         let high = [1.0, 1.0, 1.0, 1.0, MAX_VEL_1 as f32, MAX_VEL_2 as f32];

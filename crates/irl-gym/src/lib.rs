@@ -50,6 +50,8 @@ mod acrobot;
 mod cartpole;
 mod continuous_mountain_car;
 mod mountain_car;
+#[cfg(feature = "mujoco")]
+pub mod mujoco;
 mod numpy;
 mod pendulum;
 mod seals_cartpole;
@@ -67,9 +69,8 @@ pub use vec_env::{Actions, VecEnv, VecStep, VectorEnv};
 
 pub use rand_chacha::ChaCha8Rng;
 
-/// The environment ids [`make`] knows, in Gymnasium's spelling (seals' with their `seals/`
-/// namespace).
-pub const ENV_IDS: [&str; 7] = [
+/// Gymnasium's classic-control ids and seals' variants (with their `seals/` namespace).
+pub const CLASSIC_IDS: [&str; 7] = [
     "CartPole-v1",
     "Acrobot-v1",
     "MountainCar-v0",
@@ -78,6 +79,53 @@ pub const ENV_IDS: [&str; 7] = [
     "seals/CartPole-v0",
     "seals/MountainCar-v0",
 ];
+
+/// Gymnasium's MuJoCo locomotion ids, built with the `mujoco` feature ([`mujoco`]).
+pub const MUJOCO_IDS: [&str; 5] = [
+    "Hopper-v5",
+    "HalfCheetah-v5",
+    "Walker2d-v5",
+    "Swimmer-v5",
+    "Ant-v5",
+];
+
+/// The environment ids [`make`] knows: [`CLASSIC_IDS`], then [`MUJOCO_IDS`] when built
+/// with the `mujoco` feature.
+#[cfg(feature = "mujoco")]
+pub const ENV_IDS: &[&str] = &concat_ids::<12>(&CLASSIC_IDS, &MUJOCO_IDS);
+/// The environment ids [`make`] knows: [`CLASSIC_IDS`] (the MuJoCo tasks need the
+/// `mujoco` feature).
+#[cfg(not(feature = "mujoco"))]
+pub const ENV_IDS: &[&str] = &CLASSIC_IDS;
+
+#[cfg(feature = "mujoco")]
+const fn concat_ids<const N: usize>(a: &[&'static str], b: &[&'static str]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = if i < a.len() { a[i] } else { b[i - a.len()] };
+        i += 1;
+    }
+    out
+}
+
+/// `Ok` if [`make`] knows `id`; else the error [`make`] gives (which names the known ids,
+/// or the `mujoco` feature for a MuJoCo id in a build without it).
+pub fn check_id(id: &str) -> Result<(), Error> {
+    if ENV_IDS.contains(&id) {
+        return Ok(());
+    }
+    if MUJOCO_IDS.contains(&id) {
+        return Err(Error::invalid(format!(
+            "environment `{id}` needs irl built with the MuJoCo tasks \
+             (cargo build --release --features mujoco, after pip install mujoco==3.17.0)"
+        )));
+    }
+    Err(Error::invalid(format!(
+        "unknown environment `{id}` (known: {})",
+        ENV_IDS.join(", ")
+    )))
+}
 
 /// Errors a caller can cause: an unknown id, an invalid action or state.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -187,6 +235,10 @@ pub trait Env: Send {
     /// the elapsed-step count is kept, as it is in Gymnasium. Errors on a wrong length or a
     /// non-finite entry.
     fn set_state(&mut self, state: &[f64]) -> Result<(), Error>;
+    /// Environments per thread below which [`VecEnv`] steps sequentially.
+    fn min_envs_per_thread(&self) -> usize {
+        2048
+    }
 }
 
 /// The simulator registered under `id`, with its time limit.
@@ -200,10 +252,12 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, Error> {
         "seals/CartPole-v0" => Box::new(TimeLimit::new(SealsCartPole::default())),
         "seals/MountainCar-v0" => Box::new(TimeLimit::new(SealsMountainCar::default())),
         _ => {
-            return Err(Error::invalid(format!(
-                "unknown environment `{id}` (known: {})",
-                ENV_IDS.join(", ")
-            )));
+            #[cfg(feature = "mujoco")]
+            if let Some(env) = mujoco::make(id) {
+                return env;
+            }
+            check_id(id)?;
+            return Err(Error::invalid(format!("environment `{id}` is not built")));
         }
     })
 }
@@ -216,6 +270,9 @@ pub trait Dynamics: Send {
     const MAX_EPISODE_STEPS: usize;
     const OBS_DIM: usize;
     const STATE_DIM: usize;
+    /// Below this many environments per thread, [`VecEnv`] steps them sequentially: a rayon
+    /// fork-join costs a few µs, so only slow steps are worth splitting finely.
+    const MIN_ENVS_PER_THREAD: usize = 2048;
     fn observation_space() -> Space;
     fn action_space() -> Space;
     fn reset(&mut self, rng: &mut ChaCha8Rng);
@@ -351,6 +408,9 @@ impl<D: Dynamics> Env for TimeLimit<D> {
     fn terminates_at(&self, obs: &[f64]) -> bool {
         obs.len() == D::OBS_DIM && D::terminal_obs(obs)
     }
+    fn min_envs_per_thread(&self) -> usize {
+        D::MIN_ENVS_PER_THREAD
+    }
     fn set_state(&mut self, state: &[f64]) -> Result<(), Error> {
         if state.len() != D::STATE_DIM {
             return Err(Error::invalid(format!(
@@ -385,7 +445,7 @@ mod tests {
 
     #[test]
     fn make_knows_every_id_and_names_them_on_error() {
-        for id in ENV_IDS {
+        for id in CLASSIC_IDS {
             let env = make(id).unwrap();
             assert_eq!(env.id(), id);
             assert_eq!(env.observation_space().dim(), env.obs_dim());
@@ -399,7 +459,7 @@ mod tests {
 
     #[test]
     fn time_limits_are_gymnasiums() {
-        let limits: Vec<usize> = ENV_IDS
+        let limits: Vec<usize> = CLASSIC_IDS
             .iter()
             .map(|id| make(id).unwrap().max_episode_steps())
             .collect();
@@ -481,7 +541,7 @@ mod tests {
             ("seals/CartPole-v0", vec![(-0.05, 0.05); 4]),
             ("seals/MountainCar-v0", vec![(-0.6, -0.4), (0.0, 0.0)]),
         ];
-        assert_eq!(boxes.iter().map(|b| b.0).collect::<Vec<_>>(), ENV_IDS);
+        assert_eq!(boxes.iter().map(|b| b.0).collect::<Vec<_>>(), CLASSIC_IDS);
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let n = 4000;
         for (id, b) in boxes {
@@ -529,7 +589,7 @@ mod tests {
     fn terminates_at_agrees_with_the_steps() {
         use rand::RngExt;
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        for id in ENV_IDS {
+        for id in CLASSIC_IDS {
             let mut env = make(id).unwrap();
             let mut obs = vec![0.0; env.obs_dim()];
             let (mut ends, mut steps) = (0, 0);

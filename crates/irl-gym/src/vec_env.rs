@@ -149,10 +149,7 @@ impl VecEnv {
         }
         let env = &slots[0].env;
         let action_space = env.action_space();
-        // Measured: a CartPole step is ~0.1 µs, an Acrobot step ~1 µs (four RK4 stages of
-        // trigonometry); a rayon fork-join costs a few µs and loses on a busy machine, so
-        // split only when every thread gets a good share.
-        let min_per_thread = if id == "Acrobot-v1" { 128 } else { 2048 };
+        let min_per_thread = env.min_envs_per_thread();
         Ok(VecEnv {
             obs_dim: env.obs_dim(),
             act_dim: action_space.dim(),

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use ndarray::{Array1, Array2, Ix0, Ix1, Ix2};
 use ndarray_npy::NpzReader;
 
-use irl_gym::{Action, ENV_IDS, Space, make};
+use irl_gym::{Action, CLASSIC_IDS, Space, make};
 
 pub struct Case {
     pub state: Array1<f64>,
@@ -169,7 +169,7 @@ fn seals_mountain_car_matches_seals() {
 
 #[test]
 fn every_env_has_fixtures() {
-    for id in ENV_IDS {
+    for id in CLASSIC_IDS {
         assert!(!fixture(id).is_empty(), "{id}");
     }
 }
@@ -177,7 +177,7 @@ fn every_env_has_fixtures() {
 /// Observation and action spaces and time limits as Gymnasium declares them.
 #[test]
 fn spaces_and_time_limits_match_gymnasium() {
-    for id in ENV_IDS {
+    for id in CLASSIC_IDS {
         let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
             .join("tests/fixtures")
             .join(format!("{id}.npz"));

@@ -41,7 +41,9 @@ fn stepping_allocates_nothing() {
         let mut b = v.buffers();
         v.reset(&mut b).unwrap();
         let disc: Vec<i64> = (0..16).map(|i| i % 2).collect();
-        let cont: Vec<f64> = (0..16).map(|i| i as f64 / 4.0 - 2.0).collect();
+        let cont: Vec<f64> = (0..16 * v.act_dim())
+            .map(|i| (i % 16) as f64 / 4.0 - 2.0)
+            .collect();
         let discrete = v.action_space().is_discrete();
         let mut episodes = 0;
         // rayon::current_num_threads() starts rayon's global pool on first use: once.

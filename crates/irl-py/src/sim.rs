@@ -34,14 +34,7 @@ fn gym_err(e: irl_gym::Error) -> PyErr {
 }
 
 fn known_env(id: &str) -> PyResult<()> {
-    if irl_gym::ENV_IDS.contains(&id) {
-        Ok(())
-    } else {
-        Err(bad(format!(
-            "unknown environment `{id}` (known: {})",
-            irl_gym::ENV_IDS.join(", ")
-        )))
-    }
+    irl_gym::check_id(id).map_err(gym_err)
 }
 
 /// A space as `("discrete", n)` or `("box", low, high)`.

@@ -61,12 +61,7 @@ pub fn resolve_env(
             )));
         }
     };
-    if !irl_gym::ENV_IDS.contains(&env) {
-        return Err(bad_input(format!(
-            "--env {env}: unknown environment (known: {})",
-            irl_gym::ENV_IDS.join(", ")
-        )));
-    }
+    irl_gym::check_id(env).map_err(|e| bad_input(format!("--env: {e}")))?;
     Ok(env.to_string())
 }
 

@@ -256,13 +256,7 @@ fn bc_flags(layers: &mut Layers, f: &BcFlags, prefix: Option<&str>) -> Result<()
 
 /// The environment, checked against the known ids.
 fn environment(id: &str) -> Result<Box<dyn irl_gym::Env>> {
-    if !irl_gym::ENV_IDS.contains(&id) {
-        return Err(bad_input(format!(
-            "--env {id}: unknown environment (known: {})",
-            irl_gym::ENV_IDS.join(", ")
-        )));
-    }
-    irl_gym::make(id).map_err(|e| bad_input(e.to_string()))
+    irl_gym::make(id).map_err(|e| bad_input(format!("--env: {e}")))
 }
 
 fn demos_of(path: &std::path::Path, env: &dyn irl_gym::Env) -> Result<(ExpertData, f64)> {

@@ -274,6 +274,9 @@ fn state_layout(id: &str) -> &'static str {
         "CartPole-v1" | "seals/CartPole-v0" => "x, x_dot, theta, theta_dot",
         "Acrobot-v1" => "theta1, theta2, dtheta1, dtheta2",
         "Pendulum-v1" => "theta, theta_dot",
+        "Hopper-v5" | "HalfCheetah-v5" | "Walker2d-v5" | "Swimmer-v5" | "Ant-v5" => {
+            "MuJoCo's qpos, then qvel"
+        }
         _ => "position, velocity",
     }
 }

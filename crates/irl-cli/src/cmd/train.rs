@@ -130,12 +130,7 @@ pub fn reward_source(
 
 pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let env = args.env.as_str();
-    if !irl_gym::ENV_IDS.contains(&env) {
-        return Err(bad_input(format!(
-            "--env {env}: unknown environment (known: {})",
-            irl_gym::ENV_IDS.join(", ")
-        )));
-    }
+    irl_gym::check_id(env).map_err(|e| bad_input(format!("--env: {e}")))?;
     if args.steps == 0 {
         return Err(bad_input("--steps must be at least 1"));
     }

@@ -1,0 +1,186 @@
+//! The MuJoCo tasks against Gymnasium 1.4.0 with mujoco 3.17.0: steps recorded by
+//! `tools/make_mujoco_fixtures.py` from set states (qpos, qvel) with random actions beyond
+//! the bounds, in float32 and float64. Observations and rewards within 1e-8, `terminated`
+//! identical, at every step (also after a termination).
+#![cfg(feature = "mujoco")]
+
+use std::fs::File;
+use std::path::PathBuf;
+
+use ndarray::{Array1, Array2, Ix2};
+use ndarray_npy::NpzReader;
+use rand::SeedableRng;
+
+use irl_gym::{Action, ChaCha8Rng, MUJOCO_IDS, Space, make};
+
+enum Acts {
+    F32(Array2<f32>),
+    F64(Array2<f64>),
+}
+
+#[test]
+fn steps_equal_gymnasiums() {
+    for id in MUJOCO_IDS {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/mujoco")
+            .join(format!("{id}.npz"));
+        let mut z = NpzReader::new(File::open(&path).unwrap()).unwrap();
+        let n: ndarray::Array0<i64> = z.by_name("ncases").unwrap();
+        let mut env = make(id).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let (mut worst_obs, mut worst_rew, mut ends) = (0.0f64, 0.0f64, 0);
+        for k in 0..n[()] {
+            let key = |s: &str| format!("case{k}_{s}");
+            let state: Array1<f64> = z.by_name(&key("state")).unwrap();
+            let acts = match z.by_name::<ndarray::OwnedRepr<f32>, Ix2>(&key("actions")) {
+                Ok(a) => Acts::F32(a),
+                Err(_) => Acts::F64(z.by_name(&key("actions")).unwrap()),
+            };
+            let obs: Array2<f64> = z.by_name(&key("obs")).unwrap();
+            let rews: Array1<f64> = z.by_name(&key("rews")).unwrap();
+            let terms: Array1<bool> = z.by_name(&key("terminated")).unwrap();
+            // As the fixture: a reset (any noise), then the set state.
+            let mut o = vec![0.0; env.obs_dim()];
+            env.reset(&mut rng, &mut o);
+            env.set_state(state.as_slice().unwrap()).unwrap();
+            assert_eq!(env.state(), state.to_vec(), "{id} case {k}: state");
+            env.observe(&mut o);
+            let diff = |o: &[f64], t: usize| {
+                o.iter()
+                    .zip(obs.row(t))
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+            };
+            worst_obs = worst_obs.max(diff(&o, 0));
+            for t in 0..rews.len() {
+                let step = match &acts {
+                    Acts::F32(a) => {
+                        env.step(Action::Continuous32(a.row(t).as_slice().unwrap()), &mut o)
+                    }
+                    Acts::F64(a) => {
+                        env.step(Action::Continuous(a.row(t).as_slice().unwrap()), &mut o)
+                    }
+                }
+                .unwrap();
+                worst_obs = worst_obs.max(diff(&o, t + 1));
+                worst_rew = worst_rew.max((step.reward - rews[t]).abs());
+                assert_eq!(
+                    step.terminated, terms[t],
+                    "{id} case {k} step {t}: terminated"
+                );
+                assert!(!step.truncated);
+                // Where the observation shows every health condition, it agrees.
+                if id != "Hopper-v5" {
+                    assert_eq!(env.terminates_at(&o), terms[t], "{id} case {k} step {t}");
+                }
+                ends += usize::from(terms[t]);
+            }
+        }
+        eprintln!("{id}: max |obs diff| {worst_obs:.1e}, max |reward diff| {worst_rew:.1e}");
+        assert!(
+            worst_obs <= 1e-8 && worst_rew <= 1e-8,
+            "{id}: {worst_obs} {worst_rew}"
+        );
+        if id == "Hopper-v5" || id == "Walker2d-v5" || id == "Ant-v5" {
+            assert!(ends > 0, "{id}: the fixtures should include terminations");
+        }
+    }
+}
+
+/// Spaces and sizes as Gymnasium declares them (float64 observations, unbounded; actions
+/// in the model's control range), and the time limit.
+#[test]
+fn spaces_are_gymnasiums() {
+    let dims = [
+        (11, 3, 12),
+        (17, 6, 18),
+        (17, 6, 18),
+        (8, 2, 10),
+        (105, 8, 29),
+    ];
+    for (id, (od, ad, sd)) in MUJOCO_IDS.iter().zip(dims) {
+        let env = make(id).unwrap();
+        assert_eq!(
+            (env.obs_dim(), env.action_space().dim(), env.state_dim()),
+            (od, ad, sd),
+            "{id}"
+        );
+        assert_eq!(env.max_episode_steps(), 1000);
+        match env.observation_space() {
+            Space::Box { low, high } => {
+                assert!(low.iter().all(|v| *v == f64::NEG_INFINITY));
+                assert!(high.iter().all(|v| *v == f64::INFINITY));
+            }
+            s => panic!("{id}: {s:?}"),
+        }
+        assert_eq!(
+            env.action_space(),
+            Space::Box {
+                low: vec![-1.0; ad],
+                high: vec![1.0; ad]
+            }
+        );
+    }
+}
+
+/// Reset noise as Gymnasium draws it: qpos uniform around the initial state (±0.005 for
+/// Hopper and Walker2d, ±0.1 for the others); qvel uniform for those three, and
+/// `0.1 · N(0, 1)` for HalfCheetah and Ant.
+#[test]
+fn reset_noise_is_gymnasiums() {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for (id, scale, normal) in [
+        ("Hopper-v5", 0.005, false),
+        ("HalfCheetah-v5", 0.1, true),
+        ("Walker2d-v5", 0.005, false),
+        ("Swimmer-v5", 0.1, false),
+        ("Ant-v5", 0.1, true),
+    ] {
+        let mut env = make(id).unwrap();
+        let mut o = vec![0.0; env.obs_dim()];
+        let n = 2000;
+        let sd = env.state_dim();
+        let (mut sum, mut sq) = (vec![0.0; sd], vec![0.0; sd]);
+        let mut init = vec![0.0; sd];
+        for _ in 0..n {
+            env.reset(&mut rng, &mut o);
+            for (j, x) in env.state().into_iter().enumerate() {
+                sum[j] += x;
+                sq[j] += x * x;
+            }
+        }
+        // Gymnasium's initial states: upright at 1.25 (Hopper, Walker2d), the ant's torso
+        // at 0.75 with the identity quaternion, zero elsewhere.
+        match id {
+            "Hopper-v5" | "Walker2d-v5" => init[1] = 1.25,
+            "Ant-v5" => {
+                init[2] = 0.75;
+                init[3] = 1.0;
+            }
+            _ => {}
+        }
+        let nq = match id {
+            "Hopper-v5" => 6,
+            "Ant-v5" => 15,
+            "Swimmer-v5" => 5,
+            _ => 9,
+        };
+        for j in 0..sd {
+            let mean = sum[j] / n as f64 - init[j];
+            let var = sq[j] / n as f64 - (sum[j] / n as f64).powi(2);
+            let want = if j >= nq && normal {
+                scale * scale
+            } else {
+                scale * scale / 3.0
+            };
+            assert!(
+                mean.abs() < 5.0 * (want / n as f64).sqrt(),
+                "{id} {j}: mean {mean}"
+            );
+            assert!(
+                (var - want).abs() < 0.12 * want,
+                "{id} {j}: var {var} vs {want}"
+            );
+        }
+    }
+}
