@@ -6,8 +6,9 @@ the same machine in the same run. Gymnasium side: `gymnasium.make_vec(..., "sync
 `CartPoleVectorEnv` ("vector_entry_point"). irl-gym side: `examples/gym_steps.rs`
 (cargo --release).
 
-Run from the repository root:
-    /work/venvs/gym/bin/python bench/gym_steps.py [--envs 64] [--seconds 3] [--env CartPole-v1] [--no-build]
+Run from the repository root (for the MuJoCo tasks, a venv with gymnasium[mujoco]==1.4.0 and
+mujoco==3.17.0; the example is built with `--features mujoco`):
+    python bench/gym_steps.py [--envs 64] [--seconds 3] [--env CartPole-v1 | mujoco ...] [--no-build]
 Prints one JSON object per implementation, then the ratios.
 """
 
@@ -15,6 +16,7 @@ import argparse
 import json
 import os
 import subprocess
+import sys
 import time
 
 import gymnasium as gym
@@ -42,11 +44,17 @@ def gym_rate(env_id, n, seconds, mode):
             "num_envs": n, "env_steps_per_s": steps * n / t, "seconds": round(t, 3)}
 
 
-def ours(env_id, n, seconds, build=True):
+MUJOCO = ["Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Swimmer-v5", "Ant-v5"]
+
+
+def ours(env_id, n, seconds, build=True, mujoco=False):
     root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
     if build:
-        subprocess.run(["cargo", "build", "--release", "-q", "-p", "irl-gym", "--example",
-                        "gym_steps"], cwd=root, check=True)
+        # The MuJoCo tasks need the `mujoco` feature (linked to this interpreter's wheel).
+        features = ["--features", "mujoco"] if mujoco else []
+        env = dict(os.environ, IRL_MUJOCO_PYTHON=sys.executable)
+        subprocess.run(["cargo", "build", "--release", "-q", "-p", "irl-gym", *features,
+                        "--example", "gym_steps"], cwd=root, check=True, env=env)
     target = os.environ.get("CARGO_TARGET_DIR", os.path.join(root, "target"))
     exe = os.path.join(target, "release", "examples", "gym_steps")
     out = subprocess.run([exe, env_id, str(n), str(seconds)], check=True, capture_output=True, text=True)
@@ -55,19 +63,25 @@ def ours(env_id, n, seconds, build=True):
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("--env", default="CartPole-v1")
+    p.add_argument("--env", nargs="+", default=["CartPole-v1"],
+                   help="Gymnasium ids; `mujoco` for the five MuJoCo tasks")
     p.add_argument("--envs", type=int, default=64)
     p.add_argument("--seconds", type=float, default=3.0)
     p.add_argument("--no-build", action="store_true", help="use the already built example")
     a = p.parse_args()
-    results = [gym_rate(a.env, a.envs, a.seconds, "sync")]
-    if a.env == "CartPole-v1":
-        results.append(gym_rate(a.env, a.envs, a.seconds, "vector_entry_point"))
-    mine = ours(a.env, a.envs, a.seconds, build=not a.no_build)
-    for r in results + [mine]:
-        print(json.dumps(r))
-    for r in results:
-        print(f"irl-gym / {r['impl']}: {mine['env_steps_per_s'] / r['env_steps_per_s']:.1f}x")
+    ids = [i for e in a.env for i in (MUJOCO if e == "mujoco" else [e])]
+    build = not a.no_build
+    for env_id in ids:
+        results = [gym_rate(env_id, a.envs, a.seconds, "sync")]
+        if env_id == "CartPole-v1":
+            results.append(gym_rate(env_id, a.envs, a.seconds, "vector_entry_point"))
+        mine = ours(env_id, a.envs, a.seconds, build=build, mujoco=any(i in MUJOCO for i in ids))
+        build = False
+        for r in results + [mine]:
+            print(json.dumps(r))
+        for r in results:
+            print(f"{env_id}: irl-gym / {r['impl']}: {mine['env_steps_per_s'] / r['env_steps_per_s']:.1f}x",
+                  flush=True)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,8 @@ For every task × algo × seed it runs
 
     irl learn ALGO --env ID --demos DEMOS/ID.npz --seed S [--steps N] --out P.safetensors --quiet
 
-(bc takes no --steps; `/` in an id becomes `_` in file names), records the wall-clock seconds and
+(bc takes no --steps; `/` in an id becomes `_` in file names; with --trajectories 4,11,25, also
+for each count k on the first k trajectories of the file), records the wall-clock seconds and
 the JSON line the command prints, then runs the saved policy in Gymnasium itself with numpy
 alone (the loader of tools/eval_policy_gymnasium.py) for --episodes episodes from reset seeds
 --eval-seed, --eval-seed + 1, .... Returns are scaled by DEMOS/summary.json (written by
@@ -50,6 +51,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 from eval_policy_gymnasium import episode_returns  # noqa: E402
 
 STEPS = {
+    # MuJoCo (irl built with --features mujoco): the GAIL paper's tasks.
+    "Hopper-v5": 2_000_000,
+    "HalfCheetah-v5": 2_000_000,
+    "Walker2d-v5": 2_000_000,
+    "Swimmer-v5": 2_000_000,
+    "Ant-v5": 2_000_000,
     "CartPole-v1": 300_000,
     "Acrobot-v1": 1_000_000,
     "MountainCar-v0": 1_000_000,
@@ -86,19 +93,40 @@ def safe(task):
     return task.replace("/", "_")
 
 
-def command(a, task, algo, seed, policy):
+def demos_of(a, task, n_traj):
+    """DEMOS/<task>.npz, or its first `n_traj` trajectories (written once beside the policies)."""
+    full = a.demos / f"{safe(task)}.npz"
+    if n_traj is None:
+        return full
+    path = a.policies / f"{safe(task)}_{n_traj}traj.npz"
+    if not path.exists():
+        z = np.load(full)
+        ends = list(z["indices"]) + [len(z["acts"])]
+        if n_traj > len(ends):
+            sys.exit(f"{full}: {len(ends)} trajectories, fewer than {n_traj}")
+        n = int(ends[n_traj - 1])  # actions of the first n_traj trajectories
+        out = dict(obs=z["obs"][:n + n_traj], acts=z["acts"][:n],
+                   indices=np.asarray(ends[:n_traj - 1], dtype=np.int64),
+                   terminal=z["terminal"][:n_traj], rews=z["rews"][:n], infos=z["infos"][:n])
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez_compressed(tmp, **out)
+        tmp.rename(path)
+    return path
+
+
+def command(a, task, algo, seed, policy, n_traj=None):
     if algo.endswith("→ppo"):
         reward = policy.with_name(policy.stem.replace("→ppo", "") + ".reward.safetensors")
         cmd = [a.irl, "train", "ppo", "--env", task, "--reward", str(reward)]
         seed += 100
     elif algo == "dagger":
         cmd = [a.irl, "learn", "dagger", "--env", task, "--expert", str(expert_of(a, task)),
-               "--demos", str(a.demos / f"{safe(task)}.npz")]
+               "--demos", str(demos_of(a, task, n_traj))]
     elif algo.startswith("const"):
         sign = algo[len("const"):]  # "+1" / "-1"
         cmd = [a.irl, "train", "ppo", "--env", task, "--reward", f"constant:{sign.lstrip('+')}"]
     else:
-        cmd = [a.irl, "learn", algo, "--env", task, "--demos", str(a.demos / f"{safe(task)}.npz")]
+        cmd = [a.irl, "learn", algo, "--env", task, "--demos", str(demos_of(a, task, n_traj))]
         if a.reoptimise and algo in ("gail", "airl"):
             cmd += ["--reward-out", str(policy.with_name(policy.stem + ".reward.safetensors"))]
     cmd += ["--seed", str(seed)]
@@ -125,18 +153,20 @@ def steps_to(curve_csv, threshold):
     return None
 
 
-def runs_of(a, summary, task, algo, seed):
+def runs_of(a, summary, task, algo, seed, n_traj=None):
     """The run, then (with --reoptimise, for gail / airl) its learned reward re-optimised."""
-    rows = [one_run(a, summary, task, algo, seed)]
+    rows = [one_run(a, summary, task, algo, seed, n_traj)]
     if a.reoptimise and algo in ("gail", "airl") and rows[0]["rc"] == 0:
-        rows.append(one_run(a, summary, task, algo + "→ppo", seed))
+        rows.append(one_run(a, summary, task, algo + "→ppo", seed, n_traj))
     return rows
 
 
-def one_run(a, summary, task, algo, seed):
-    policy = a.policies / f"{safe(task)}_{algo}_s{seed}.safetensors"
-    cmd = command(a, task, algo, seed, policy)
-    row = dict(task=task, algo=algo, seed=seed,
+def one_run(a, summary, task, algo, seed, n_traj=None):
+    k = "" if n_traj is None else f"_{n_traj}traj"
+    policy = a.policies / f"{safe(task)}{k}_{algo}_s{seed}.safetensors"
+    cmd = command(a, task, algo, seed, policy, n_traj)
+    row = dict(task=task if n_traj is None else f"{task} ({n_traj} traj)", env=task, algo=algo,
+               seed=seed, n_traj=n_traj,
                steps=None if algo in ("bc", "dagger") else a.steps[task], cmd=shlex.join(cmd))
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
@@ -178,7 +208,7 @@ def table(rows, summary):
         per_seed = ", ".join(f"{r['scaled']:.2f}" if "scaled" in r else "failed" for r in rs)
         scaled = f"{np.mean([r['scaled'] for r in ok]):.2f}" if ok else "—"
         ret = f"{np.mean([r['mean_return'] for r in ok]):.1f}" if ok else "—"
-        s = summary[task]
+        s = summary[rs[0].get("env", task)]
         ref = f"{s['expert_mean_return']:.1f} / {s['random_mean_return']:.1f}"
         secs = f"{np.mean([r['seconds'] for r in rs]):.2f}"
         to = ", ".join(
@@ -200,6 +230,9 @@ def main():
     p.add_argument("--experts", type=Path, default=None,
                    help="DAgger's expert files (default: OUT without suffix + _experts/)")
     p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--trajectories", default="",
+                   help="comma-separated trajectory counts (the first k of each demos file, "
+                   "e.g. 4,11,25 as in the GAIL paper); default: the whole file")
     p.add_argument("--steps", action="append", default=[], metavar="ID=N",
                    help="generator steps for one task (repeatable); defaults: "
                    + ", ".join(f"{k}={v}" for k, v in STEPS.items()))
@@ -233,7 +266,8 @@ def main():
     if "dagger" in algos:
         for t in tasks:  # once per task, before the runs share them
             expert_of(a, t)
-    runs = [(t, x, s) for t in tasks for x in algos for s in seeds]
+    counts = [int(k) for k in a.trajectories.split(",") if k] or [None]
+    runs = [(t, x, s, k) for t in tasks for k in counts for x in algos for s in seeds]
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
         rows = [r for rs in pool.map(lambda r: runs_of(a, summary, *r), runs) for r in rs]
     a.out.write_text(json.dumps(rows, indent=1) + "\n")

@@ -8,7 +8,8 @@ writes crates/irl-gym/tests/fixtures/mujoco/<env id>.npz with, for each case k:
   case{k}_obs      float64 (T+1, obs_dim)  observation of the set state, then after each step
   case{k}_rews     float64 (T,)
   case{k}_terminated  bool (T,)
-and `ncases`. Steps go on after a termination (the unwrapped env, as a library steps it).
+and `ncases`. `--out DIR` writes them elsewhere: with `--seed S`, fresh cases in the same
+layout (the Rust test `fresh_cases_equal_gymnasiums` does that). Steps go on after a termination (the unwrapped env, as a library steps it).
 Set states are Gymnasium's initial state plus uniform noise of ±s on qpos and ±10 s on qvel,
 s cycling through 0.02, 0.1, 0.3 (well beyond the reset noise), so that hoppers and walkers
 fall and ants flip within the horizon, some at once and some later.
@@ -68,8 +69,8 @@ def cases(env, rng, n, steps):
         yield state, actions
 
 
-def write(n, steps, seed):
-    os.makedirs(OUT, exist_ok=True)
+def write(n, steps, seed, out=OUT):
+    os.makedirs(out, exist_ok=True)
     rng = np.random.default_rng(seed)
     for env_id in IDS:
         env = gym.make(env_id)
@@ -83,7 +84,7 @@ def write(n, steps, seed):
             z[f"case{k}_obs"] = obs
             z[f"case{k}_rews"] = rews
             z[f"case{k}_terminated"] = terms
-        np.savez(os.path.join(OUT, f"{env_id}.npz"), **z)
+        np.savez(os.path.join(out, f"{env_id}.npz"), **z)
         print(f"{env_id}: {n} cases x {steps} steps, {ends} with a termination")
 
 
@@ -125,10 +126,11 @@ def main():
     ap.add_argument("--cases", type=int, default=4)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=OUT, help="folder of the fixture files (default: the committed ones)")
     args = ap.parse_args()
     if args.check_cli:
         sys.exit(1 if check_cli(args.check_cli, args.cases, args.seed) else 0)
-    write(args.cases, args.steps, args.seed)
+    write(args.cases, args.steps, args.seed, args.out)
 
 
 if __name__ == "__main__":

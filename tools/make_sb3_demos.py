@@ -3,11 +3,12 @@
 
 This is how our users make demonstrations, so these files test `irl learn` on data it did not
 write itself. Per task: train one SB3 (or sb3-contrib) expert with tuned hyper-parameters
-(seed 0; cached under OUT/experts/, so a re-run skips training), roll out 10 episodes with the
-expert's deterministic action from reset seeds 1000..1009, and save them in imitation's npz
+(seed 0; cached under OUT/experts/, so a re-run skips training), roll out 10 episodes (25 for
+the MuJoCo tasks) with the expert's deterministic action from reset seeds 1000, 1001, ...,
+and save them in imitation's npz
 layout (imitation's pre-1.0 `types.save`, which `imitation.data.serialize.load` still reads):
 
-    obs       float32 (N + n_traj, obs_dim)  each episode's T+1 observations, concatenated; the
+    obs       float32 or float64 (N + n_traj, obs_dim)  (the env's dtype) each episode's T+1 observations, concatenated; the
                                              last one is the true final observation
     acts      int64 (N,) or float32 (N, act_dim)  actions as passed to the env (clipped to
                                              the bounds for continuous actions)
@@ -119,6 +120,35 @@ TASKS = {
     ),
 }
 
+
+def zoo_mujoco(**kwargs):
+    """rl-baselines3-zoo ppo.yml's tuned MuJoCo entries (Hopper/HalfCheetah/Walker2d-v3): one
+    env, VecNormalize, and, for three of them, 256×256 ReLU networks with log_std_init=-2."""
+    return dict(algo="ppo", steps=1_000_000, n_envs=1, normalize=dict(norm_obs=True, norm_reward=True),
+                episodes=25, kwargs=kwargs)
+
+
+ZOO_NET = dict(log_std_init=-2, ortho_init=False, activation_fn=torch.nn.ReLU,
+               net_arch=dict(pi=[256, 256], vf=[256, 256]))
+
+# MuJoCo (mujoco==3.17.0, Gymnasium's v5 tasks): 25 demonstrations each (the GAIL paper's
+# largest set).
+TASKS.update({
+    # The zoo's tuned Hopper entry (batch 32, 512 steps, γ 0.999, lr 9.8e-5, 256×256 ReLU)
+    # trained with seed 0 stood still for 1000 steps (return 1025, 1355 s). The zoo's
+    # `mujoco-defaults` with a linearly annealed learning rate (CleanRL's settings) instead.
+    "Hopper-v5": zoo_mujoco(learning_rate=lin(3e-4)),
+    "HalfCheetah-v5": zoo_mujoco(batch_size=64, n_steps=512, gamma=0.98, learning_rate=2.0633e-05,
+                                 ent_coef=0.000401762, clip_range=0.1, n_epochs=20, gae_lambda=0.92,
+                                 max_grad_norm=0.8, vf_coef=0.58096, policy_kwargs=ZOO_NET),
+    "Walker2d-v5": zoo_mujoco(batch_size=32, n_steps=512, gamma=0.99, learning_rate=5.05041e-05,
+                              ent_coef=0.000585045, clip_range=0.1, n_epochs=20, gae_lambda=0.95,
+                              max_grad_norm=1.0, vf_coef=0.871923),
+    # The zoo's `mujoco-defaults`: SB3's PPO defaults with VecNormalize (Swimmer: γ 0.9999).
+    "Swimmer-v5": zoo_mujoco(gamma=0.9999),
+    "Ant-v5": zoo_mujoco(),
+})
+
 ALGOS = {"ppo": PPO, "dqn": DQN, "sac": SAC}
 
 
@@ -215,8 +245,8 @@ def run_episode(env, seed, policy):
             return observations, actions, rewards, bool(term), bool(trunc)
 
 
-def save_npz(path, episodes, box):
-    obs = np.concatenate([np.asarray(e[0], dtype=np.float32) for e in episodes])
+def save_npz(path, episodes, box, obs_dtype=np.float32):
+    obs = np.concatenate([np.asarray(e[0], dtype=obs_dtype) for e in episodes])
     if box:
         acts = np.concatenate([np.asarray(e[1], dtype=np.float32).reshape(len(e[1]), -1)
                                for e in episodes])
@@ -260,16 +290,17 @@ def main():
               f"({'cached' if info['cached'] else 'trained'}, {info['train_wall_s']} s)", flush=True)
         env = make_env(task)
         box = isinstance(env.action_space, gym.spaces.Box)
-        episodes = [run_episode(env, s, expert.act) for s in DEMO_SEEDS]
+        seeds = range(DEMO_SEEDS.start, DEMO_SEEDS.start + spec.get("episodes", 10))
+        episodes = [run_episode(env, s, expert.act) for s in seeds]
         path = a.out / f"{safe(task)}.npz"
-        save_npz(path, episodes, box)
+        save_npz(path, episodes, box, env.observation_space.dtype)
         ret = np.array([sum(e[2]) for e in episodes])
         rnd = np.array(random_returns(task))
         summary[task] = dict(
             file=path.name, bytes=path.stat().st_size,
             expert=dict(algo=spec["algo"], train_steps=spec["steps"], seed=TRAIN_SEED,
                         train_wall_s=info["train_wall_s"], train_cpu_s=info["train_cpu_s"]),
-            demo_seeds=[DEMO_SEEDS.start, DEMO_SEEDS.stop - 1],
+            demo_seeds=[seeds.start, seeds.stop - 1],
             expert_mean_return=float(ret.mean()), expert_std_return=float(ret.std()),
             expert_returns=ret.tolist(),
             episode_lengths=[len(e[1]) for e in episodes],

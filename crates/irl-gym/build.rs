@@ -23,7 +23,6 @@ fn main() {
     }
     println!("cargo::rerun-if-env-changed=IRL_MUJOCO_PYTHON");
     println!("cargo::rerun-if-env-changed=VIRTUAL_ENV");
-    println!("cargo::rerun-if-env-changed=PATH");
     let python = std::env::var("IRL_MUJOCO_PYTHON").unwrap_or_else(|_| "python3".into());
     let ask = |code: &str| -> Option<String> {
         let out = Command::new(&python).args(["-c", code]).output().ok()?;

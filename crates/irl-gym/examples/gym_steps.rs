@@ -33,7 +33,7 @@ fn main() {
     let (mut calls, mut episodes) = (0u64, 0u64);
     let start = Instant::now();
     while start.elapsed().as_secs_f64() < secs {
-        for _ in 0..1000 {
+        for _ in 0..10 {
             if let Some(k) = discrete {
                 for a in &mut ai {
                     *a = rng.random_range(0..k as i64);
@@ -49,7 +49,7 @@ fn main() {
             }
             episodes += (0..n).filter(|&i| buf.done(i)).count() as u64;
         }
-        calls += 1000;
+        calls += 10;
     }
     let t = start.elapsed().as_secs_f64();
     println!(

@@ -20,71 +20,114 @@ enum Acts {
 
 #[test]
 fn steps_equal_gymnasiums() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/mujoco");
     for id in MUJOCO_IDS {
-        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures/mujoco")
-            .join(format!("{id}.npz"));
-        let mut z = NpzReader::new(File::open(&path).unwrap()).unwrap();
-        let n: ndarray::Array0<i64> = z.by_name("ncases").unwrap();
-        let mut env = make(id).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let (mut worst_obs, mut worst_rew, mut ends) = (0.0f64, 0.0f64, 0);
-        for k in 0..n[()] {
-            let key = |s: &str| format!("case{k}_{s}");
-            let state: Array1<f64> = z.by_name(&key("state")).unwrap();
-            let acts = match z.by_name::<ndarray::OwnedRepr<f32>, Ix2>(&key("actions")) {
-                Ok(a) => Acts::F32(a),
-                Err(_) => Acts::F64(z.by_name(&key("actions")).unwrap()),
-            };
-            let obs: Array2<f64> = z.by_name(&key("obs")).unwrap();
-            let rews: Array1<f64> = z.by_name(&key("rews")).unwrap();
-            let terms: Array1<bool> = z.by_name(&key("terminated")).unwrap();
-            // As the fixture: a reset (any noise), then the set state.
-            let mut o = vec![0.0; env.obs_dim()];
-            env.reset(&mut rng, &mut o);
-            env.set_state(state.as_slice().unwrap()).unwrap();
-            assert_eq!(env.state(), state.to_vec(), "{id} case {k}: state");
-            env.observe(&mut o);
-            let diff = |o: &[f64], t: usize| {
-                o.iter()
-                    .zip(obs.row(t))
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max)
-            };
-            worst_obs = worst_obs.max(diff(&o, 0));
-            for t in 0..rews.len() {
-                let step = match &acts {
-                    Acts::F32(a) => {
-                        env.step(Action::Continuous32(a.row(t).as_slice().unwrap()), &mut o)
-                    }
-                    Acts::F64(a) => {
-                        env.step(Action::Continuous(a.row(t).as_slice().unwrap()), &mut o)
-                    }
-                }
-                .unwrap();
-                worst_obs = worst_obs.max(diff(&o, t + 1));
-                worst_rew = worst_rew.max((step.reward - rews[t]).abs());
-                assert_eq!(
-                    step.terminated, terms[t],
-                    "{id} case {k} step {t}: terminated"
-                );
-                assert!(!step.truncated);
-                // Where the observation shows every health condition, it agrees.
-                if id != "Hopper-v5" {
-                    assert_eq!(env.terminates_at(&o), terms[t], "{id} case {k} step {t}");
-                }
-                ends += usize::from(terms[t]);
-            }
-        }
-        eprintln!("{id}: max |obs diff| {worst_obs:.1e}, max |reward diff| {worst_rew:.1e}");
-        assert!(
-            worst_obs <= 1e-8 && worst_rew <= 1e-8,
-            "{id}: {worst_obs} {worst_rew}"
-        );
+        let ends = compare(&dir, id);
         if id == "Hopper-v5" || id == "Walker2d-v5" || id == "Ant-v5" {
             assert!(ends > 0, "{id}: the fixtures should include terminations");
         }
     }
+}
+
+/// Fresh cases on every run: the fixture script, with a seed from the clock, run by
+/// `IRL_MUJOCO_PYTHON` (or `python3`), which must have Gymnasium 1.4.0 and mujoco 3.17.0.
+#[test]
+fn fresh_cases_equal_gymnasiums() {
+    let seed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64
+        % 1_000_000_007;
+    let dir = tempfile::tempdir().unwrap();
+    let python = std::env::var("IRL_MUJOCO_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tools/make_mujoco_fixtures.py");
+    let out = std::process::Command::new(&python)
+        .arg(&script)
+        .args([
+            "--cases",
+            "3",
+            "--steps",
+            "40",
+            "--seed",
+            &seed.to_string(),
+            "--out",
+        ])
+        .arg(dir.path())
+        .current_dir(dir.path()) // where MuJoCo's Python side writes its MUJOCO_LOG.TXT
+        .output()
+        .unwrap_or_else(|e| panic!("running {python}: {e}"));
+    assert!(
+        out.status.success(),
+        "{python} {} (needs Gymnasium 1.4.0 and mujoco 3.17.0): {}",
+        script.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("fresh cases, seed {seed}");
+    for id in MUJOCO_IDS {
+        compare(dir.path(), id);
+    }
+}
+
+/// Step every case of `dir/<id>.npz` and compare; returns the number of terminations.
+fn compare(dir: &std::path::Path, id: &str) -> usize {
+    let path = dir.join(format!("{id}.npz"));
+    let mut z = NpzReader::new(File::open(&path).unwrap()).unwrap();
+    let n: ndarray::Array0<i64> = z.by_name("ncases").unwrap();
+    let mut env = make(id).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let (mut worst_obs, mut worst_rew, mut ends) = (0.0f64, 0.0f64, 0);
+    for k in 0..n[()] {
+        let key = |s: &str| format!("case{k}_{s}");
+        let state: Array1<f64> = z.by_name(&key("state")).unwrap();
+        let acts = match z.by_name::<ndarray::OwnedRepr<f32>, Ix2>(&key("actions")) {
+            Ok(a) => Acts::F32(a),
+            Err(_) => Acts::F64(z.by_name(&key("actions")).unwrap()),
+        };
+        let obs: Array2<f64> = z.by_name(&key("obs")).unwrap();
+        let rews: Array1<f64> = z.by_name(&key("rews")).unwrap();
+        let terms: Array1<bool> = z.by_name(&key("terminated")).unwrap();
+        // As the script does: a reset (any noise), then the set state.
+        let mut o = vec![0.0; env.obs_dim()];
+        env.reset(&mut rng, &mut o);
+        env.set_state(state.as_slice().unwrap()).unwrap();
+        assert_eq!(env.state(), state.to_vec(), "{id} case {k}: state");
+        env.observe(&mut o);
+        let diff = |o: &[f64], t: usize| {
+            o.iter()
+                .zip(obs.row(t))
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        };
+        worst_obs = worst_obs.max(diff(&o, 0));
+        for t in 0..rews.len() {
+            let step = match &acts {
+                Acts::F32(a) => {
+                    env.step(Action::Continuous32(a.row(t).as_slice().unwrap()), &mut o)
+                }
+                Acts::F64(a) => env.step(Action::Continuous(a.row(t).as_slice().unwrap()), &mut o),
+            }
+            .unwrap();
+            worst_obs = worst_obs.max(diff(&o, t + 1));
+            worst_rew = worst_rew.max((step.reward - rews[t]).abs());
+            assert_eq!(
+                step.terminated, terms[t],
+                "{id} case {k} step {t}: terminated"
+            );
+            assert!(!step.truncated);
+            // Where the observation shows every health condition, it agrees.
+            if id != "Hopper-v5" {
+                assert_eq!(env.terminates_at(&o), terms[t], "{id} case {k} step {t}");
+            }
+            ends += usize::from(terms[t]);
+        }
+    }
+    eprintln!("{id}: max |obs diff| {worst_obs:.1e}, max |reward diff| {worst_rew:.1e}");
+    assert!(
+        worst_obs <= 1e-8 && worst_rew <= 1e-8,
+        "{id}: {worst_obs} {worst_rew}"
+    );
+    ends
 }
 
 /// Spaces and sizes as Gymnasium declares them (float64 observations, unbounded; actions

@@ -35,7 +35,8 @@ use irl_deep::rl::LogRow;
 #[derive(clap::Args)]
 pub struct Common {
     /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
-    /// Pendulum-v1, or seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0.
+    /// Pendulum-v1, seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0, or (built
+    /// with `--features mujoco`) Hopper-v5, HalfCheetah-v5, Walker2d-v5, Swimmer-v5, Ant-v5.
     #[arg(long)]
     env: String,
     /// Seed of every random draw.

@@ -29,7 +29,8 @@ use crate::ui::{Ui, bad_input};
 #[derive(clap::Args)]
 pub struct Args {
     /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
-    /// Pendulum-v1, or seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0.
+    /// Pendulum-v1, seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0, or (built
+    /// with `--features mujoco`) Hopper-v5, HalfCheetah-v5, Walker2d-v5, Swimmer-v5, Ant-v5.
     #[arg(long)]
     env: String,
     /// Internal state, `.npy` (state_dim,) in Gymnasium's `env.unwrapped.state` layout.

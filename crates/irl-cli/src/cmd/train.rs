@@ -44,7 +44,8 @@ pub struct Args {
     #[arg(value_enum)]
     algo: Algo,
     /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
-    /// Pendulum-v1, or seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0.
+    /// Pendulum-v1, seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0, or (built
+    /// with `--features mujoco`) Hopper-v5, HalfCheetah-v5, Walker2d-v5, Swimmer-v5, Ant-v5.
     #[arg(long)]
     env: String,
     /// Environment steps to train for (rounded up to whole rollouts).

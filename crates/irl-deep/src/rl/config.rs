@@ -149,6 +149,25 @@ impl PpoConfig {
                 log_std_init: -3.29,
                 ..d
             },
+            // MuJoCo locomotion: CleanRL's `ppo_continuous_action` (its MuJoCo benchmark's
+            // settings), which is the zoo's `mujoco-defaults` (SB3's defaults with
+            // VecNormalize) plus a linearly annealed learning rate; Swimmer's γ is the zoo's.
+            // The zoo's tuned Hopper/HalfCheetah/Walker2d entries use 256×256 ReLU networks
+            // and 4–8× as many gradient steps, too slow for the 15-minute-on-2-cores target.
+            "Hopper-v5" | "HalfCheetah-v5" | "Walker2d-v5" | "Swimmer-v5" | "Ant-v5" => PpoConfig {
+                n_envs: 1,
+                n_steps: 2048,
+                batch_size: 64,
+                n_epochs: 10,
+                learning_rate: 3e-4,
+                anneal_lr: true,
+                gamma: if id == "Swimmer-v5" { 0.9999 } else { 0.99 },
+                gae_lambda: 0.95,
+                clip_range: 0.2,
+                norm_obs: true,
+                norm_reward: true,
+                ..d
+            },
             _ => d,
         }
     }
@@ -323,6 +342,23 @@ impl TrpoConfig {
                 norm_reward: true,
                 ..d
             },
+            // MuJoCo locomotion: the zoo's `mujoco-defaults` of `trpo.yml`.
+            "Hopper-v5" | "HalfCheetah-v5" | "Walker2d-v5" | "Swimmer-v5" | "Ant-v5" => {
+                TrpoConfig {
+                    n_envs: 2,
+                    n_steps: 1024,
+                    batch_size: 128,
+                    gamma: if id == "Swimmer-v5" { 0.9999 } else { 0.99 },
+                    gae_lambda: 0.95,
+                    cg_max_steps: 25,
+                    cg_damping: 0.1,
+                    n_critic_updates: 20,
+                    learning_rate: 1e-3,
+                    norm_obs: true,
+                    norm_reward: true,
+                    ..d
+                }
+            }
             _ => d,
         }
     }
@@ -407,7 +443,7 @@ mod tests {
 
     #[test]
     fn every_env_default_is_valid() {
-        for id in irl_gym::ENV_IDS {
+        for id in irl_gym::CLASSIC_IDS.iter().chain(&irl_gym::MUJOCO_IDS) {
             PpoConfig::for_env(id).validate().unwrap();
             TrpoConfig::for_env(id).validate().unwrap();
         }
