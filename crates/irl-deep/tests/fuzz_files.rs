@@ -98,6 +98,7 @@ fn originals(dir: &Path) -> Vec<(Vec<u8>, Reader)> {
         model: RewardModel::Discriminator {
             net: Mlp::new(&[6, 4, 1], Init::Uniform, &mut rng),
             form: RewardForm::NegLogD,
+            r_abs: None,
         },
         norm,
         n_actions: Some(2),

@@ -13,8 +13,9 @@
 //! (actions one-hot), each round it takes a few minibatch steps on balanced learner/teacher
 //! samples (not to convergence), the reward is scaled by its running root mean square and
 //! clipped so the generator's step size does not depend on how sure D has become, and
-//! terminated episodes go on in an absorbing state whose reward D learns (see
-//! [`crate::adversarial::absorbing`]), so the reward's sign does not decide the episodes'
+//! terminated episodes go on in an absorbing state (see [`crate::adversarial::absorbing`])
+//! whose reward is the optimal discriminator's there, from both sides' fixed-horizon
+//! occupancy of it (as AIRL's g(s_a)), so the reward's sign does not decide the episodes'
 //! length.
 
 use ndarray::Array2;
@@ -24,7 +25,8 @@ use rand_chacha::ChaCha8Rng;
 use irl::{Progress, Result};
 use irl_gym::Space;
 
-use crate::adversarial::absorbing::{absorbing_input, count, with_absorbing_rows};
+use crate::adversarial::absorbing::{AbsorbingWeight, absorbing_mass, count, with_absorbing_rows};
+use crate::adversarial::airl::absorbing_log_ratio;
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
@@ -152,6 +154,10 @@ pub struct GailReward {
     pub learner_x: Array2<f64>,
     /// The absorbing state's reward after the last rollout (generator units).
     r_abs: Option<f64>,
+    /// Absorbing occupancy and other transitions: the demonstrations', and the learner's over
+    /// every rollout so far (the fixed-horizon occupancy, [`AbsorbingWeight::Remaining`]).
+    teacher_abs: (f64, f64),
+    learner_abs: (f64, f64),
     /// (loss, accuracy) of the last discriminator step.
     pub last: (f64, f64),
 }
@@ -184,8 +190,28 @@ impl GailReward {
             rng,
             learner_x: Array2::zeros((0, 0)),
             r_abs: None,
+            teacher_abs: (
+                absorbing_mass(
+                    AbsorbingWeight::Remaining,
+                    &expert.terminal,
+                    &expert.episode_len,
+                    expert.time_limit,
+                ),
+                expert.terminal.len() as f64,
+            ),
+            learner_abs: (0.0, 0.0),
             last: (f64::NAN, f64::NAN),
         }
+    }
+
+    /// The absorbing state's raw reward: the reward form at the optimal discriminator's
+    /// logit there, z* = ln(ρ_L(s_a) / ρ_T(s_a)), from both sides' fixed-horizon occupancy
+    /// ([`absorbing_log_ratio`]). Not the network's output at s_a: one indicator input seen
+    /// once per termination, it stayed less sure of the learner than the falling states
+    /// around it, and on Hopper-v5 the bootstrapped r(s_a)/(1 − γ) paid the generator to fall.
+    fn absorbing_raw_reward(&self) -> f64 {
+        let z = -absorbing_log_ratio(self.teacher_abs, self.learner_abs);
+        self.cfg.reward_form.reward(z)
     }
 
     /// The unnormalised reward (its [`RewardForm`] of the logit) of discriminator inputs `x`.
@@ -207,6 +233,7 @@ impl GailReward {
             model: RewardModel::Discriminator {
                 net: self.disc.net.clone(),
                 form: self.cfg.reward_form,
+                r_abs: self.cfg.absorbing.then(|| self.absorbing_raw_reward()),
             },
             norm: self.inputs.norm().clone(),
             n_actions: self.n_actions,
@@ -305,7 +332,16 @@ impl RewardSource for GailReward {
         }
         let r = self.raw_reward(x.slice(ndarray::s![..out.len(), ..]));
         out.copy_from_slice(&r);
-        let r_abs = absorbing.then(|| self.raw_reward(absorbing_input(x.ncols()).view())[0]);
+        if absorbing {
+            self.learner_abs.0 += absorbing_mass(
+                AbsorbingWeight::Remaining,
+                batch.terminated,
+                batch.episode_len,
+                self.expert.time_limit,
+            );
+            self.learner_abs.1 += out.len() as f64;
+        }
+        let r_abs = absorbing.then(|| self.absorbing_raw_reward());
         self.r_abs = self
             .reward_norm
             .finish(self.cfg.normalize_reward, out, r_abs);

@@ -9,8 +9,9 @@
 //!   dynamics), with the shaping potential h(s) beside it for inspection.
 //!
 //! Layout (interfaces §5b): tensors `reward.{i}.weight` / `reward.{i}.bias` (the logit net or
-//! g), `potential.{i}.*` (AIRL's h), AIRL's `absorbing_reward` (1,) (g(s_a), with absorbing
-//! states; older files without it take g's network at s_a's input), `obs_mean` / `obs_std` (the inputs are
+//! g), `potential.{i}.*` (AIRL's h), `absorbing_reward` (1,) (with absorbing states: AIRL's
+//! g(s_a), GAIL's form of the optimal discriminator's logit at s_a; older files without it
+//! take the network at s_a's input), `obs_mean` / `obs_std` (the inputs are
 //! clip((obs − mean)/std, −10, 10), then for GAIL the action, one-hot when discrete, then, with
 //! absorbing states, a 0 column: the absorbing state's input is that column alone set to 1).
 //! Metadata: `format` `irl-reward/1`, `env`, `learner` (`gail` | `airl`), `reward_form`,
@@ -43,8 +44,13 @@ use crate::rl::{RewardSource, TransitionBatch};
 /// The network a learned reward is computed from.
 #[derive(Clone, Debug)]
 pub enum RewardModel {
-    /// GAIL: the discriminator's logit over (s, a); the reward is `form` of it.
-    Discriminator { net: Mlp, form: RewardForm },
+    /// GAIL: the discriminator's logit over (s, a); the reward is `form` of it; with
+    /// absorbing states, the absorbing state's reward (the optimal discriminator's there).
+    Discriminator {
+        net: Mlp,
+        form: RewardForm,
+        r_abs: Option<f64>,
+    },
     /// AIRL: the state-only reward g(s), the shaping potential h(s) (0 at the absorbing
     /// state) and, with absorbing states, the absorbing state's reward g(s_a).
     Shaped { g: Mlp, h: Mlp, g_abs: Option<f64> },
@@ -76,7 +82,7 @@ impl LearnedReward {
     /// The raw reward of each transition: GAIL form(z(s, a)), AIRL g(s).
     pub fn reward(&self, obs: ArrayView2<'_, f64>, acts: ArrayView2<'_, f64>) -> Vec<f64> {
         match &self.model {
-            RewardModel::Discriminator { net, form } => {
+            RewardModel::Discriminator { net, form, .. } => {
                 let mut x = Array2::zeros((0, 0));
                 state_action_inputs(
                     &self.norm,
@@ -105,9 +111,9 @@ impl LearnedReward {
             return None;
         }
         Some(match &self.model {
-            RewardModel::Discriminator { net, form } => {
+            RewardModel::Discriminator { net, form, r_abs } => r_abs.unwrap_or_else(|| {
                 form.reward(net.predict(absorbing_input(net.n_in()).view())[[0, 0]])
-            }
+            }),
             RewardModel::Shaped { g, g_abs, .. } => {
                 g_abs.unwrap_or_else(|| g.predict(absorbing_input(g.n_in()).view())[[0, 0]])
             }
@@ -126,8 +132,11 @@ impl LearnedReward {
         let mut blobs = normalizer_blobs(&self.norm);
         let mut meta = Metadata::new();
         let form = match &self.model {
-            RewardModel::Discriminator { net, form } => {
+            RewardModel::Discriminator { net, form, r_abs } => {
                 blobs.extend(mlp_blobs(net, "reward"));
+                if let Some(r) = r_abs {
+                    blobs.push(vector_blob("absorbing_reward", &[*r]));
+                }
                 form.name()
             }
             RewardModel::Shaped { g, h, g_abs } => {
@@ -230,13 +239,34 @@ impl LearnedReward {
         })?;
         let reward = read_mlp(&st, "reward", &p)?;
         let extra = usize::from(absorbing);
+        let r_abs = match read_tensor(&st, "absorbing_reward", &p)? {
+            None => None,
+            Some((shape, v)) if absorbing && shape == [1] => Some(v[0]),
+            Some((shape, _)) => {
+                let want = if absorbing {
+                    "shape (1,)"
+                } else {
+                    "none without absorbing states"
+                };
+                return Err(Error::invalid(format!(
+                    "{p}: tensor `absorbing_reward` has shape {shape:?}, expected {want}"
+                )));
+            }
+        };
         let (model, width) = match key("learner")?.as_str() {
             "gail" => {
                 let form: RewardForm = key("reward_form")?
                     .parse()
                     .map_err(|m| Error::invalid(format!("{p}: metadata `reward_form`: {m}")))?;
                 let width = obs_dim + n_actions.unwrap_or(act_dim) + extra;
-                (RewardModel::Discriminator { net: reward, form }, width)
+                (
+                    RewardModel::Discriminator {
+                        net: reward,
+                        form,
+                        r_abs,
+                    },
+                    width,
+                )
             }
             "airl" => {
                 let h = read_mlp(&st, "potential", &p)?;
@@ -247,25 +277,11 @@ impl LearnedReward {
                         reward.n_in()
                     )));
                 }
-                let g_abs = match read_tensor(&st, "absorbing_reward", &p)? {
-                    None => None,
-                    Some((shape, v)) if absorbing && shape == [1] => Some(v[0]),
-                    Some((shape, _)) => {
-                        let want = if absorbing {
-                            "shape (1,)"
-                        } else {
-                            "none without absorbing states"
-                        };
-                        return Err(Error::invalid(format!(
-                            "{p}: tensor `absorbing_reward` has shape {shape:?}, expected {want}"
-                        )));
-                    }
-                };
                 (
                     RewardModel::Shaped {
                         g: reward,
                         h,
-                        g_abs,
+                        g_abs: r_abs,
                     },
                     obs_dim + extra,
                 )
