@@ -80,7 +80,7 @@ pub const CLASSIC_IDS: [&str; 7] = [
     "seals/MountainCar-v0",
 ];
 
-/// Gymnasium's MuJoCo locomotion ids, built with the `mujoco` feature ([`mujoco`]).
+/// Gymnasium's MuJoCo locomotion ids, built with the `mujoco` feature (the `mujoco` module).
 pub const MUJOCO_IDS: [&str; 5] = [
     "Hopper-v5",
     "HalfCheetah-v5",
