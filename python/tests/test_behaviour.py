@@ -2,6 +2,7 @@
 KeyboardInterrupt and writes nothing, errors are exceptions and never a PanicException."""
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -44,6 +45,16 @@ def test_long_calls_release_the_gil():
     assert ticks / seconds > 100_000, (ticks, seconds)
 
 
+def readline(p, timeout):
+    """The child's next stdout line, or "" after `timeout` seconds (then the child is killed),
+    so that a lost signal fails the test instead of hanging it."""
+    ready, _, _ = select.select([p.stdout], [], [], timeout)
+    if not ready:
+        p.kill()
+        return ""
+    return p.stdout.readline().strip()
+
+
 def test_ctrl_c_stops_train_within_a_second(tmp_path):
     script = textwrap.dedent(
         """
@@ -59,11 +70,11 @@ def test_ctrl_c_stops_train_within_a_second(tmp_path):
         """
     )
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-    assert p.stdout.readline().strip() == "start"
+    assert readline(p, 60) == "start"
     time.sleep(1.5)
     sent = time.perf_counter()
     p.send_signal(signal.SIGINT)
-    line = p.stdout.readline().strip()
+    line = readline(p, 10)
     took = time.perf_counter() - sent
     p.wait(timeout=10)
     assert line == "interrupted" and p.returncode == 0
@@ -84,11 +95,11 @@ def test_ctrl_c_stops_tabular_learners():
         """
     )
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-    assert p.stdout.readline().strip() == "start"
+    assert readline(p, 60) == "start"
     time.sleep(1.0)
     sent = time.perf_counter()
     p.send_signal(signal.SIGINT)
-    line = p.stdout.readline().strip()
+    line = readline(p, 10)
     assert line == "interrupted"
     assert time.perf_counter() - sent < 1.0
     p.wait(timeout=10)

@@ -58,6 +58,9 @@ pub(crate) struct Progress {
     bar: Option<indicatif::ProgressBar>,
     last_poll: Mutex<Instant>,
     interrupted: AtomicBool,
+    /// The calling Python thread: only there does `check_signals` run the handlers (from a
+    /// worker thread it returns at once, and would use up the poll's 50 ms window).
+    caller: std::thread::ThreadId,
 }
 
 impl Progress {
@@ -79,6 +82,7 @@ impl Progress {
         Progress {
             bar,
             last_poll: Mutex::new(Instant::now()),
+            caller: std::thread::current().id(),
             interrupted: AtomicBool::new(false),
         }
     }
@@ -117,6 +121,9 @@ impl irl::Progress for Progress {
     fn interrupted(&self) -> bool {
         if self.interrupted.load(Ordering::Relaxed) {
             return true;
+        }
+        if std::thread::current().id() != self.caller {
+            return false;
         }
         let Ok(mut last) = self.last_poll.try_lock() else {
             return false;
