@@ -58,7 +58,8 @@ def readline(p, timeout):
 def test_ctrl_c_stops_train_within_a_second(tmp_path):
     script = textwrap.dedent(
         """
-        import sys, time, irl
+        import signal, sys, time, irl
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # even if started with it ignored
         print("start", flush=True)
         t = time.perf_counter()
         try:
@@ -84,7 +85,8 @@ def test_ctrl_c_stops_train_within_a_second(tmp_path):
 def test_ctrl_c_stops_tabular_learners():
     script = textwrap.dedent(
         """
-        import sys, irl
+        import signal, sys, irl
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # even if started with it ignored
         mdp = irl.worlds.objectworld(size=48, horizon=80, seed=1)
         demos = irl.sample_demos(mdp, episodes=64, seed=1)
         print("start", flush=True)
