@@ -146,7 +146,7 @@ impl Sim {
         use rand::RngExt;
         self.data.reset();
         let (nq, nv) = (self.init_qpos.len(), self.init_qvel.len());
-        let mut state = [0.0; 64];
+        let mut state = [0.0; 64]; // nq + nv: at most 29 (Ant)
         for (s, q0) in state.iter_mut().zip(self.init_qpos.iter()) {
             *s = q0 + uniform(rng, -scale, scale);
         }
