@@ -237,9 +237,13 @@ pub trait Env: Send {
     fn set_state(&mut self, state: &[f64]) -> Result<(), Error>;
     /// Environments per thread below which [`VecEnv`] steps sequentially.
     fn min_envs_per_thread(&self) -> usize {
-        2048
+        MIN_ENVS_PER_THREAD
     }
 }
+
+/// The default environments per thread below which [`VecEnv`] steps sequentially: a rayon
+/// fork-join costs a few µs, so only slow steps are worth splitting finely.
+const MIN_ENVS_PER_THREAD: usize = 2048;
 
 /// The simulator registered under `id`, with its time limit.
 pub fn make(id: &str) -> Result<Box<dyn Env>, Error> {
@@ -270,9 +274,8 @@ pub trait Dynamics: Send {
     const MAX_EPISODE_STEPS: usize;
     const OBS_DIM: usize;
     const STATE_DIM: usize;
-    /// Below this many environments per thread, [`VecEnv`] steps them sequentially: a rayon
-    /// fork-join costs a few µs, so only slow steps are worth splitting finely.
-    const MIN_ENVS_PER_THREAD: usize = 2048;
+    /// Below this many environments per thread, [`VecEnv`] steps them sequentially.
+    const MIN_ENVS_PER_THREAD: usize = MIN_ENVS_PER_THREAD;
     fn observation_space() -> Space;
     fn action_space() -> Space;
     fn reset(&mut self, rng: &mut ChaCha8Rng);

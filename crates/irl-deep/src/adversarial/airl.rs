@@ -40,6 +40,7 @@ use rand_chacha::ChaCha8Rng;
 
 use irl::{Progress, Result};
 
+pub use crate::adversarial::absorbing::absorbing_log_ratio;
 use crate::adversarial::absorbing::{AbsorbingWeight, absorbing_input, absorbing_mass};
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
@@ -503,18 +504,6 @@ impl Transitions {
     }
 }
 
-/// The optimal discriminator's f at the absorbing state, ln(ρ_T(s_a) / ρ_L(s_a)), from each
-/// side's absorbing occupancy and number of other transitions; each share is smoothed by half
-/// a transition (Jeffreys' prior), so a side that never terminates gives a finite value.
-/// Without a termination on either side there is no evidence, and it is 0.
-pub fn absorbing_log_ratio(teacher: (f64, f64), learner: (f64, f64)) -> f64 {
-    if teacher.0 == 0.0 && learner.0 == 0.0 {
-        return 0.0;
-    }
-    let share = |(mass, n): (f64, f64)| (mass + 0.5) / (mass + n + 1.0);
-    (share(teacher) / share(learner)).ln()
-}
-
 pub(crate) fn log_probs(
     policy: &Policy,
     inputs: Option<&ObsNormalizer>,
@@ -808,28 +797,6 @@ mod tests {
                 f64::ln(phi)
             );
         }
-    }
-
-    /// ln(ρ_T/ρ_L) minimises the discriminator's loss at a single point, where learner and
-    /// teacher weigh it p_L and p_T: −p_L ln σ(z) − p_T ln σ(−z) with z = −f (log π = 0).
-    #[test]
-    fn absorbing_log_ratio_is_the_optimal_discriminator() {
-        let (teacher, learner) = ((900.0, 1100.0), (40.0, 3000.0));
-        let f = absorbing_log_ratio(teacher, learner);
-        let share = |(m, n): (f64, f64)| (m + 0.5) / (m + n + 1.0);
-        let (pt, pl) = (share(teacher), share(learner));
-        let loss = |f: f64| {
-            -pl * crate::adversarial::log_sigmoid(-f) - pt * crate::adversarial::log_sigmoid(f)
-        };
-        let best = (-4000..4000)
-            .map(|k| k as f64 * 1e-3)
-            .min_by(|a, b| loss(*a).total_cmp(&loss(*b)))
-            .unwrap();
-        assert!((best - f).abs() < 1.1e-3, "grid {best} vs {f}");
-        // A teacher that never terminates: very negative, finite.
-        let never = absorbing_log_ratio((0.0, 5000.0), (5e5, 3e5));
-        assert!(never < -8.0 && never.is_finite(), "{never}");
-        assert_eq!(absorbing_log_ratio((0.0, 5000.0), (0.0, 1e6)), 0.0);
     }
 
     /// Inside the box the Gaussian density; at a bound the mass beyond it; no bound for an

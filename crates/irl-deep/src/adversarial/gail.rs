@@ -25,8 +25,9 @@ use rand_chacha::ChaCha8Rng;
 use irl::{Progress, Result};
 use irl_gym::Space;
 
-use crate::adversarial::absorbing::{AbsorbingWeight, absorbing_mass, count, with_absorbing_rows};
-use crate::adversarial::airl::absorbing_log_ratio;
+use crate::adversarial::absorbing::{
+    AbsorbingWeight, absorbing_log_ratio, absorbing_mass, count, with_absorbing_rows,
+};
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
