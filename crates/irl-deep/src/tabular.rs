@@ -98,7 +98,9 @@ impl fmt::Display for Opt {
 /// `l2`: a fixed L2 weight λ ≥ 0, or `auto` (mce: chosen by held-out likelihood).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum L2 {
-    /// mce's default: the λ of [`irl::learn::mce::L2_GRID`] that best predicts held-out actions.
+    /// mce's default: the λ of [`irl::learn::mce::L2_GRID`] that best predicts held-out
+    /// actions with its bias within the demonstrations' standard error
+    /// ([`irl::learn::mce::select_l2`]).
     Auto,
     /// This weight.
     Fixed(f64),
@@ -551,11 +553,19 @@ impl TabularFit {
             if let Some(sel) = &log.l2_selection {
                 o.add(
                     "l2_candidates",
-                    &sel.iter().map(|c| c.0).collect::<Array1<f64>>(),
+                    &sel.iter().map(|c| c.l2).collect::<Array1<f64>>(),
                 )?;
                 o.add(
                     "l2_heldout_nll",
-                    &sel.iter().map(|c| c.1).collect::<Array1<f64>>(),
+                    &sel.iter().map(|c| c.heldout_nll).collect::<Array1<f64>>(),
+                )?;
+                o.add(
+                    "l2_bias_se",
+                    &sel.iter().map(|c| c.bias_se).collect::<Array1<f64>>(),
+                )?;
+                o.add(
+                    "l2_maximiser",
+                    &sel.iter().map(|c| c.maximiser).collect::<Array1<bool>>(),
                 )?;
             }
             if let Some(m) = &log.mixture {

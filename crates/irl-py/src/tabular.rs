@@ -777,10 +777,16 @@ impl PyLearnResult {
     fn l2(&self) -> Option<f64> {
         self.fit.fitted.log.l2
     }
-    /// mce's `l2 = "auto"`: (candidate, held-out NLL per action) pairs.
+    /// mce's `l2 = "auto"`: (candidate, held-out NLL per action, bias in standard errors,
+    /// maximiser) per candidate.
     #[getter]
-    fn l2_selection(&self) -> Option<Vec<(f64, f64)>> {
-        self.fit.fitted.log.l2_selection.clone()
+    fn l2_selection(&self) -> Option<Vec<(f64, f64, f64, bool)>> {
+        let sel = self.fit.fitted.log.l2_selection.as_ref()?;
+        Some(
+            sel.iter()
+                .map(|c| (c.l2, c.heldout_nll, c.bias_se, c.maximiser))
+                .collect(),
+        )
     }
     /// The training curves: `objective`, `residual`, `theta_norm`, one entry per iteration.
     #[getter]

@@ -293,11 +293,12 @@ fn maxent_gradient_is_exact_on_deterministic_mdps_and_approximate_otherwise() {
     }
 }
 
-/// The defaults (L2 weight chosen by held-out likelihood, planned from the demonstrations'
-/// first states): on random stochastic MDPs with 1000 soft demonstrations the fitted policy's
-/// occupancy stays within 5e-2 of the demonstrations' (exactly matched where no penalty is
-/// chosen); on hard-optimal demonstrations, where no penalty means the θ bound, a penalty is
-/// chosen and the fit is stationary, without a warning.
+/// The defaults (L2 weight chosen by held-out likelihood among the weights whose bias stays
+/// within the demonstrations' standard error, planned from their first states): on random
+/// stochastic MDPs with 1000 soft demonstrations the fitted policy's occupancy matches the
+/// demonstrations' to 1e-2, although the likelihood alone would shrink further (the weight
+/// 0.1, 3–4e-2 off); on hard-optimal demonstrations, where no penalty means the θ bound, a
+/// penalty is chosen and the fit is stationary, without a warning.
 #[test]
 fn default_mce_on_random_stochastic_mdps() {
     for seed in [1, 2, 3] {
@@ -307,18 +308,27 @@ fn default_mce_on_random_stochastic_mdps() {
         let l2 = fit.log.l2.unwrap();
         let sel = fit.log.l2_selection.as_ref().unwrap();
         assert_eq!(sel.len(), irl::learn::mce::L2_GRID.len());
-        assert!(sel.iter().any(|c| c.0 == l2));
-        assert!(sel.iter().all(|c| c.1.is_finite() && c.1 > 0.0));
+        let chosen = sel.iter().find(|c| c.l2 == l2).unwrap();
+        assert!(chosen.eligible() && chosen.maximiser);
+        assert!(
+            sel.iter()
+                .all(|c| c.heldout_nll.is_finite() && c.heldout_nll > 0.0)
+        );
+        // The likelihood's favourite is a stronger weight, refused for its bias.
+        let best = sel
+            .iter()
+            .min_by(|a, b| a.heldout_nll.total_cmp(&b.heldout_nll))
+            .unwrap();
         m.initial = demos.initial_distribution(30).unwrap();
         let err = linf(
             &dcum(&m, &fit.reward, Method::Causal),
             &demos.occupancy(30, 1.0, false).unwrap(),
         );
-        eprintln!("seed {seed}: l2 {l2}, L∞ occupancy {err:.2e}");
-        assert!(
-            err <= if l2 == 0.0 { 1e-3 } else { 5e-2 },
-            "seed {seed}: {err}"
+        eprintln!(
+            "seed {seed}: l2 {l2} (bias {:.2} se; held-out best {} at {:.2} se), L∞ occupancy {err:.2e}",
+            chosen.bias_se, best.l2, best.bias_se
         );
+        assert!(err <= 1e-2, "seed {seed}: {err}");
     }
     let mut m = slip_grid(8, 0.2, 20);
     let mut r = Array1::zeros(64);

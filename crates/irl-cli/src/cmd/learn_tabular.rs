@@ -18,8 +18,9 @@
 //! starts, which is what μ_D's first term counts; needed for exact feature matching when
 //! some states can only be visited at t = 0).
 //!
-//! mce's `--l2 auto` (its default) writes the weight chosen (`l2`) and the candidates'
-//! held-out negative log-likelihood per action (`l2_candidates`, `l2_heldout_nll`).
+//! mce's `--l2 auto` (its default) writes the weight chosen (`l2`) and each candidate's
+//! held-out negative log-likelihood per action, bias in standard errors and whether its fit
+//! was a maximiser (`l2_candidates`, `l2_heldout_nll`, `l2_bias_se`, `l2_maximiser`).
 
 use std::path::PathBuf;
 

@@ -21,7 +21,7 @@ use ndarray::Array1;
 
 use super::kernel::{self, Workspace};
 use super::optim::{self, Eval, OptimConfig};
-use super::{Fitted, InitDist, Learner, Target, feature_counts, finish, reward_of};
+use super::{Fitted, InitDist, Learner, Stop, Target, feature_counts, finish, reward_of};
 use crate::demos::Trajectories;
 use crate::error::{Error, Result};
 use crate::mdp::{Features, Mdp};
@@ -57,21 +57,49 @@ impl Default for MceConfig {
 /// The L2 weights [`select_l2`] chooses from (per-demonstration log-likelihood units).
 pub const L2_GRID: [f64; 6] = [10.0, 1.0, 0.1, 0.01, 1e-3, 0.0];
 
+/// One weight of [`L2_GRID`] as [`select_l2`] scored it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct L2Candidate {
+    /// The weight λ.
+    pub l2: f64,
+    /// Held-out negative log-likelihood per action of the fit on the other demonstrations.
+    pub heldout_nll: f64,
+    /// The penalty's bias in standard errors: max_j λ|θ_j| / se_j (at a stationary point
+    /// μ_D − μ_π = λθ), se from [`super::feature_count_se`].
+    pub bias_se: f64,
+    /// Whether the fit stopped short of the θ bound (where there is no maximiser in reach,
+    /// the likelihood is the bound's, not the model's).
+    pub maximiser: bool,
+}
+
+impl L2Candidate {
+    /// Whether [`select_l2`] may choose it: a maximiser whose fitted feature counts stay
+    /// within one standard error of the demonstrations'.
+    pub fn eligible(&self) -> bool {
+        self.maximiser && self.bias_se <= 1.0
+    }
+}
+
 /// The L2 weight of [`L2_GRID`] chosen by the likelihood its fit on three quarters of the
 /// demonstrations (all but every fourth) gives the held-out quarter under its soft policy:
-/// the weakest weight within one standard error of the best (paired over the held-out
-/// trajectories), with each weight's held-out negative log-likelihood per action.
+/// among the [eligible](L2Candidate::eligible) weights, the weakest within one standard
+/// error of the best (paired over the held-out trajectories). With none eligible, the same
+/// rule over all.
 ///
 /// Why: without a penalty the likelihood of near-deterministic or sparse demonstrations has
 /// no maximiser (θ runs to its bound, and on the tour's objectworld the EVD doubles), while a
-/// fixed weight suits one dataset size and one feature scale. Measured on the tour's world
-/// (32×32 objectworld, H = 50, 64 demonstrations, 5 seeds), the held-out choice (0.1 or 1)
-/// gave mean EVD 2.92 against 2.86 for the best fixed weight and 7.9 for none.
+/// fixed weight suits one dataset size and one feature scale. A penalty buys likelihood with
+/// bias, so it is held to MCE's own promise: the fitted feature counts must stay within the
+/// demonstrations' sampling error of theirs (on nearly uniform demonstrations the likelihood
+/// alone asks for more shrinkage than that). Measured on the tour's world (32×32
+/// objectworld, H = 50, 64 demonstrations, seeds 0–4): mean EVD 3.03 against 2.86 for the
+/// best fixed weight (1) and 7.9 for none; on random stochastic MDPs with 1000 soft
+/// demonstrations the occupancy stays within 1e-2 of the demonstrations'.
 pub fn select_l2(
     cfg: &MceConfig,
     mdp: &Mdp,
     demos: &Trajectories,
-) -> Result<(f64, Vec<(f64, f64)>)> {
+) -> Result<(f64, Vec<L2Candidate>)> {
     let n = demos.n_traj();
     if n < 4 {
         return Err(Error::invalid(format!(
@@ -83,8 +111,11 @@ pub fn select_l2(
     let kept: Vec<usize> = (0..n).filter(|i| i % 4 != 3).collect();
     let (train, valid) = (demos.subset(&kept)?, demos.subset(&held)?);
     let target = Target::with_final_state(mdp, &train, cfg.init, cfg.final_state)?;
+    let acting_only = target.final_state == FinalState::Unrewarded;
+    let se = super::feature_count_se(&mdp.features, &train, target.discount, acting_only)?;
+    let actions = valid.n_actions_total().max(1) as f64;
     let mut theta = vec![0.0; mdp.features.dim()];
-    let mut per_traj = Vec::new();
+    let (mut per_traj, mut cands) = (Vec::new(), Vec::new());
     // From the strongest penalty down, each fit warm-started from the previous one.
     for &l2 in &L2_GRID {
         let optim = OptimConfig {
@@ -92,20 +123,30 @@ pub fn select_l2(
             ..cfg.optim.clone()
         };
         let o = fit_theta(mdp, &target, &optim, theta.clone(), &NoProgress)?;
+        // A feature constant over the states (se 0) adds a constant reward: it moves no policy.
+        let bias_se = (0..se.len())
+            .filter(|&j| se[j] > 0.0)
+            .fold(0.0f64, |m, j| m.max(l2 * o.theta[j].abs() / se[j]));
+        let maximiser = o.stop != Stop::ThetaBound;
         theta = o.theta;
         let reward = reward_of(&mdp.features, ndarray::ArrayView1::from(&theta[..]));
         let per =
             crate::metrics::demo_nll_per_trajectory(mdp, &reward, &valid, target.final_state)?;
+        cands.push(L2Candidate {
+            l2,
+            heldout_nll: per.iter().sum::<f64>() / actions,
+            bias_se,
+            maximiser,
+        });
         per_traj.push(per);
     }
-    let actions = valid.n_actions_total().max(1) as f64;
-    let scores: Vec<(f64, f64)> = L2_GRID
+    let mut pool: Vec<usize> = (0..cands.len()).filter(|&k| cands[k].eligible()).collect();
+    if pool.is_empty() {
+        pool = (0..cands.len()).collect();
+    }
+    let best = *pool
         .iter()
-        .zip(&per_traj)
-        .map(|(&l2, per)| (l2, per.iter().sum::<f64>() / actions))
-        .collect();
-    let best = (0..scores.len())
-        .min_by(|&a, &b| scores[a].1.total_cmp(&scores[b].1))
+        .min_by(|&&a, &&b| cands[a].heldout_nll.total_cmp(&cands[b].heldout_nll))
         .expect("a non-empty grid");
     // The weakest penalty whose held-out loss is within one standard error of the best's
     // (paired over the held-out trajectories): a penalty has to earn its bias.
@@ -120,11 +161,13 @@ pub fn select_l2(
         let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0).max(1.0);
         mean <= (var / m).sqrt()
     };
-    let chosen = (best..scores.len())
+    let chosen = pool
+        .iter()
         .rev()
-        .find(|&k| within(k))
+        .copied()
+        .find(|&k| k >= best && within(k))
         .unwrap_or(best);
-    Ok((scores[chosen].0, scores))
+    Ok((cands[chosen].l2, cands))
 }
 
 fn fit_theta(

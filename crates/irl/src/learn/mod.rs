@@ -81,9 +81,9 @@ pub struct FitLog {
     pub final_state: FinalState,
     /// The L2 weight in force (the likelihood learners).
     pub l2: Option<f64>,
-    /// When the weight was chosen by held-out likelihood: each candidate with the held-out
-    /// negative log-likelihood per action ([`mce::select_l2`]).
-    pub l2_selection: Option<Vec<(f64, f64)>>,
+    /// When the weight was chosen by held-out likelihood: each candidate as
+    /// [`mce::select_l2`] scored it.
+    pub l2_selection: Option<Vec<mce::L2Candidate>>,
 }
 
 /// One shape for every tabular learner.
@@ -186,6 +186,80 @@ impl Target {
     }
 }
 
+/// The standard error of μ_D, feature by feature: the spread of the per-trajectory counts
+/// f_ξ = Σ_t γ^t f(s_t) (over the rewarded states, as [`Target`] counts them) over √N, and at
+/// least what one trajectory can move μ_D by (the feature's range over the states times the
+/// longest trajectory's Σ_t γ^t, over N): a feature the demonstrations barely vary (nearly
+/// always on, or never seen) is known no better than one trajectory's influence.
+pub fn feature_count_se(
+    features: &Features,
+    demos: &Trajectories,
+    gamma: f64,
+    acting_only: bool,
+) -> Result<Array1<f64>> {
+    let d = features.dim();
+    let n = demos.n_traj().max(1) as f64;
+    let (mut sum, mut sq) = (Array1::<f64>::zeros(d), Array1::<f64>::zeros(d));
+    let mut c = Array1::<f64>::zeros(d);
+    let mut touched: Vec<usize> = Vec::new();
+    let mut longest = 0.0f64;
+    for i in 0..demos.n_traj() {
+        let s = demos.states(i).ok_or_else(|| {
+            Error::invalid(format!("{}: expected tabular states", demos.source()))
+        })?;
+        let s = if acting_only {
+            &s[..s.len().saturating_sub(1)]
+        } else {
+            s
+        };
+        longest = longest.max((0..s.len()).map(|t| gamma.powi(t as i32)).sum());
+        let mut w = 1.0;
+        match features {
+            Features::OneHot(_) => {
+                for &x in s {
+                    if c[x] == 0.0 {
+                        touched.push(x);
+                    }
+                    c[x] += w;
+                    w *= gamma;
+                }
+                for &x in &touched {
+                    sum[x] += c[x];
+                    sq[x] += c[x] * c[x];
+                    c[x] = 0.0;
+                }
+                touched.clear();
+            }
+            Features::Dense(f) => {
+                c.fill(0.0);
+                for &x in s {
+                    c.scaled_add(w, &f.row(x));
+                    w *= gamma;
+                }
+                sum += &c;
+                sq += &c.mapv(|v| v * v);
+            }
+        }
+    }
+    let range = |j: usize| match features {
+        Features::OneHot(_) => 1.0,
+        Features::Dense(f) => {
+            let (lo, hi) = f
+                .column(j)
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                    (lo.min(v), hi.max(v))
+                });
+            (hi - lo).max(0.0)
+        }
+    };
+    Ok(Array1::from_shape_fn(d, |j| {
+        let mean = sum[j] / n;
+        let var = ((sq[j] / n - mean * mean) * n / (n - 1.0).max(1.0)).max(0.0);
+        (var / n).sqrt().max(range(j) * longest / n)
+    }))
+}
+
 /// Fᵀ d: the feature counts of a state occupancy d (S,) → (d,).
 pub fn feature_counts(features: &Features, occupancy: ArrayView1<f64>) -> Array1<f64> {
     match features {
@@ -248,5 +322,54 @@ pub(crate) fn finish(
             l2: Some(cfg.l2),
             l2_selection: None,
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::demos::{Actions, Observations};
+    use ndarray::array;
+
+    /// `copies` copies of each trajectory (three states each) over three states.
+    fn demos(trajs: &[[usize; 3]], copies: usize) -> Trajectories {
+        let all: Vec<[usize; 3]> = (0..copies).flat_map(|_| trajs.iter().copied()).collect();
+        Trajectories::new(
+            Observations::States(all.iter().flatten().copied().collect()),
+            Actions::Discrete(vec![0; 2 * all.len()]),
+            &vec![2; all.len()],
+            vec![false; all.len()],
+            None,
+        )
+        .unwrap()
+    }
+
+    /// The sample standard error of per-trajectory counts.
+    fn se_of(c: &[f64]) -> f64 {
+        let n = c.len() as f64;
+        let mean = c.iter().sum::<f64>() / n;
+        (c.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+    }
+
+    #[test]
+    fn feature_count_se_by_hand() {
+        // γ = 0.5, every state rewarded: a trajectory's count of s is Σ_t 0.5^t [s_t = s].
+        let d = demos(&[[0, 0, 0], [1, 1, 1], [2, 2, 2], [0, 1, 2]], 3);
+        let se = feature_count_se(&Features::OneHot(3), &d, 0.5, false).unwrap();
+        let c0: Vec<f64> = [1.75, 0.0, 0.0, 1.0].repeat(3);
+        assert!((se[0] - se_of(&c0)).abs() < 1e-12, "{se}");
+        assert!(se[0] > 1.75 / 12.0);
+        // Dense features: the same counts through F; a constant column has se 0.
+        let f = array![[1.0, 2.0], [0.0, 2.0], [0.0, 2.0]];
+        let se_d = feature_count_se(&Features::Dense(f.clone()), &d, 0.5, false).unwrap();
+        assert!((se_d[0] - se[0]).abs() < 1e-12 && se_d[1] == 0.0, "{se_d}");
+        // Acting states only (s_0, s_1): state 0's counts 1.5, 0, 0, 1.
+        let se_a = feature_count_se(&Features::OneHot(3), &d, 0.5, true).unwrap();
+        assert!((se_a[0] - se_of(&[1.5, 0.0, 0.0, 1.0].repeat(3))).abs() < 1e-12);
+        // A feature the demonstrations never vary: its floor is one trajectory's reach,
+        // range 1 × (1 + 0.5 + 0.25) over N = 4 (state 0 is never visited).
+        let d = demos(&[[1, 1, 1], [2, 2, 2]], 2);
+        let se = feature_count_se(&Features::Dense(f), &d, 0.5, false).unwrap();
+        assert!((se[0] - 1.75 / 4.0).abs() < 1e-12 && se[1] == 0.0, "{se}");
     }
 }
