@@ -219,6 +219,64 @@ fn deep_maxent_writes_reward_and_network() {
         .f64_array::<Ix1>("reward")
         .unwrap();
     assert_eq!(r, r2);
+    // A network over one-hot states is their table: `irl eval` reads it as one.
+    assert_eq!(
+        irl::io::read_text(&a, "model").unwrap().as_deref(),
+        Some("table")
+    );
+    let o = irl(&["eval", "--mdp", p(&m), "--reward", p(&a)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// One-hot inputs are never an S×S matrix: 6400 states (the former limit was 4096), whose
+/// identity would be 328 MB, fit in a few steps.
+#[test]
+fn deep_maxent_on_many_one_hot_states() {
+    let dir = tempfile::tempdir().unwrap();
+    let (m, d, r) = (
+        dir.path().join("m.npz"),
+        dir.path().join("d.npz"),
+        dir.path().join("r.npz"),
+    );
+    let ok = |o: Output| assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    ok(irl(&[
+        "env",
+        "gridworld",
+        "--size",
+        "80",
+        "--horizon",
+        "20",
+        "--out",
+        p(&m),
+    ]));
+    ok(irl(&[
+        "demos",
+        "--mdp",
+        p(&m),
+        "--episodes",
+        "20",
+        "--seed",
+        "0",
+        "--out",
+        p(&d),
+    ]));
+    ok(irl(&[
+        "learn",
+        "deep-maxent",
+        "--mdp",
+        p(&m),
+        "--demos",
+        p(&d),
+        "--out",
+        p(&r),
+        "--max-iters",
+        "3",
+        "--quiet",
+    ]));
+    let mut f = irl::io::NpzIn::open(&r).unwrap();
+    assert_eq!(f.f64_array::<Ix1>("reward").unwrap().len(), 6400);
+    let w0 = f.f64_array::<ndarray::Ix2>("layers.0.weight").unwrap();
+    assert_eq!(w0.shape(), &[16, 6400]);
 }
 
 /// The fitted convention travels with the reward: `irl learn mce` on a random stochastic MDP

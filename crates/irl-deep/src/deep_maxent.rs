@@ -8,6 +8,8 @@
 //! by default, as Wulfmeier's value iteration) and one VJP per step, Adam ascending.
 //! A linear reward can only draw what the features draw; objectworld's reward (an AND of
 //! two distance tests) is the standard case where the network's non-linearity pays.
+//! One-hot (tabular) states are the identity batch, [`Mlp::forward_identity`]: the S×S input
+//! is never built, so a network over 10⁶ one-hot states costs its parameters only.
 
 use irl::demos::Trajectories;
 use irl::learn::{FitLog, Fitted, InitDist, Learner, Record, Stop};
@@ -22,7 +24,11 @@ use crate::nn::{Adam, AdamConfig, Init, Mlp};
 /// Settings of deep MaxEnt IRL (Wulfmeier et al. 2015 used two hidden layers and Adam).
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeepMaxEntConfig {
-    /// Hidden layer widths of the reward network (tanh between layers).
+    /// Hidden layer widths of the reward network (tanh between layers). Default three of 16:
+    /// on the tour's world (32×32 objectworld, H = 50, 5 seeds) it beat two of 32 at every
+    /// number of demonstrations (16–128), most on new worlds (mean transfer EVD with 64
+    /// demonstrations 2.14 against 3.85; with 16, 3.96 against 11.7). Two of 8 and four of
+    /// 16 came close on some seeds, 32,32,32 and one layer did worse.
     pub hidden: Vec<usize>,
     /// Adam step size.
     pub lr: f64,
@@ -49,10 +55,10 @@ pub struct DeepMaxEntConfig {
 impl Default for DeepMaxEntConfig {
     fn default() -> Self {
         DeepMaxEntConfig {
-            hidden: vec![32, 32],
+            hidden: vec![16, 16, 16],
             lr: 1e-2,
             weight_decay: 1e-2,
-            iterations: 300,
+            iterations: 500,
             tol: 1e-3,
             method: Method::Causal,
             init: InitDist::Demos,
@@ -103,14 +109,16 @@ pub struct FittedNet {
     pub net: Mlp,
 }
 
-/// The network input: the dense features, or one-hot rows for a small tabular problem.
-fn inputs(mdp: &Mdp) -> Result<Array2<f64>> {
-    match &mdp.features {
-        Features::Dense(f) => Ok(f.clone()),
-        Features::OneHot(n) if *n <= 4096 => Ok(Array2::eye(*n)),
-        Features::OneHot(n) => Err(Error::invalid(format!(
-            "deep-maxent needs state features (observation_matrix); one-hot inputs for {n} states would be a {n}×{n} matrix"
-        ))),
+/// The network's reward for every state: over the dense features, or over one-hot states
+/// (the identity batch, never built: the first layer gathers its column s).
+fn forward<'w>(
+    net: &Mlp,
+    features: &Features,
+    ws: &'w mut crate::nn::Workspace,
+) -> ArrayView2<'w, f64> {
+    match features {
+        Features::Dense(f) => net.forward(f.view(), ws),
+        Features::OneHot(_) => net.forward_identity(ws),
     }
 }
 
@@ -180,11 +188,11 @@ impl DeepMaxEnt {
             InitDist::Demos => demos.initial_distribution(n).ok_or_else(not_tabular)?,
         };
         let initial = initial.as_slice().expect("contiguous").to_vec();
-        let x = inputs(mdp)?;
-        let mut sizes = vec![x.ncols()];
+        let n_in = mdp.features.dim();
+        let mut sizes = vec![n_in];
         sizes.extend(&c.hidden);
         sizes.push(1);
-        crate::nn::ensure_fits(x.ncols(), &c.hidden, 1)?;
+        crate::nn::ensure_fits(n_in, &c.hidden, 1)?;
         let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
         let mut net = Mlp::new(&sizes, Init::value(), &mut rng);
         let mut adam = Adam::new(
@@ -206,7 +214,7 @@ impl DeepMaxEnt {
         progress.set_len(c.iterations as u64);
         let mut reward = Array1::zeros(n);
         for _ in 0..c.iterations {
-            reward.assign(&net.forward(x.view(), &mut ws).column(0));
+            reward.assign(&forward(&net, &mdp.features, &mut ws).column(0));
             let (log_z, occ) = soft_visitation(
                 mdp,
                 reward.as_slice().expect("contiguous"),
@@ -245,7 +253,7 @@ impl DeepMaxEnt {
             }
             adam.step(net.params_mut(), &mut grad);
         }
-        reward.assign(&net.forward(x.view(), &mut ws).column(0));
+        reward.assign(&forward(&net, &mdp.features, &mut ws).column(0));
         let (_, occ) = soft_visitation(
             mdp,
             reward.as_slice().expect("contiguous"),
@@ -330,7 +338,10 @@ mod tests {
         let pol = teacher_policy(&mdp, &truth, &Teacher::default()).unwrap();
         let demos = sample(&mdp, &pol, 50, 12, 3, None, true, &NoProgress).unwrap();
         let mu_d = demos.occupancy(mdp.n_states(), 1.0, true).unwrap();
-        let x = inputs(&mdp).unwrap();
+        let x = match &mdp.features {
+            Features::Dense(f) => f.clone(),
+            Features::OneHot(_) => unreachable!("coordinate features"),
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut net = Mlp::new(&[x.ncols(), 8, 1], Init::value(), &mut rng);
         let init = mdp.initial.to_vec();
@@ -410,5 +421,27 @@ mod tests {
             evd <= 0.1 * v_star.max(1e-9),
             "EVD {evd} vs {v_star} for a zero reward"
         );
+    }
+
+    /// One-hot states (the identity batch) fit exactly as dense identity features do.
+    #[test]
+    fn one_hot_states_fit_as_the_dense_identity() {
+        let mut mdp = world();
+        let truth = mdp.reward.clone().unwrap();
+        let pol = teacher_policy(&mdp, &truth, &Teacher::default()).unwrap();
+        let demos = sample(&mdp, &pol, 50, 12, 5, None, true, &NoProgress).unwrap();
+        let learner = DeepMaxEnt {
+            config: DeepMaxEntConfig {
+                iterations: 30,
+                ..DeepMaxEntConfig::default()
+            },
+        };
+        let n = mdp.n_states();
+        mdp.features = Features::OneHot(n);
+        let one_hot = learner.fit(&mdp, &demos, &NoProgress).unwrap();
+        mdp.features = Features::Dense(Array2::eye(n));
+        let dense = learner.fit(&mdp, &demos, &NoProgress).unwrap();
+        assert_eq!(one_hot.reward, dense.reward);
+        assert_eq!(one_hot.log.curve.len(), 30);
     }
 }

@@ -258,24 +258,41 @@ impl Mlp {
         ws: &'w mut Workspace,
     ) -> ArrayView2<'w, f64> {
         assert_eq!(x.ncols(), self.n_in(), "MLP input width");
-        let batch = x.nrows();
-        ws.prepare(&self.sizes, batch);
+        ws.prepare(&self.sizes, x.nrows(), false);
         ws.view_mut(0).assign(&x);
+        self.forward_layers(ws)
+    }
+
+    /// [`Mlp::forward`] on the identity batch: row s is the one-hot input e_s (batch =
+    /// `n_in`), so the first layer is a column gather, W e_s + b = W[:, s] + b, and the
+    /// n_in × n_in input is never built (a tabular reward network over 10⁶ states). The
+    /// following [`Mlp::vjp`] / [`Mlp::jvp`] know the input from `ws`.
+    pub fn forward_identity<'w>(&self, ws: &'w mut Workspace) -> ArrayView2<'w, f64> {
+        ws.prepare(&self.sizes, self.n_in(), true);
+        self.forward_layers(ws)
+    }
+
+    fn forward_layers<'w>(&self, ws: &'w mut Workspace) -> ArrayView2<'w, f64> {
+        let batch = ws.batch;
         let layers = self.n_layers();
         for i in 0..layers {
             let w = self.weight(i);
             let b = self.bias(i);
             let (lo, hi) = ws.h.split_at_mut(i + 1);
-            let h_in =
-                ArrayView2::from_shape((batch, self.sizes[i]), &lo[i][..batch * self.sizes[i]])
-                    .unwrap();
             let n_out = self.sizes[i + 1];
             let mut y =
                 ArrayViewMut2::from_shape((batch, n_out), &mut hi[0][..batch * n_out]).unwrap();
             for mut row in y.rows_mut() {
                 row.assign(&b);
             }
-            general_mat_mul(1.0, &h_in, &w.t(), 1.0, &mut y);
+            if i == 0 && ws.identity {
+                y += &w.t();
+            } else {
+                let h_in =
+                    ArrayView2::from_shape((batch, self.sizes[i]), &lo[i][..batch * self.sizes[i]])
+                        .unwrap();
+                general_mat_mul(1.0, &h_in, &w.t(), 1.0, &mut y);
+            }
             if i + 1 < layers {
                 tanh_inplace(y.as_slice_mut().expect("contiguous activations"));
             }
@@ -309,11 +326,15 @@ impl Mlp {
         for i in (0..layers).rev() {
             let (n_in, n_out) = (self.sizes[i], self.sizes[i + 1]);
             let delta = ArrayView2::from_shape((batch, n_out), &ws.d_a[..batch * n_out]).unwrap();
-            let h_in = ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
             let o = self.offsets[i];
             let (gw, gb) = grad[o..o + n_out * n_in + n_out].split_at_mut(n_out * n_in);
             let mut gw = ArrayViewMut2::from_shape((n_out, n_in), gw).unwrap();
-            general_mat_mul(1.0, &delta.t(), &h_in, 0.0, &mut gw);
+            if i == 0 && ws.identity {
+                gw.assign(&delta.t()); // δᵀ I
+            } else {
+                let h_in = ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
+                general_mat_mul(1.0, &delta.t(), &h_in, 0.0, &mut gw);
+            }
             for (g, col) in gb.iter_mut().zip(delta.axis_iter(Axis(1))) {
                 *g = col.sum();
             }
@@ -323,6 +344,7 @@ impl Mlp {
                     ArrayViewMut2::from_shape((batch, n_in), &mut ws.d_b[..batch * n_in]).unwrap();
                 general_mat_mul(1.0, &delta, &w, 0.0, &mut prev);
                 // Through tanh: h' = 1 − h², with h the input of this layer.
+                let h_in = ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
                 ndarray::Zip::from(&mut prev)
                     .and(&h_in)
                     .for_each(|d, &h| *d *= 1.0 - h * h);
@@ -343,7 +365,6 @@ impl Mlp {
         let layers = self.n_layers();
         for i in 0..layers {
             let (n_in, n_out) = (self.sizes[i], self.sizes[i + 1]);
-            let h_in = ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
             let dw = Self::weight_of(v, &self.sizes, &self.offsets, i);
             let db = ArrayView1::from(&v[self.bias_range(i)]);
             let mut ty =
@@ -351,7 +372,12 @@ impl Mlp {
             for mut row in ty.rows_mut() {
                 row.assign(&db);
             }
-            general_mat_mul(1.0, &h_in, &dw.t(), 1.0, &mut ty);
+            if i == 0 && ws.identity {
+                ty += &dw.t();
+            } else {
+                let h_in = ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
+                general_mat_mul(1.0, &h_in, &dw.t(), 1.0, &mut ty);
+            }
             if i > 0 {
                 // The tangent of this layer's input is non-zero from the second layer on.
                 let t_in = ArrayView2::from_shape((batch, n_in), &ws.t_a[..batch * n_in]).unwrap();
@@ -490,6 +516,8 @@ pub fn ensure_fits(n_in: usize, hidden: &[usize], n_out: usize) -> irl::Result<(
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
     batch: usize,
+    /// The last forward pass was [`Mlp::forward_identity`] (`h[0]` unused).
+    identity: bool,
     widths: Vec<usize>,
     h: Vec<Vec<f64>>,
     d_a: Vec<f64>,
@@ -499,18 +527,21 @@ pub struct Workspace {
 }
 
 impl Workspace {
-    fn prepare(&mut self, sizes: &[usize], batch: usize) {
+    fn prepare(&mut self, sizes: &[usize], batch: usize, identity: bool) {
         self.batch = batch;
+        self.identity = identity;
         if self.widths != sizes {
             self.widths = sizes.to_vec();
             self.h = vec![Vec::new(); sizes.len()];
         }
-        for (h, &n) in self.h.iter_mut().zip(sizes) {
-            if h.len() < batch * n {
+        for (k, (h, &n)) in self.h.iter_mut().zip(sizes).enumerate() {
+            if !(identity && k == 0) && h.len() < batch * n {
                 h.resize(batch * n, 0.0);
             }
         }
-        let widest = batch * sizes.iter().copied().max().unwrap_or(0);
+        // The backward and tangent scratch holds layer outputs (the input's gradient goes
+        // to the caller's buffer), so the input width does not size it.
+        let widest = batch * sizes.iter().skip(1).copied().max().unwrap_or(0);
         for b in [&mut self.d_a, &mut self.d_b, &mut self.t_a, &mut self.t_b] {
             if b.len() < widest {
                 b.resize(widest, 0.0);

@@ -517,11 +517,12 @@ pub fn fit(
     })
 }
 
-/// The file's `model`: `network` with deep-maxent's net, `linear` for θ over dense
-/// features, else `table` (one-hot features or a per-state reward).
+/// The file's `model`: `network` for deep-maxent's net over dense features, `linear` for θ
+/// over dense features, else `table` (one-hot features, where a network over the states is
+/// its table, or a per-state reward).
 pub fn model_kind(mdp: &Mdp, fit: &Fitted, net: Option<&Mlp>, per_state: bool) -> &'static str {
     match (net, &mdp.features) {
-        (Some(_), _) => "network",
+        (Some(_), Features::Dense(_)) => "network",
         (None, Features::Dense(f)) if !per_state && fit.theta.len() == f.ncols() => "linear",
         _ => "table",
     }

@@ -426,3 +426,33 @@ fn input_grad_penalty_matches_finite_differences() {
         assert!((a - 2.0 * b).abs() <= 1e-12 * (1.0 + b.abs()));
     }
 }
+
+/// The identity batch (one-hot rows, never built) gives what the dense identity matrix
+/// gives: the same outputs, parameter gradient, input gradient and tangent, bit for bit.
+#[test]
+fn identity_batch_equals_the_dense_identity() {
+    let (mlp, mut rng) = net(&[7, 5, 3, 2], 11);
+    let eye = Array2::<f64>::eye(7);
+    let dout = randn(&mut rng, (7, 2));
+    let v = randv(&mut rng, mlp.n_params());
+    let (mut ws_d, mut ws_i) = (mlp.workspace(), mlp.workspace());
+    let y_d = mlp.forward(eye.view(), &mut ws_d).to_owned();
+    let y_i = mlp.forward_identity(&mut ws_i).to_owned();
+    assert_eq!(y_d, y_i);
+    let (mut g_d, mut g_i) = (vec![0.0; mlp.n_params()], vec![0.0; mlp.n_params()]);
+    let (mut dx_d, mut dx_i) = (Array2::zeros((7, 7)), Array2::zeros((7, 7)));
+    mlp.vjp(&mut ws_d, dout.view(), &mut g_d, Some(dx_d.view_mut()));
+    mlp.vjp(&mut ws_i, dout.view(), &mut g_i, Some(dx_i.view_mut()));
+    assert_eq!(g_d, g_i);
+    assert_eq!(dx_d, dx_i);
+    assert_eq!(
+        mlp.jvp(&mut ws_d, &v).to_owned(),
+        mlp.jvp(&mut ws_i, &v).to_owned()
+    );
+    // The same workspace serves a dense batch afterwards.
+    let x = randn(&mut rng, (4, 7));
+    assert_eq!(
+        mlp.forward(x.view(), &mut ws_i).to_owned(),
+        mlp.predict(x.view())
+    );
+}

@@ -85,7 +85,8 @@ pub struct Args {
     tol: Option<f64>,
     /// maxent/mce: L2 penalty λ (objective − λ/2 ‖θ‖²), or `auto` (mce's default): the λ of
     /// {10, 1, 0.1, 0.01, 0.001, 0} whose fit on 3/4 of the demonstrations best predicts the
-    /// other quarter's actions.
+    /// other quarter's actions, among those whose fit is a maximiser with its bias λθ within
+    /// one standard error of the demonstrations' feature counts.
     #[arg(long)]
     l2: Option<L2>,
     /// maxent/mce: L1 penalty λ (objective − λ ‖θ‖₁).
