@@ -426,6 +426,10 @@ pub fn fit(
             "maxent" => s.patience.or(MaxEntConfig::default().optim.patience),
             _ => s.patience,
         },
+        curvature: match algo {
+            "maxent" => MaxEntConfig::default().optim.curvature,
+            _ => OptimConfig::default().curvature,
+        },
     };
     progress.set_len(optim.max_iters as u64);
     let start = Instant::now();

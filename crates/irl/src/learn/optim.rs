@@ -59,6 +59,10 @@ pub struct OptimConfig {
     /// iterations (L-BFGS; None: no such test). MaxEnt's default, for a direction that is
     /// not a gradient: its line searches fail trial after trial once the residual plateaus.
     pub patience: Option<usize>,
+    /// The curvature constant c2 of L-BFGS's Moré–Thuente line search (0 < c2 < 1; default
+    /// 0.9): a step is accepted once |∇·d| ≤ c2 |∇₀·d|. MaxEnt's 0.99: its direction is not
+    /// the objective's gradient, so the condition is the part its line searches fail on.
+    pub curvature: f64,
 }
 
 impl Default for OptimConfig {
@@ -71,6 +75,7 @@ impl Default for OptimConfig {
             l1: 0.0,
             theta_bound: 100.0,
             patience: None,
+            curvature: 0.9,
         }
     }
 }
@@ -90,6 +95,12 @@ impl OptimConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(w, v);
             }
+        }
+        if !(self.curvature > 1e-4 && self.curvature < 1.0) {
+            return Err(Error::invalid(format!(
+                "curvature = {}: expected a number in (1e-4, 1) (the line search's c2 > c1 = 1e-4)",
+                self.curvature
+            )));
         }
         if self.theta_bound.is_nan() || self.theta_bound <= 0.0 {
             return bad("theta_bound", self.theta_bound);
@@ -347,7 +358,9 @@ where
                     .unwrap_or_else(|| Error::Numeric("objective evaluation failed".into()))
             };
             let mut problem = Problem::new(ev.clone());
-            let ls = MoreThuenteLineSearch::new();
+            let ls = MoreThuenteLineSearch::new()
+                .with_c(1e-4, cfg.curvature)
+                .map_err(|e| Error::Numeric(e.to_string()))?;
             let mut solver: LBFGS<_, Vec<f64>, Vec<f64>, f64> = LBFGS::new(ls, memory)
                 .with_tolerance_grad(0.0)
                 .and_then(|s| s.with_tolerance_cost(0.0))
