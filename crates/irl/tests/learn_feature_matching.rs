@@ -141,6 +141,19 @@ fn maxent_matches_on_deterministic_mdps_and_coincides_with_mce() {
     let a = dcum(&m, &fit.reward, Method::MaxEnt);
     let b = dcum(&m, &fit.reward, Method::Causal);
     assert!(linf(&a, &b) < 1e-9);
+    // With no flags it plans from the MDP's uniform start: what is left is the start
+    // states' sampling noise (about √(p / N) ≈ 6e-3), within 1e-2.
+    let m = random_mdp(30, 4, 1, 10, 11);
+    let fit = MaxEnt::default().fit(&m, &demos, &NoProgress).unwrap();
+    let plain = linf(
+        &dcum(&m, &fit.reward, Method::MaxEnt),
+        &demos.occupancy(30, 1.0, false).unwrap(),
+    );
+    eprintln!(
+        "maxent deterministic, no flags: L∞ Dcum {plain:.2e} ({:?})",
+        fit.log.stop
+    );
+    assert!(plain <= 1e-2, "{plain}");
 }
 
 #[test]
