@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # All the checks and tests, as CI runs them (.ci/run): formatting, clippy with warnings as
-# errors, rustdoc with warnings as errors, the Rust test suite in release mode (default
-# features), then a venv (target/py-venv, from PyPI) for the rest: the MuJoCo tasks (the
+# errors, rustdoc with warnings as errors, the Rust test suite optimised (the ci profile:
+# release without LTO; default features), then a venv (target/py-venv, from PyPI) for the rest: the MuJoCo tasks (the
 # `mujoco` feature, linked against the venv's mujoco wheel) against Gymnasium, and the Python
 # package (`pip install .`, pytest). Stops at the first failure. PYTHON picks the interpreter
 # for the venv (default python3).
@@ -13,9 +13,10 @@ echo "== cargo clippy --workspace --all-targets -- -D warnings" >&2
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo doc --workspace --no-deps (RUSTDOCFLAGS=-D warnings)" >&2
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
-echo "== cargo test --workspace --release" >&2
-# (irl-py is the Python extension: pytest tests it below.)
-cargo test --workspace --release --exclude irl-py
+echo "== cargo test --workspace --profile ci" >&2
+# (irl-py is the Python extension: pytest tests it below. The ci profile is release without
+# LTO: the same optimisation level, a faster build.)
+cargo test --workspace --profile ci --exclude irl-py
 echo "== Python venv (target/py-venv, from PyPI)" >&2
 venv=target/py-venv
 [ -x "$venv/bin/python" ] || "${PYTHON:-python3}" -m venv "$venv"
@@ -25,7 +26,7 @@ export PATH="$PWD/$venv/bin:$PATH" # (maturin's build hook calls the maturin bin
 echo "== MuJoCo tasks (--features mujoco): clippy, steps against Gymnasium (fixtures, fresh cases)" >&2
 export IRL_MUJOCO_PYTHON="$PWD/$venv/bin/python"
 cargo clippy -p irl-gym --features mujoco --all-targets -- -D warnings
-cargo test --release -p irl-gym --features mujoco
+cargo test --profile ci -p irl-gym --features mujoco
 echo "== Python: pip install ., pytest python/tests" >&2
 "$venv/bin/pip" install --quiet --disable-pip-version-check --no-build-isolation .
-IRL_BIN=target/release/irl "$venv/bin/python" -m pytest -q python/tests
+IRL_BIN=target/ci/irl "$venv/bin/python" -m pytest -q python/tests
