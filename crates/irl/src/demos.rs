@@ -485,9 +485,12 @@ impl Trajectories {
 fn read_obs(f: &mut NpzIn) -> Result<Observations> {
     match f.i64_array::<Ix1>("obs") {
         Ok(s) => Ok(Observations::States(nonneg(f, "obs", &s)?)),
-        Err(int_err) => match f.f64_array::<IxDyn>("obs") {
-            Ok(a) => Ok(Observations::Vectors(as_rows(f, "obs", a)?)),
-            Err(e) if e.to_string().contains("finite") => Err(e),
+        // Not integers: floats (whose values must then be finite), or the integer error.
+        Err(int_err) => match f.float_array::<IxDyn>("obs") {
+            Ok(a) => {
+                let a = f.finite("obs", a)?;
+                Ok(Observations::Vectors(as_rows(f, "obs", a)?))
+            }
             Err(_) => Err(int_err),
         },
     }
@@ -496,9 +499,11 @@ fn read_obs(f: &mut NpzIn) -> Result<Observations> {
 fn read_acts(f: &mut NpzIn) -> Result<Actions> {
     match f.i64_array::<Ix1>("acts") {
         Ok(a) => Ok(Actions::Discrete(nonneg(f, "acts", &a)?)),
-        Err(int_err) => match f.f64_array::<IxDyn>("acts") {
-            Ok(a) => Ok(Actions::Continuous(as_rows(f, "acts", a)?)),
-            Err(e) if e.to_string().contains("finite") => Err(e),
+        Err(int_err) => match f.float_array::<IxDyn>("acts") {
+            Ok(a) => {
+                let a = f.finite("acts", a)?;
+                Ok(Actions::Continuous(as_rows(f, "acts", a)?))
+            }
             Err(_) => Err(int_err),
         },
     }

@@ -117,9 +117,15 @@ impl NpzIn {
         Ok(())
     }
 
-    /// A float array of dimension `D` (stored as f64 or f32); every entry must be finite
-    /// unless `allow_nonfinite`.
+    /// A float array of dimension `D` (stored as f64 or f32); every entry must be finite.
     pub fn f64_array<D: Dimension>(&mut self, key: &str) -> Result<Array<f64, D>> {
+        let a = self.float_array::<D>(key)?;
+        self.finite(key, a)
+    }
+
+    /// [`NpzIn::f64_array`] without the finiteness check: for readers that pick a layout by
+    /// the stored type and then check the values ([`NpzIn::finite`]).
+    pub fn float_array<D: Dimension>(&mut self, key: &str) -> Result<Array<f64, D>> {
         self.require(key)?;
         self.check_size(key)?;
         let a: ArrayD<f64> = match self.read_dyn::<f64>(key) {
@@ -129,7 +135,11 @@ impl NpzIn {
                 Err(_) => return Err(self.err(key, format!("expected a float64 array: {first}"))),
             },
         };
-        let a = self.with_dim::<f64, D>(key, a)?;
+        self.with_dim::<f64, D>(key, a)
+    }
+
+    /// `a` (read from `key`) if every entry is finite; else the first that is not, named.
+    pub fn finite<D: Dimension>(&self, key: &str, a: Array<f64, D>) -> Result<Array<f64, D>> {
         if let Some((i, v)) = a.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(self.err(
                 key,

@@ -70,7 +70,13 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         })?,
     };
     let reference = match &args.reference_policy {
-        Some(p) => Some(read_npy_f64::<Ix2>(p)?),
+        Some(p) => {
+            let r = read_npy_f64::<Ix2>(p)?;
+            // Checked here, where the file's name is known (the planner checks it again).
+            irl::plan::log_weights(r.view(), mdp.n_states(), mdp.n_actions())
+                .map_err(|e| Error::Invalid(format!("{}: {e}", p.display())))?;
+            Some(r)
+        }
         None => None,
     };
     let mut cfg = PlanConfig::for_mdp(&mdp);
@@ -115,13 +121,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         init,
         &cfg,
         &bar,
-    )
-    .map_err(|e| match (e, &args.reference_policy) {
-        (Error::Invalid(m), Some(p)) if m.starts_with("reference policy") => {
-            Error::Invalid(format!("{}: {m}", p.display()))
-        }
-        (e, _) => e,
-    })?;
+    )?;
     bar.finish();
     let stationary = plan.horizon.is_none();
     write_npz(&args.out, |o| {
