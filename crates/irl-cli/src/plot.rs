@@ -23,14 +23,19 @@ fn register_font() {
 
 /// One heatmap panel: `values` laid out row-major on a grid `width` cells wide.
 pub struct Heatmap<'a> {
+    /// Caption above the panel.
     pub title: String,
+    /// Cell values, row-major.
     pub values: &'a [f64],
+    /// Cells per row.
     pub width: usize,
 }
 
 /// One line of a learning curve.
 pub struct Series {
+    /// Legend label (no legend when the only series has an empty name).
     pub name: String,
+    /// `(x, y)` points in order; non-finite ones are skipped.
     pub points: Vec<(f64, f64)>,
 }
 

@@ -8,10 +8,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 /// Settings shared by every verb.
 pub struct Ui {
+    /// `--quiet`: no progress bars, notes or warnings.
     pub quiet: bool,
 }
 
 impl Ui {
+    /// Settings from `--quiet`.
     pub fn new(quiet: bool) -> Self {
         Ui { quiet }
     }
@@ -61,6 +63,7 @@ pub struct Bar {
 }
 
 impl Bar {
+    /// Clear the bar from the terminal.
     pub fn finish(&self) {
         self.pb.finish_and_clear();
     }

@@ -100,12 +100,15 @@ impl DeepMaxEntConfig {
 /// Deep MaxEnt IRL.
 #[derive(Clone, Debug, Default)]
 pub struct DeepMaxEnt {
+    /// The settings.
     pub config: DeepMaxEntConfig,
 }
 
 /// A fitted reward network with the reward it gives every state.
 pub struct FittedNet {
+    /// The reward r(s) of every state and the fit's log (`theta` is empty).
     pub fitted: Fitted,
+    /// The reward network r_φ over the state features (one-hot states: S inputs).
     pub net: Mlp,
 }
 

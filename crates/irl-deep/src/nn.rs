@@ -96,7 +96,12 @@ pub enum Init {
     /// Orthogonal weights (as `torch.nn.init.orthogonal_`) scaled by `hidden_gain` for the
     /// hidden layers and `last_gain` for the output layer; zero biases. SB3 / CleanRL use
     /// √2 for hidden layers, 0.01 for a policy head and 1 for a value head.
-    Orthogonal { hidden_gain: f64, last_gain: f64 },
+    Orthogonal {
+        /// Gain of the hidden layers' weights.
+        hidden_gain: f64,
+        /// Gain of the output layer's weights.
+        last_gain: f64,
+    },
     /// torch's `nn.Linear` default: weights and biases uniform in ±1/√fan_in.
     Uniform,
 }
@@ -607,8 +612,11 @@ fn orthogonal<R: Rng + ?Sized>(rows: usize, cols: usize, gain: f64, rng: &mut R,
 /// Adam's settings (torch defaults, plus optional gradient-norm clipping).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AdamConfig {
+    /// Learning rate (step size).
     pub lr: f64,
+    /// Decay rate β₁ of the first-moment (mean) estimate.
     pub beta1: f64,
+    /// Decay rate β₂ of the second-moment (uncentred variance) estimate.
     pub beta2: f64,
     /// torch's default is 1e-8; SB3 / CleanRL PPO use 1e-5.
     pub eps: f64,
@@ -632,6 +640,7 @@ impl Default for AdamConfig {
 /// square root), on a flat parameter vector.
 #[derive(Clone, Debug)]
 pub struct Adam {
+    /// The settings (`lr` changed by [`Adam::set_lr`]).
     pub config: AdamConfig,
     m: Vec<f64>,
     v: Vec<f64>,

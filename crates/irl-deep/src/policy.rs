@@ -44,7 +44,12 @@ pub enum ActionSpace {
     Discrete(usize),
     /// A box; the network gives the mean. Bounds are used to clip deterministic actions and
     /// actions sent to the environment (±inf for unbounded).
-    Continuous { low: Vec<f64>, high: Vec<f64> },
+    Continuous {
+        /// Lower bound per dimension.
+        low: Vec<f64>,
+        /// Upper bound per dimension.
+        high: Vec<f64>,
+    },
 }
 
 impl ActionSpace {
@@ -75,8 +80,11 @@ impl ActionSpace {
 /// `RunningMeanStd`: starts at mean 0, var 1, count 1e-4).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunningObsNorm {
+    /// Running mean per coordinate.
     pub mean: Vec<f64>,
+    /// Running variance per coordinate.
     pub var: Vec<f64>,
+    /// Number of observations merged in (a prior of 1e-4 at the start).
     pub count: f64,
 }
 
@@ -126,7 +134,9 @@ impl RunningObsNorm {
 /// A fixed observation normaliser: `clip((obs − mean) / std, −10, 10)` (spec §5).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObsNormalizer {
+    /// Mean subtracted, per coordinate.
     pub mean: Vec<f64>,
+    /// Std divided by, per coordinate.
     pub std: Vec<f64>,
 }
 
@@ -161,10 +171,15 @@ impl ObsNormalizer {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Dist {
     /// Categorical with the given log-probabilities `(batch, n)` (normalised logits).
-    Categorical { log_probs: Array2<f64> },
+    Categorical {
+        /// Log-probabilities `(batch, n)`.
+        log_probs: Array2<f64>,
+    },
     /// Diagonal Gaussian with means `(batch, d)` and one log-std per dimension.
     Gaussian {
+        /// Means `(batch, d)`.
         mean: Array2<f64>,
+        /// Log std per dimension `(d,)`, shared by every row.
         log_std: Vec<f64>,
     },
 }
@@ -733,6 +748,7 @@ impl Fisher<'_> {
 /// A state-value MLP (one output; SB3 / CleanRL init: orthogonal, gains √2 and 1).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ValueNet {
+    /// The MLP `obs_dim` → hidden → 1.
     pub net: Mlp,
 }
 

@@ -22,6 +22,8 @@ const AVAIL_TORQUE: [f64; 3] = [-1.0, 0.0, 1.0];
 /// The acrobot without its time limit: state `[theta1, theta2, dtheta1, dtheta2]`.
 #[derive(Debug, Clone, Default)]
 pub struct Acrobot {
+    /// Gymnasium's `state`: joint angles θ₁ (0 hanging down), θ₂ (relative to link 1) in rad,
+    /// and their angular velocities in rad/s.
     pub state: [f64; 4],
 }
 

@@ -18,6 +18,8 @@ pub(crate) const X_THRESHOLD: f64 = 2.4;
 /// The cart-pole without its time limit: state `[x, x_dot, theta, theta_dot]`.
 #[derive(Debug, Clone, Default)]
 pub struct CartPole {
+    /// Gymnasium's `state`: cart position (m), cart velocity (m/s), pole angle θ (rad, 0
+    /// upright), pole angular velocity (rad/s).
     pub state: [f64; 4],
     /// Gymnasium's `steps_beyond_terminated` (None until a terminating step).
     pub steps_beyond_terminated: Option<u64>,

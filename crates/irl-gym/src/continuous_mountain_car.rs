@@ -21,6 +21,7 @@ const POWER: f64 = 0.0015;
 /// The continuous mountain car without its time limit: state `[position, velocity]`.
 #[derive(Debug, Clone, Default)]
 pub struct MountainCarContinuous {
+    /// Gymnasium's `state`: the car's position along the x-axis and its velocity.
     pub state: [f64; 2],
     /// Whether the state is held as float32 (true after any step), as numpy holds it.
     pub state_is_f32: bool,

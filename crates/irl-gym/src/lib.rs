@@ -145,10 +145,18 @@ impl Error {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Space {
     /// Actions `0..n`.
-    Discrete { n: usize },
+    Discrete {
+        /// Number of actions.
+        n: usize,
+    },
     /// A box of `low.len()` dimensions; the bounds are Gymnasium's float32 bounds as f64
     /// (infinite where Gymnasium's are).
-    Box { low: Vec<f64>, high: Vec<f64> },
+    Box {
+        /// Lower bound of each dimension.
+        low: Vec<f64>,
+        /// Upper bound of each dimension.
+        high: Vec<f64>,
+    },
 }
 
 impl Space {
@@ -190,16 +198,22 @@ impl Space {
 /// action, as Gymnasium's does).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Action<'a> {
+    /// An action of a discrete space, in `0..n`.
     Discrete(i64),
+    /// A continuous action given as float64 components.
     Continuous(&'a [f64]),
+    /// A continuous action given as float32 components.
     Continuous32(&'a [f32]),
 }
 
 /// What one step returns besides the observation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Step {
+    /// The step's reward.
     pub reward: f64,
+    /// Gymnasium's `terminated`: the episode reached a terminal state.
     pub terminated: bool,
+    /// Gymnasium's `truncated`: the time limit is reached.
     pub truncated: bool,
 }
 
@@ -207,7 +221,9 @@ pub struct Step {
 pub trait Env: Send {
     /// Gymnasium id, e.g. `"CartPole-v1"`.
     fn id(&self) -> &'static str;
+    /// Gymnasium's `observation_space`.
     fn observation_space(&self) -> Space;
+    /// Gymnasium's `action_space`.
     fn action_space(&self) -> Space;
     /// Length of an observation.
     fn obs_dim(&self) -> usize;
@@ -268,22 +284,31 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, Error> {
 
 /// An environment without its time limit (Gymnasium's `env.unwrapped`).
 pub trait Dynamics: Send {
+    /// Gymnasium id, e.g. `"CartPole-v1"`.
     const ID: &'static str;
     /// The action space's kind and size (allocation-free [`Dynamics::action_space`]).
     const ACTIONS: ActionKind;
+    /// The registered `TimeLimit`'s `max_episode_steps`.
     const MAX_EPISODE_STEPS: usize;
+    /// Length of an observation.
     const OBS_DIM: usize;
+    /// Length of the internal state (`env.unwrapped.state` in Gymnasium).
     const STATE_DIM: usize;
     /// Below this many environments per thread, [`VecEnv`] steps them sequentially.
     const MIN_ENVS_PER_THREAD: usize = MIN_ENVS_PER_THREAD;
+    /// Gymnasium's `observation_space`.
     fn observation_space() -> Space;
+    /// Gymnasium's `action_space`.
     fn action_space() -> Space;
+    /// Set a start state drawn from Gymnasium's reset distribution with `rng`.
     fn reset(&mut self, rng: &mut ChaCha8Rng);
     /// One step; returns (reward, terminated). The action is already validated.
     fn step(&mut self, action: Action<'_>) -> (f64, bool);
+    /// Write the observation of the current state into `obs`.
     fn observe(&self, obs: &mut [f64]);
     /// The termination condition evaluated on an observation (f32-rounded, as observed).
     fn terminal_obs(obs: &[f64]) -> bool;
+    /// The internal state in Gymnasium's `env.unwrapped.state` layout.
     fn state(&self) -> Vec<f64>;
     /// `state` has length `STATE_DIM` and finite entries (checked by the caller).
     fn set_state(&mut self, state: &[f64]);
@@ -292,18 +317,22 @@ pub trait Dynamics: Send {
 /// Discrete with `n` actions, or continuous with `dim` components.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ActionKind {
+    /// `n` discrete actions.
     Discrete(usize),
+    /// Continuous actions of `dim` components.
     Continuous(usize),
 }
 
 /// Gymnasium's `TimeLimit` around [`Dynamics`]; what [`make`] returns.
 #[derive(Debug, Clone, Default)]
 pub struct TimeLimit<D> {
+    /// The simulator without its time limit.
     pub env: D,
     elapsed: usize,
 }
 
 impl<D: Dynamics> TimeLimit<D> {
+    /// `env` with the time limit, no steps elapsed.
     pub fn new(env: D) -> Self {
         TimeLimit { env, elapsed: 0 }
     }

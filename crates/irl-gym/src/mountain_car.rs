@@ -14,6 +14,7 @@ const GRAVITY: f64 = 0.0025;
 /// The discrete mountain car without its time limit: state `[position, velocity]`.
 #[derive(Debug, Clone, Default)]
 pub struct MountainCar {
+    /// Gymnasium's `state`: the car's position along the x-axis and its velocity.
     pub state: [f64; 2],
 }
 

@@ -24,6 +24,7 @@ pub fn angle_normalize(x: f64) -> f64 {
 /// The pendulum without its time limit: state `[theta, theta_dot]`.
 #[derive(Debug, Clone, Default)]
 pub struct Pendulum {
+    /// Gymnasium's `state`: angle θ (rad, 0 upright) and angular velocity θ̇ (rad/s).
     pub state: [f64; 2],
 }
 

@@ -14,6 +14,7 @@ use crate::{Action, ActionKind, CartPole, ChaCha8Rng, Dynamics, Space};
 /// subclasses it), state `[x, x_dot, theta, theta_dot]` with θ wrapped after every step.
 #[derive(Debug, Clone, Default)]
 pub struct SealsCartPole {
+    /// Gymnasium's cart-pole; its `state` is this environment's state.
     pub inner: CartPole,
 }
 

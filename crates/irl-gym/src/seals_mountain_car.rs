@@ -12,6 +12,7 @@ use crate::{Action, ActionKind, ChaCha8Rng, Dynamics, MountainCar, Space};
 /// state `[position, velocity]`.
 #[derive(Debug, Clone, Default)]
 pub struct SealsMountainCar {
+    /// Gymnasium's mountain car; its `state` is this environment's state.
     pub inner: MountainCar,
     /// Steps the inner environment has taken since the reset (its own `TimeLimit`'s count).
     pub inner_steps: usize,

@@ -20,7 +20,9 @@ use crate::{Action, ChaCha8Rng, Env, Error, Space, make};
 /// (continuous, numpy float64 semantics).
 #[derive(Debug, Clone, Copy)]
 pub enum Actions<'a> {
+    /// One discrete action per environment.
     Discrete(&'a [i64]),
+    /// `n * act_dim` continuous action components, row-major.
     Continuous(&'a [f64]),
 }
 
@@ -33,12 +35,15 @@ pub struct VecStep {
     /// `n * obs_dim`: the observation this step reached, before any reset (equal to `obs`
     /// where the episode goes on).
     pub final_obs: Vec<f64>,
+    /// `n`: this step's rewards.
     pub rewards: Vec<f64>,
+    /// `n`: whether the episode reached a terminal state (Gymnasium's `terminated`).
     pub terminated: Vec<bool>,
+    /// `n`: whether the time limit is reached (Gymnasium's `truncated`).
     pub truncated: Vec<bool>,
-    /// Return and length of the episode that just ended (valid where terminated or
-    /// truncated).
+    /// Return of the episode that just ended (valid where terminated or truncated).
     pub episode_return: Vec<f64>,
+    /// Length of the episode that just ended (valid where terminated or truncated).
     pub episode_len: Vec<usize>,
 }
 
@@ -73,7 +78,9 @@ pub trait VectorEnv: Send {
     fn obs_dim(&self) -> usize;
     /// Action components per environment (1 for discrete).
     fn act_dim(&self) -> usize;
+    /// One environment's observation space.
     fn observation_space(&self) -> Space;
+    /// One environment's action space.
     fn action_space(&self) -> Space;
     /// The time limit of an episode.
     fn max_episode_steps(&self) -> usize;
@@ -159,9 +166,11 @@ impl VecEnv {
         })
     }
 
+    /// Number of environments.
     pub fn num_envs(&self) -> usize {
         self.slots.len()
     }
+    /// Observation width.
     pub fn obs_dim(&self) -> usize {
         self.obs_dim
     }
@@ -169,12 +178,15 @@ impl VecEnv {
     pub fn act_dim(&self) -> usize {
         self.act_dim
     }
+    /// One environment's observation space.
     pub fn observation_space(&self) -> Space {
         self.slots[0].env.observation_space()
     }
+    /// One environment's action space.
     pub fn action_space(&self) -> Space {
         self.action_space.clone()
     }
+    /// The time limit of an episode.
     pub fn max_episode_steps(&self) -> usize {
         self.slots[0].env.max_episode_steps()
     }

@@ -12,17 +12,21 @@ use ndarray_npy::NpzReader;
 
 use irl_gym::{Action, CLASSIC_IDS, Space, make};
 
-pub struct Case {
-    pub state: Array1<f64>,
-    pub actions: Acts,
-    pub obs: Array2<f32>,
-    pub rews: Array1<f64>,
-    pub terminated: Array1<bool>,
-    pub truncated: Array1<bool>,
-    pub stop: bool,
+/// One recorded trajectory: the start state, the actions and what Gymnasium returned.
+struct Case {
+    state: Array1<f64>,
+    actions: Acts,
+    /// The observations, the start one first (one more row than actions taken).
+    obs: Array2<f32>,
+    rews: Array1<f64>,
+    terminated: Array1<bool>,
+    truncated: Array1<bool>,
+    /// Whether the recording stopped at termination.
+    stop: bool,
 }
 
-pub enum Acts {
+/// A case's actions, in the dtype they were recorded with.
+enum Acts {
     Discrete(Array1<i64>),
     F32(Array2<f32>),
     F64(Array2<f64>),

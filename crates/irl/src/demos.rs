@@ -776,13 +776,18 @@ pub enum Teacher {
     /// The lecture's bounded teacher: soft-optimal for β·r (β the inverse temperature),
     /// planned by the causal or the maxent recursion.
     Soft {
+        /// β ≥ 0: the teacher plans for β·r (β = 0: uniform actions).
         beta: f64,
+        /// The soft recursion it plans with (causal or maxent).
         method: crate::plan::Method,
     },
     /// Hard-optimal: greedy for r, ties to the lowest action index.
     Optimal,
     /// Hard-optimal, but a uniformly random action with probability ε.
-    Fallible { epsilon: f64 },
+    Fallible {
+        /// ε in [0, 1].
+        epsilon: f64,
+    },
     /// A given tabular policy.
     Policy(TabularPolicy),
 }

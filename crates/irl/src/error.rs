@@ -16,7 +16,9 @@ pub enum Error {
     /// includes it, and the CLI prints the whole chain on one line.)
     #[error("{}: {cause}", path.display())]
     Io {
+        /// The path the operation was on.
         path: PathBuf,
+        /// The operating-system error.
         cause: std::io::Error,
     },
     /// A numerical failure that valid input should never cause.

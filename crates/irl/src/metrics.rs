@@ -28,9 +28,15 @@ use crate::plan::{
 /// The four scores (`feature_gap`, `demo_nll` need demonstrations).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scores {
+    /// Expected value difference ([`evd`]): ≥ 0, 0 for r̂ = r.
     pub evd: f64,
+    /// Pearson correlation of r̂ and r over states ([`reward_pearson`]); `None` when either
+    /// is constant.
     pub reward_pearson: Option<f64>,
+    /// ‖μ_D − Fᵀ Dcum(π_soft(r̂))‖₂ ([`feature_gap`]); `None` without demonstrations.
     pub feature_gap: Option<f64>,
+    /// Mean −log π_soft(r̂)_t(a_t | s_t) per demonstrated action ([`demo_nll`]); `None`
+    /// without demonstrations.
     pub demo_nll: Option<f64>,
 }
 

@@ -105,10 +105,15 @@ impl std::fmt::Display for FinalState {
 /// Which outputs to keep. Q and π over all steps are H·S·A numbers: ask only for what you use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Keys {
+    /// V_t(s) (`V`).
     pub v: bool,
+    /// Q_t(s, a) (`Q`).
     pub q: bool,
+    /// π_t(a | s) (`pi`).
     pub pi: bool,
+    /// The per-step occupancy D_t(s) (`D`; finite horizon only).
     pub d: bool,
+    /// The discounted occupancy Dcum = Σ_t γ^t D_t (`Dcum`).
     pub dcum: bool,
 }
 
@@ -213,10 +218,15 @@ impl PlanConfig<'_> {
 /// (H, S, A), D (H + 1, S); stationary: V (1, S), Q and π (1, S, A), no D.
 #[derive(Clone, Debug, Default)]
 pub struct SoftPlan {
+    /// V_t(s): (H, S), or (1, S) when stationary.
     pub v: Option<Array2<f64>>,
+    /// Q_t(s, a): (H, S, A), or (1, S, A) when stationary.
     pub q: Option<Array3<f64>>,
+    /// π_t(a | s): (H, S, A), or (1, S, A) when stationary.
     pub pi: Option<Array3<f64>>,
+    /// D_t(s) for t = 0 .. H: (H + 1, S); finite horizon only.
     pub d: Option<Array2<f64>>,
+    /// Dcum(s) = Σ_t γ^t D_t(s): (S,).
     pub dcum: Option<Array1<f64>>,
     /// The horizon planned for; `None`: stationary (infinite horizon).
     pub horizon: Option<usize>,

@@ -31,6 +31,7 @@ enum PlanMethod {
     Maxent,
 }
 
+/// `irl demos`'s flags.
 #[derive(clap::Args)]
 pub struct Args {
     /// The MDP (§1 file).
@@ -74,6 +75,7 @@ pub struct Args {
     discount: Option<f64>,
 }
 
+/// `irl demos`: sample the demonstrations and write them to `--out`.
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
     let mdp = read_mdp(&args.mdp, args.horizon, args.discount)?;
     let length = match (mdp.horizon, args.length) {

@@ -14,6 +14,7 @@ use irl::{Features, Mdp, Progress};
 use super::settings;
 use crate::ui::{Ui, bad_input};
 
+/// `irl env`'s flags: the world and its settings.
 #[derive(clap::Args)]
 pub struct Args {
     #[command(subcommand)]
@@ -336,6 +337,7 @@ fn build(world: World) -> anyhow::Result<(Mdp, Common, String)> {
     })
 }
 
+/// `irl env`: build the MDP and write it to `--out`.
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
     let bar = ui.bar(2, "env");
     let (mdp, common, what) = build(args.world)?;

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use crate::ui::Ui;
 
+/// `irl eval`'s flags.
 #[derive(clap::Args)]
 pub struct Args {
     /// The MDP (§1 file); its `reward_matrix` is the true reward.
@@ -64,6 +65,7 @@ fn json_num(x: Option<f64>) -> serde_json::Value {
     }
 }
 
+/// `irl eval`: score the reward and print the JSON object on stdout.
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
     let mdp = read_mdp(&args.mdp, args.horizon, args.discount)?;
     let (learned, model) = super::reward_in::read_reward(&args.reward, &mdp, &args.mdp, ui)?;

@@ -14,6 +14,7 @@ use irl_deep::rl::run_episodes;
 
 use crate::ui::{Ui, bad_input};
 
+/// `irl evaluate`'s flags.
 #[derive(clap::Args)]
 pub struct Args {
     /// Gymnasium id (default: the policy file's `env` metadata).
@@ -65,6 +66,7 @@ pub fn resolve_env(
     Ok(env.to_string())
 }
 
+/// `irl evaluate`: run the policy's episodes and print the JSON object on stdout.
 pub fn run(args: Args, ui: &Ui) -> Result<()> {
     if args.episodes == 0 {
         return Err(bad_input("--episodes must be at least 1"));

@@ -7,6 +7,7 @@ use crate::ui::Ui;
 
 use super::{learn_imitation, learn_tabular};
 
+/// `irl learn`'s flags: the learner and its own flags.
 #[derive(clap::Args)]
 pub struct Args {
     #[command(subcommand)]
@@ -37,6 +38,7 @@ enum Algo {
     Dagger(learn_imitation::DaggerArgs),
 }
 
+/// `irl learn ALGO`: run the chosen learner.
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
     use learn_tabular::Algo as T;
     match args.algo {

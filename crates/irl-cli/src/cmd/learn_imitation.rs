@@ -196,6 +196,7 @@ pub struct DaggerArgs {
     bc: BcFlags,
 }
 
+/// The generator's RL algorithm (`--generator`) for GAIL and AIRL.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum GenAlgo {
     /// Trust region policy optimisation (Ho & Ermon's generator).
@@ -367,6 +368,8 @@ fn adversarial_layers(a: &AdversarialArgs, own: &mut Layers) {
     );
 }
 
+/// `irl learn gail`: train the policy, write it to `--out` and print the statistics line
+/// (with `--show-config`, print the settings instead).
 pub fn run_gail(args: GailArgs, ui: &Ui) -> Result<()> {
     let a = &args.adv;
     let env = environment(&a.common.env)?;
@@ -389,6 +392,8 @@ pub fn run_gail(args: GailArgs, ui: &Ui) -> Result<()> {
     run_adversarial(a, env.as_ref(), ui, Learner::Gail(cfg))
 }
 
+/// `irl learn airl`: train the policy, write it to `--out` and print the statistics line
+/// (with `--show-config`, print the settings instead).
 pub fn run_airl(args: AirlArgs, ui: &Ui) -> Result<()> {
     let a = &args.adv;
     let env = environment(&a.common.env)?;
@@ -496,6 +501,8 @@ fn run_adversarial(
     finish(&trained.policy, &a.common, name, meta, line, start)
 }
 
+/// `irl learn bc`: train the policy, write it to `--out` and print the statistics line
+/// (with `--show-config`, print the settings instead).
 pub fn run_bc(args: BcArgs, ui: &Ui) -> Result<()> {
     let env = environment(&args.common.env)?;
     let mut own = layers(args.common.config.as_deref(), &args.common.set, "bc")?;
@@ -547,6 +554,8 @@ pub fn run_bc(args: BcArgs, ui: &Ui) -> Result<()> {
     finish(&fit.policy, &args.common, "bc", meta, line, start)
 }
 
+/// `irl learn dagger`: train the policy, write it to `--out` and print the statistics line
+/// (with `--show-config`, print the settings instead).
 pub fn run_dagger(args: DaggerArgs, ui: &Ui) -> Result<()> {
     let env = environment(&args.common.env)?;
     let mut own = layers(args.common.config.as_deref(), &args.common.set, "dagger")?;

@@ -34,14 +34,21 @@ use irl_deep::tabular::{Init, L2, Opt, TabularSettings};
 /// The tabular learners.
 #[derive(Clone, Copy, Debug)]
 pub enum Algo {
+    /// MaxEnt IRL (Ziebart 2008).
     Maxent,
+    /// Maximum causal entropy IRL (Ziebart 2010).
     Mce,
+    /// Apprenticeship learning by the projection method (Abbeel & Ng 2004).
     Projection,
+    /// Apprenticeship learning by max-margin (Abbeel & Ng 2004).
     MaxMargin,
+    /// Deep MaxEnt IRL: a neural reward over state features (Wulfmeier et al. 2015).
     DeepMaxent,
+    /// The IL = RL∘IRL family with a regulariser ψ.
     Psi,
 }
 
+/// `irl learn maxent|mce|projection|max-margin|deep-maxent`'s flags.
 #[derive(clap::Args)]
 pub struct Args {
     /// The MDP (§1 file) with its features.
@@ -140,6 +147,7 @@ pub struct PsiArgs {
     weight: Option<f64>,
 }
 
+/// `irl learn psi`: fit the reward and write it to `--out`.
 pub fn run_psi(args: PsiArgs, ui: &Ui) -> anyhow::Result<()> {
     if args.base.l2.is_some() || args.base.l1 != 0.0 {
         return Err(crate::ui::bad_input(
@@ -149,6 +157,7 @@ pub fn run_psi(args: PsiArgs, ui: &Ui) -> anyhow::Result<()> {
     run_with(Algo::Psi, args.base, Some((args.psi, args.weight)), ui)
 }
 
+/// `irl learn ALGO` for a tabular learner: fit the reward and write it to `--out`.
 pub fn run(algo: Algo, args: Args, ui: &Ui) -> anyhow::Result<()> {
     run_with(algo, args, None, ui)
 }

@@ -51,6 +51,7 @@ pub struct Args {
     out: PathBuf,
 }
 
+/// `irl plan`: plan on the MDP and write the results to `--out`.
 pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let method: Method = args.method.parse()?;
     if !(args.tol.is_finite() && args.tol > 0.0) {

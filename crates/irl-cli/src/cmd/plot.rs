@@ -11,6 +11,7 @@ use ndarray::{Ix1, Ix2};
 use crate::plot::{Heatmap, Series, curves, heatmaps};
 use crate::ui::{Ui, bad_input};
 
+/// `irl plot`'s flags: the picture and its inputs.
 #[derive(clap::Args)]
 pub struct Args {
     #[command(subcommand)]
@@ -62,6 +63,7 @@ enum What {
     },
 }
 
+/// `irl plot`: draw the picture and write the PNG to `--out`.
 pub fn run(args: Args, _ui: &Ui) -> Result<()> {
     match args.what {
         What::Reward {

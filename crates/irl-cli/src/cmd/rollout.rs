@@ -16,6 +16,7 @@ use irl_deep::rl::run_episodes;
 use crate::cmd::evaluate::resolve_env;
 use crate::ui::{Ui, bad_input};
 
+/// `irl rollout`'s flags.
 #[derive(clap::Args)]
 pub struct Args {
     /// Gymnasium id (default: the policy file's `env` metadata).
@@ -38,6 +39,7 @@ pub struct Args {
     out: PathBuf,
 }
 
+/// `irl rollout`: sample the episodes, write them to `--out` and print the summary line.
 pub fn run(args: Args, ui: &Ui) -> Result<()> {
     if args.episodes == 0 {
         return Err(bad_input("--episodes must be at least 1"));

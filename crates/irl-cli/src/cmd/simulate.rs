@@ -26,6 +26,7 @@ use ndarray_npy::{ReadNpyExt, ReadableElement};
 
 use crate::ui::{Ui, bad_input};
 
+/// `irl simulate`'s flags.
 #[derive(clap::Args)]
 pub struct Args {
     /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
@@ -197,6 +198,7 @@ fn integral(path: &Path, a: ArrayD<f64>) -> Result<Vec<i64>> {
         .collect()
 }
 
+/// `irl simulate`: step the simulator and write the trajectory to `--out`.
 pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let mut env: Box<dyn Env> = make(&args.env).map_err(|e| bad_input(format!("--env: {e}")))?;
     let state: Array1<f64> = read_npy_f64::<Ix1>(&args.state).map_err(|e| {

@@ -27,6 +27,7 @@ use crate::plot::{Heatmap, Series, curves, heatmaps};
 use crate::ui::{Ui, bad_input};
 use irl_deep::tabular::{TabularFit, model_kind};
 
+/// `irl tour`'s flags.
 #[derive(clap::Args)]
 pub struct Args {
     /// Directory for the files, pictures and `report.md` (created if missing).
@@ -53,6 +54,7 @@ struct Row {
     scores: irl::metrics::Scores,
 }
 
+/// `irl tour`: run the tour and write its files, pictures and report into `--out`.
 pub fn run(args: Args, ui: &Ui) -> Result<()> {
     if args.episodes == 0 || args.horizon == 0 {
         return Err(bad_input("--episodes and --horizon must be at least 1"));

@@ -21,6 +21,7 @@ use irl_deep::rl::{
 use super::settings::merged;
 use crate::ui::{Ui, bad_input};
 
+/// The RL algorithm of `irl train`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Algo {
     /// Proximal policy optimisation (clipped surrogate, minibatch epochs).
@@ -38,6 +39,7 @@ impl Algo {
     }
 }
 
+/// `irl train`'s flags.
 #[derive(clap::Args)]
 pub struct Args {
     /// The algorithm.
@@ -129,6 +131,8 @@ pub fn reward_source(
     Ok(Box::new(LearnedRewardSource::new(learned)))
 }
 
+/// `irl train`: train the policy, write it to `--out` and print the statistics line
+/// (with `--show-config`, print the settings instead).
 pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let env = args.env.as_str();
     irl_gym::check_id(env).map_err(|e| bad_input(format!("--env: {e}")))?;

@@ -42,8 +42,10 @@ pub use crate::rl::gae::absorbing_value;
 /// twenty it followed, and r(s_a) stays close to the reward of the states around it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum AbsorbingWeight {
+    /// One absorbing transition per termination.
     #[serde(rename = "one")]
     One,
+    /// The steps left to the time limit H per termination.
     #[serde(rename = "remaining")]
     Remaining,
 }

@@ -56,18 +56,24 @@ use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AirlConfig {
+    /// The generator and its settings (TRPO as in Fu et al.; PPO as imitation).
     #[serde(skip)]
     pub generator: Generator,
-    /// Hidden widths of g(s) (imitation: 32) and of h(s) (imitation: 32, 32).
+    /// Hidden widths of g(s) (imitation: 32).
     pub reward_hidden: Vec<usize>,
+    /// Hidden widths of h(s) (imitation: 32, 32).
     pub potential_hidden: Vec<usize>,
+    /// Adam's learning rate for g and h (torch default 1e-3).
     pub disc_lr: f64,
+    /// Discriminator minibatch steps per round.
     pub n_disc_updates_per_round: usize,
+    /// Teacher transitions (and as many learner transitions) per discriminator step.
     pub demo_batch_size: usize,
     /// Standardise the generator's reward by its running mean / std, then clip to ±reward_clip.
     pub normalize_reward: bool,
     /// Also subtract the running mean (see [`RewardNorm`]; off by default).
     pub center_reward: bool,
+    /// Clip the (standardised) reward to ±this.
     pub reward_clip: f64,
     /// The generator's reward as a function of the logit z = log π − f (`logit`: f − log π).
     pub reward_form: RewardForm,
@@ -181,6 +187,7 @@ pub struct ShapedDiscriminator {
     pub g: Mlp,
     /// h(s): the shaping potential.
     pub h: Mlp,
+    /// Discount γ of the shaping term γ·h(s') (the generator's).
     pub gamma: f64,
     /// Whether the inputs end with the absorbing indicator (h(s_a) is then pinned at 0).
     pub absorbing: bool,
@@ -199,9 +206,13 @@ pub struct ShapedDiscriminator {
 
 /// One batch of discriminator inputs: normalised s and s', terminal flags, log π(a|s).
 pub struct ShapedBatch<'a> {
+    /// Normalised states s `(n, n_in)`.
     pub s: ArrayView2<'a, f64>,
+    /// Normalised states reached s' `(n, n_in)` (s_a after a termination, with absorbing states).
     pub s_next: ArrayView2<'a, f64>,
+    /// Where h(s') is pinned at 0: a termination without absorbing states.
     pub terminal: &'a [bool],
+    /// log π(a|s) of the acting policy, per row.
     pub logp: &'a [f64],
 }
 
@@ -391,7 +402,9 @@ impl ShapedDiscriminator {
 
 /// AIRL's discriminator as the generator's reward source.
 pub struct AirlReward {
+    /// The settings.
     pub cfg: AirlConfig,
+    /// The shaped discriminator f = g(s) + γ·h(s') − h(s).
     pub disc: ShapedDiscriminator,
     /// Discriminator input normaliser.
     inputs: InputStats,
@@ -404,6 +417,7 @@ pub struct AirlReward {
     r_abs: Option<f64>,
     /// The learner's absorbing occupancy and other transitions, over every rollout so far.
     learner_abs: (f64, f64),
+    /// (loss, accuracy) of the last discriminator step.
     pub last: (f64, f64),
 }
 
@@ -412,8 +426,11 @@ pub struct AirlReward {
 /// absorbing state's occupancy.
 #[derive(Clone, Debug)]
 pub struct Transitions {
+    /// Normalised states s `(n, n_in)`.
     pub s: Array2<f64>,
+    /// Normalised states reached s' `(n, n_in)` (s_a after a termination, with absorbing states).
     pub s_next: Array2<f64>,
+    /// Where h(s') is pinned at 0: a termination without absorbing states.
     pub terminal: Vec<bool>,
     /// The (s_a, s_a) transition's occupancy, in transitions ([`absorbing_mass`]).
     pub abs_mass: f64,
@@ -593,6 +610,8 @@ fn rows(src: &Array2<f64>, idx: &[usize]) -> Array2<f64> {
 }
 
 impl AirlReward {
+    /// A fresh shaped discriminator for `expert`, drawn from `seed` (call `set_policy` before
+    /// each rollout).
     pub fn new(cfg: AirlConfig, expert: &ExpertData, seed: u64) -> Self {
         let inputs = InputStats::new(cfg.input_norm, expert.obs.view());
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -734,7 +753,9 @@ impl RewardSource for AirlReward {
 
 /// What an AIRL run produced: the generator's training and the shaped discriminator.
 pub struct AirlFit {
+    /// The generator's training: policy, value function and learning curves.
     pub trained: Trained,
+    /// The reward source as trained: the shaped discriminator and its input normaliser.
     pub reward: AirlReward,
 }
 

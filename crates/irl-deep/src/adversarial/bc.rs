@@ -77,14 +77,19 @@ impl BcConfig {
 /// One epoch's means over its minibatches.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BcEpoch {
+    /// The loss L: negative log-likelihood, entropy bonus and L2 penalty.
     pub loss: f64,
+    /// −mean log π_θ(a|s) of the demonstrated actions.
     pub neglogp: f64,
+    /// mean H(π_θ(·|s)).
     pub entropy: f64,
 }
 
 /// A cloned policy (with the demonstrations' normaliser) and its training log.
 pub struct BcFit {
+    /// The cloned policy, with the demonstrations' normaliser (acts on raw observations).
     pub policy: Policy,
+    /// Each epoch's means.
     pub epochs: Vec<BcEpoch>,
     /// Minibatch gradient steps taken.
     pub updates: usize,
@@ -126,7 +131,9 @@ pub fn bc_loss_and_grad(
 /// A BC learner that can go on learning as its data grows (DAgger): the policy with its Adam
 /// state and minibatch stream.
 pub struct Bc {
+    /// The settings.
     pub cfg: BcConfig,
+    /// The policy, on inputs already normalised (no normaliser of its own).
     pub policy: Policy,
     adam: Adam,
     rng: ChaCha8Rng,

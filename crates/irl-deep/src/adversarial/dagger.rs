@@ -78,6 +78,7 @@ impl DaggerConfig {
 /// One round's log.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DaggerRound {
+    /// β_i: the probability that the expert acted in the round.
     pub beta: f64,
     /// Size of the aggregated data set after the round.
     pub samples: usize,
@@ -89,7 +90,9 @@ pub struct DaggerRound {
 
 /// The learned policy and the rounds' log.
 pub struct DaggerFit {
+    /// The learned policy, with the first data set's normaliser (acts on raw observations).
     pub policy: Policy,
+    /// Each round's log.
     pub rounds: Vec<DaggerRound>,
     /// Environment steps taken.
     pub steps: u64,

@@ -12,6 +12,7 @@ use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 /// An MLP logit with its optimiser and scratch buffers.
 #[derive(Clone, Debug)]
 pub struct Discriminator {
+    /// z_φ: inputs → hidden → the logit.
     pub net: Mlp,
     adam: Adam,
     ws: Workspace,

@@ -140,7 +140,9 @@ impl GailConfig {
 
 /// GAIL's discriminator as the generator's reward source.
 pub struct GailReward {
+    /// The settings.
     pub cfg: GailConfig,
+    /// The discriminator D_φ = σ(z_φ).
     pub disc: Discriminator,
     inputs: InputStats,
     n_actions: Option<usize>,
@@ -363,7 +365,9 @@ impl RewardSource for GailReward {
 
 /// What a GAIL run produced: the generator's training and the discriminator.
 pub struct GailFit {
+    /// The generator's training: policy, value function and learning curves.
     pub trained: Trained,
+    /// The reward source as trained: the discriminator and its input normaliser.
     pub reward: GailReward,
 }
 

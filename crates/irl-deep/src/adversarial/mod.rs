@@ -53,10 +53,14 @@ pub type Generator = crate::rl::OnPolicy;
 /// `RunningNorm`); `demos` is the demonstrations' alone.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum InputNorm {
+    /// The demonstrations' statistics alone.
     #[serde(rename = "demos")]
     Demos,
+    /// Per coordinate, the wider of the demonstrations' statistics and those of the
+    /// demonstrations and the first rollout together, then frozen (the default).
     #[serde(rename = "first-rollout")]
     FirstRollout,
+    /// Updated with every rollout (imitation's `RunningNorm`).
     #[serde(rename = "running")]
     Running,
 }
@@ -406,10 +410,13 @@ pub fn discriminator_loss(
 ///   discriminator's log-odds of the teacher.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RewardForm {
+    /// r = −log D ≥ 0.
     #[serde(rename = "-log-d")]
     NegLogD,
+    /// r = log(1 − D) ≤ 0.
     #[serde(rename = "log-1-d")]
     Log1mD,
+    /// r = −z = log(1 − D) − log D.
     #[serde(rename = "logit")]
     Logit,
 }

@@ -47,13 +47,23 @@ pub enum RewardModel {
     /// GAIL: the discriminator's logit over (s, a); the reward is `form` of it; with
     /// absorbing states, the absorbing state's reward (the optimal discriminator's there).
     Discriminator {
+        /// The logit z(s, a) over the inputs (layout in the module doc).
         net: Mlp,
+        /// The reward as a function of z.
         form: RewardForm,
+        /// The absorbing state's raw reward (`None`, older files: `form` of z at s_a's input).
         r_abs: Option<f64>,
     },
     /// AIRL: the state-only reward g(s), the shaping potential h(s) (0 at the absorbing
     /// state) and, with absorbing states, the absorbing state's reward g(s_a).
-    Shaped { g: Mlp, h: Mlp, g_abs: Option<f64> },
+    Shaped {
+        /// g(s), the state-only reward.
+        g: Mlp,
+        /// h(s), the shaping potential.
+        h: Mlp,
+        /// g(s_a), the absorbing state's reward (`None`, older files: g at s_a's input).
+        g_abs: Option<f64>,
+    },
 }
 
 /// A learned reward, as written by `--reward-out`.
@@ -61,6 +71,7 @@ pub enum RewardModel {
 pub struct LearnedReward {
     /// The environment it was learned on.
     pub env: String,
+    /// The network the reward is computed from.
     pub model: RewardModel,
     /// The input normaliser (the demonstrations' statistics).
     pub norm: ObsNormalizer,
@@ -344,6 +355,7 @@ impl LearnedReward {
 /// square and clipped (as during adversarial training), the absorbing state's reward (where
 /// log π = 0: s_a has one action) scaled alike.
 pub struct LearnedRewardSource {
+    /// The learned reward.
     pub reward: LearnedReward,
     norm: RewardNorm,
     r_abs: Option<f64>,
@@ -351,6 +363,8 @@ pub struct LearnedRewardSource {
 }
 
 impl LearnedRewardSource {
+    /// A source of `reward` (scaled and clipped to ±10, not centred); with an `entropy_weight`
+    /// it needs `set_policy` before each rollout.
     pub fn new(reward: LearnedReward) -> Self {
         LearnedRewardSource {
             reward,

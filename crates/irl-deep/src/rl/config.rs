@@ -250,8 +250,9 @@ pub struct TrpoConfig {
     pub cg_max_steps: usize,
     /// Damping added to the Fisher matrix: (F + damping·I) x = g.
     pub cg_damping: f64,
-    /// Line-search shrink factor and number of trials.
+    /// Line-search shrink factor of the step per trial.
     pub line_search_shrinking_factor: f64,
+    /// Line-search trials at most.
     pub line_search_max_iter: usize,
     /// Weight of the entropy bonus in the surrogate (the entropy-regularised policy gradient).
     pub ent_coef: f64,

@@ -43,8 +43,9 @@ pub struct LineSearchOutcome {
     /// The accepted fraction of the full step, or `None` when every trial failed (the caller
     /// then keeps the old parameters).
     pub fraction: Option<f64>,
-    /// Improvement of the surrogate and the mean KL at the last trial evaluated.
+    /// Improvement of the surrogate at the last trial evaluated.
     pub improvement: f64,
+    /// Mean KL(π_old ‖ π_new) at the last trial evaluated.
     pub kl: f64,
     /// Trials evaluated.
     pub trials: usize,

@@ -91,6 +91,8 @@ impl Simulator<'_> {
 pub struct Trained {
     /// The policy, with the frozen observation normaliser when observations were normalised.
     pub policy: Policy,
+    /// The value function V over network inputs (observations through the policy's normaliser,
+    /// if any).
     pub value: ValueNet,
     /// (environment steps so far, mean return of the last 100 episodes) after each update.
     pub curve: Vec<(u64, f64)>,
@@ -156,18 +158,24 @@ impl LogRow {
 /// Diagnostics of one update (means over its minibatches).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct UpdateStats {
+    /// PPO: the clipped surrogate loss −min(ρA, clip(ρ, 1±ε)A); TRPO: −L before the step.
     pub policy_loss: f64,
+    /// Mean squared error (V − R)² of the value function (PPO: value-clipped if set; TRPO: its
+    /// last epoch).
     pub value_loss: f64,
+    /// Mean entropy H(π) of the policy on the batch.
     pub entropy: f64,
     /// Mean KL(π_old ‖ π_new) estimate (PPO: (ρ − 1) − log ρ; TRPO: exact).
     pub approx_kl: f64,
     /// Fraction of samples on the clipped branch (PPO).
     pub clip_fraction: f64,
+    /// Gradient norm: PPO's joint (policy and value) before clipping; TRPO's of the surrogate.
     pub grad_norm: f64,
     /// Accepted line-search fraction, 0 when the step was rejected (TRPO).
     pub step_fraction: f64,
     /// Minibatch gradient steps taken.
     pub updates: usize,
+    /// Samples the update used (PPO: summed over epochs).
     pub samples: usize,
 }
 

@@ -5,8 +5,11 @@
 /// Running mean and variance over a stream of batches (Chan et al.'s parallel update).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunningMeanStd {
+    /// Running mean per coordinate.
     pub mean: Vec<f64>,
+    /// Running variance per coordinate.
     pub var: Vec<f64>,
+    /// Number of rows folded in (a prior of 1e-4 at the start).
     pub count: f64,
 }
 
@@ -54,6 +57,8 @@ pub struct RewardScaler {
 }
 
 impl RewardScaler {
+    /// A scaler for `n_envs` environments with discount `gamma`; scaled rewards are clipped
+    /// to ±10.
     pub fn new(n_envs: usize, gamma: f64) -> Self {
         RewardScaler {
             gamma,

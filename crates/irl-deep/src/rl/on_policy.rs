@@ -26,7 +26,9 @@ use crate::rl::{
 /// Which on-policy optimiser, with its settings.
 #[derive(Clone, Debug, PartialEq)]
 pub enum OnPolicy {
+    /// TRPO (Schulman et al. 2015), Ho & Ermon's generator.
     Trpo(TrpoConfig),
+    /// PPO (Schulman et al. 2017), imitation's default generator.
     Ppo(PpoConfig),
 }
 

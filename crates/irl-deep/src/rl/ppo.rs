@@ -27,8 +27,11 @@ use crate::rl::{Trained, UpdateStats};
 
 /// PPO's learner state: policy, value function, their optimisers and scratch buffers.
 pub struct Ppo {
+    /// The settings.
     pub cfg: PpoConfig,
+    /// The policy π_θ, over network inputs.
     pub policy: Policy,
+    /// The value function V, over network inputs.
     pub value: ValueNet,
     pol_adam: Adam,
     val_adam: Adam,

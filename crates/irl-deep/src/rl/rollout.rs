@@ -35,7 +35,9 @@ pub struct TransitionBatch<'a> {
     pub next_obs: ArrayView2<'a, f64>,
     /// The simulator's rewards.
     pub env_rewards: &'a [f64],
+    /// Whether the step ended its episode by termination.
     pub terminated: &'a [bool],
+    /// Whether the step ended its episode by truncation (the time limit).
     pub truncated: &'a [bool],
     /// The episode's length where it ended in this step (terminated or truncated), else 0.
     pub episode_len: &'a [usize],
@@ -55,6 +57,7 @@ impl TransitionBatch<'_> {
 /// Where the rewards of a rollout come from: called once per rollout with all its
 /// transitions; writes one reward per transition into `out`.
 pub trait RewardSource {
+    /// Write the reward of each transition of `batch` into `out` (`batch.len()` of them).
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]);
     /// The reward per step of the absorbing state that terminated episodes go on in, in the
     /// units of `rewards`' output and as of its last call (`None`: a terminated episode has
@@ -104,22 +107,29 @@ impl<F: FnMut(&TransitionBatch<'_>, &mut [f64])> RewardSource for F {
 /// One rollout of `n_steps × n_envs` transitions, ready for an update.
 #[derive(Clone, Debug)]
 pub struct RolloutBuffer {
+    /// Steps per environment.
     pub n_steps: usize,
+    /// Parallel environments (row `t·n_envs + i` is environment `i` at step `t`).
     pub n_envs: usize,
     /// Network inputs (normalised observations) `(n, obs_dim)`.
     pub x: Array2<f64>,
-    /// Raw observations and the raw observations reached `(n, obs_dim)`.
+    /// Raw observations s_t `(n, obs_dim)`.
     pub raw_obs: Array2<f64>,
+    /// Raw observations s_{t+1} reached `(n, obs_dim)` (the true final one at an episode's end).
     pub next_obs: Array2<f64>,
     /// Sampled actions `(n, act_dim)` (unclipped).
     pub acts: Array2<f64>,
-    /// log π_old(a|s) and V_old(s) at collection time.
+    /// log π_old(a|s) at collection time.
     pub logp: Vec<f64>,
+    /// V_old(s) at collection time.
     pub values: Vec<f64>,
-    /// The simulator's rewards and the rewards learned from (source, scaled, bootstrapped).
+    /// The simulator's rewards.
     pub env_rewards: Vec<f64>,
+    /// The rewards learned from (source, scaled, bootstrapped).
     pub rewards: Vec<f64>,
+    /// Whether the step ended its episode by termination.
     pub terminated: Vec<bool>,
+    /// Whether the step ended its episode by truncation (the time limit).
     pub truncated: Vec<bool>,
     /// The episode's length where it ended in this step, else 0.
     pub episode_len: Vec<usize>,
@@ -128,11 +138,15 @@ pub struct RolloutBuffer {
     pub bootstrap: Vec<f64>,
     /// V of the observations after the last step, per env.
     pub last_values: Vec<f64>,
+    /// GAE(λ) advantages A_t.
     pub advantages: Vec<f64>,
+    /// Value targets R_t = A_t + V(s_t).
     pub returns: Vec<f64>,
 }
 
 impl RolloutBuffer {
+    /// A zeroed buffer for `n_steps` steps of `n_envs` environments, observations of width
+    /// `obs_dim` and actions of width `act_dim`.
     pub fn new(n_steps: usize, n_envs: usize, obs_dim: usize, act_dim: usize) -> Self {
         let n = n_steps * n_envs;
         RolloutBuffer {
@@ -180,10 +194,12 @@ pub fn action_space_of(space: &Space) -> ActionSpace {
 /// Drives a vector of environments with a policy, keeping the running statistics across
 /// rollouts.
 pub struct Collector {
+    /// The environments.
     pub venv: Box<dyn VectorEnv>,
     step: VecStep,
     /// Running observation statistics (when normalising observations).
     pub obs_norm: Option<RunningObsNorm>,
+    /// Scales rewards by the running std of the discounted return (when normalising rewards).
     pub reward_scaler: Option<RewardScaler>,
     /// Draws the actions (one stream, on the calling thread: thread-count independent).
     rng: ChaCha8Rng,
@@ -192,8 +208,9 @@ pub struct Collector {
     env_acts_i: Vec<i64>,
     env_acts_f: Vec<f64>,
     vws: Workspace,
-    /// Returns and lengths of the episodes finished so far (true simulator reward).
+    /// Returns of the episodes finished so far (true simulator reward).
     pub episode_returns: Vec<f64>,
+    /// Lengths of the episodes finished so far.
     pub episode_lengths: Vec<usize>,
     /// Environment steps taken (over all envs).
     pub steps: u64,

@@ -26,8 +26,11 @@ use crate::rl::{Trained, UpdateStats};
 
 /// TRPO's learner state: policy, value function, the value optimiser and scratch buffers.
 pub struct Trpo {
+    /// The settings.
     pub cfg: TrpoConfig,
+    /// The policy π_θ, over network inputs.
     pub policy: Policy,
+    /// The value function V, over network inputs.
     pub value: ValueNet,
     val_adam: Adam,
     rng: ChaCha8Rng,
@@ -48,6 +51,7 @@ fn surrogate(lp: &[f64], lp_old: &[f64], adv: &[f64], ent: &[f64], ent_coef: f64
 }
 
 impl Trpo {
+    /// A learner on `policy` and `value`; the value fit's minibatches are shuffled from `seed`.
     pub fn new(cfg: TrpoConfig, policy: Policy, value: ValueNet, seed: u64) -> Self {
         let adam = AdamConfig {
             lr: cfg.learning_rate,

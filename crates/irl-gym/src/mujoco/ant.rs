@@ -23,6 +23,8 @@ pub struct Ant {
 }
 
 impl Ant {
+    /// Load Gymnasium's `ant.xml` (frame skip 5); an error if the model file is missing or
+    /// does not load.
     pub fn new() -> Result<Self, Error> {
         Ok(Ant {
             sim: Sim::load(Self::ID, "ant.xml", 5)?,

@@ -14,6 +14,8 @@ pub struct HalfCheetah {
 }
 
 impl HalfCheetah {
+    /// Load Gymnasium's `half_cheetah.xml` (frame skip 5); an error if the model file is missing or
+    /// does not load.
     pub fn new() -> Result<Self, Error> {
         Ok(HalfCheetah {
             sim: Sim::load(Self::ID, "half_cheetah.xml", 5)?,

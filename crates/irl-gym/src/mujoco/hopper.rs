@@ -18,6 +18,8 @@ pub struct Hopper {
 }
 
 impl Hopper {
+    /// Load Gymnasium's `hopper.xml` (frame skip 4); an error if the model file is missing or
+    /// does not load.
     pub fn new() -> Result<Self, Error> {
         Ok(Hopper {
             sim: Sim::load(Self::ID, "hopper.xml", 4)?,

@@ -7,7 +7,7 @@
 //! `mj_rnePostConstraint`; `mj_resetData` and `mj_forward` on reset). What is left is
 //! Gymnasium's numpy arithmetic around it — observations, rewards, health tests — which the
 //! task files repeat operation by operation, including float32 control costs for float32
-//! actions and numpy's pairwise summation ([`np_sum`]). `tools/make_mujoco_fixtures.py`
+//! actions and numpy's pairwise summation (`np_sum`). `tools/make_mujoco_fixtures.py`
 //! records Gymnasium's steps from set states; `tests/mujoco_fixtures.rs` compares.
 //!
 //! State: `qpos` then `qvel` (`set_state` is Gymnasium's `set_state(qpos, qvel)`). Actions go

@@ -13,6 +13,8 @@ pub struct Swimmer {
 }
 
 impl Swimmer {
+    /// Load Gymnasium's `swimmer.xml` (frame skip 4); an error if the model file is missing or
+    /// does not load.
     pub fn new() -> Result<Self, Error> {
         Ok(Swimmer {
             sim: Sim::load(Self::ID, "swimmer.xml", 4)?,

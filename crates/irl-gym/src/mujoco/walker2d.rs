@@ -17,6 +17,8 @@ pub struct Walker2d {
 }
 
 impl Walker2d {
+    /// Load Gymnasium's `walker2d_v5.xml` (frame skip 4); an error if the model file is missing or
+    /// does not load.
     pub fn new() -> Result<Self, Error> {
         Ok(Walker2d {
             sim: Sim::load(Self::ID, "walker2d_v5.xml", 4)?,

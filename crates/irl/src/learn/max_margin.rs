@@ -51,6 +51,7 @@ impl Default for MaxMarginConfig {
 /// The max-margin method.
 #[derive(Clone, Debug, Default)]
 pub struct MaxMargin {
+    /// Its settings.
     pub config: MaxMarginConfig,
 }
 

@@ -66,6 +66,7 @@ impl Default for MaxEntConfig {
 /// MaxEnt IRL.
 #[derive(Clone, Debug, Default)]
 pub struct MaxEnt {
+    /// Its settings.
     pub config: MaxEntConfig,
 }
 

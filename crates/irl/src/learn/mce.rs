@@ -187,6 +187,7 @@ fn fit_theta(
 /// MCE IRL.
 #[derive(Clone, Debug, Default)]
 pub struct Mce {
+    /// Its settings.
     pub config: MceConfig,
 }
 

@@ -26,11 +26,20 @@ use crate::progress::Progress;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Optimizer {
     /// L-BFGS with a Moré–Thuente line search; `memory` correction pairs.
-    Lbfgs { memory: usize },
+    Lbfgs {
+        /// Number of correction pairs kept (≥ 1).
+        memory: usize,
+    },
     /// Adam (Kingma & Ba 2015) with step size `lr`, β1 = 0.9, β2 = 0.999.
-    Adam { lr: f64 },
+    Adam {
+        /// Step size (> 0).
+        lr: f64,
+    },
     /// θ ← θ + lr · ∇.
-    Gradient { lr: f64 },
+    Gradient {
+        /// Step size lr (> 0).
+        lr: f64,
+    },
 }
 
 impl Default for Optimizer {
@@ -177,9 +186,13 @@ pub struct Record {
 /// The result of [`maximise`].
 #[derive(Clone, Debug)]
 pub struct Optimum {
+    /// The returned θ: the last iterate (inside the box ‖θ‖∞ ≤ theta_bound).
     pub theta: Vec<f64>,
+    /// Which stopping rule ended the ascent.
     pub stop: Stop,
+    /// The training curve: θ0 first, then one record per iteration.
     pub curve: Vec<Record>,
+    /// Objective evaluations done (with L-BFGS, its line-search trials included).
     pub evaluations: usize,
     /// Residual at the returned θ.
     pub residual: f64,

@@ -48,6 +48,7 @@ impl Default for ProjectionConfig {
 /// The projection method.
 #[derive(Clone, Debug, Default)]
 pub struct Projection {
+    /// Its settings.
     pub config: ProjectionConfig,
 }
 

@@ -93,6 +93,7 @@ impl std::str::FromStr for Psi {
 /// Settings of the ψ family.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PsiConfig {
+    /// The regulariser ψ: which member of the family.
     pub psi: Psi,
     /// λ: `l2`'s weight (default 1), `linear`'s L2 penalty on θ (default 0); `none` and
     /// `ga` have none.
@@ -213,6 +214,7 @@ pub fn ga_eval(rho_t: &[f64], z: &[f64], at_r: &Eval) -> Eval {
 /// The ψ family.
 #[derive(Clone, Debug, Default)]
 pub struct PsiLearner {
+    /// Its settings.
     pub config: PsiConfig,
 }
 

@@ -15,7 +15,9 @@ use crate::mdp::{Transitions, check_distribution, check_reward};
 /// (1, S) each when stationary.
 #[derive(Clone, Debug)]
 pub struct HardPlan {
+    /// Optimal values V_t(s): (H, S), or (1, S) when stationary.
     pub v: Array2<f64>,
+    /// Greedy action in each (t, s) (ties to the lowest index): same shape as `v`.
     pub policy: Array2<u32>,
     /// Sweeps done (H for a finite horizon).
     pub iterations: usize,

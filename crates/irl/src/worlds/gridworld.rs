@@ -51,7 +51,12 @@ pub enum GridFeatures {
     /// f_s = (x, y) / (N − 1).
     Coords,
     /// `dim` i.i.d. random values per state.
-    Random { dim: usize, dist: FeatureDist },
+    Random {
+        /// d, the number of features per state.
+        dim: usize,
+        /// The distribution of each value.
+        dist: FeatureDist,
+    },
 }
 
 /// Settings of [`gridworld`].
@@ -63,11 +68,17 @@ pub struct GridworldConfig {
     pub n_actions: usize,
     /// Probability that a uniformly random action replaces the intended one.
     pub slip: f64,
+    /// The true reward r.
     pub reward: GridReward,
+    /// State features f_s.
     pub features: GridFeatures,
+    /// Initial state distribution D_0.
     pub initial: Initial,
+    /// Finite horizon H (number of actions), or `None` for an infinite horizon (γ < 1).
     pub horizon: Option<usize>,
+    /// Discount γ in (0, 1].
     pub discount: f64,
+    /// Seed of the world's random streams ([`super::stream_rng`]).
     pub seed: u64,
 }
 

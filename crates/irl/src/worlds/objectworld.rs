@@ -53,9 +53,13 @@ use crate::mdp::{Features, Mdp, Transitions};
 /// One object: its cell and colours (colours counted from 0).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Object {
+    /// Column x (from the left).
     pub x: usize,
+    /// Row y (from the top).
     pub y: usize,
+    /// Outer colour, in 0 .. C.
     pub outer: usize,
+    /// Inner colour, in 0 .. C.
     pub inner: usize,
 }
 
@@ -80,10 +84,15 @@ pub struct ObjectworldConfig {
     pub placement_prob: f64,
     /// Probability that the intended action happens.
     pub determinism: f64,
+    /// State features f_s: the indicators or the distances.
     pub features: ObjectFeatures,
+    /// Initial state distribution D_0.
     pub initial: Initial,
+    /// Finite horizon H (number of actions), or `None` for an infinite horizon (γ < 1).
     pub horizon: Option<usize>,
+    /// Discount γ in (0, 1].
     pub discount: f64,
+    /// Seed of the world's random streams ([`super::stream_rng`]).
     pub seed: u64,
 }
 
@@ -159,7 +168,9 @@ impl ObjectworldConfig {
 /// An objectworld: the MDP and what it was built from.
 #[derive(Clone, Debug)]
 pub struct Objectworld {
+    /// The MDP, with the objectworld reward as its true reward.
     pub mdp: Mdp,
+    /// The placed objects.
     pub objects: Vec<Object>,
     /// S × 2C Euclidean distances to the nearest object of each outer colour, then each inner
     /// colour (the continuous features).

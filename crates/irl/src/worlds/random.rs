@@ -28,7 +28,12 @@ pub enum RandomFeatures {
     /// Tabular: f_s = e_s.
     OneHot,
     /// `dim` i.i.d. random values per state.
-    Random { dim: usize, dist: FeatureDist },
+    Random {
+        /// d, the number of features per state.
+        dim: usize,
+        /// The distribution of each value.
+        dist: FeatureDist,
+    },
 }
 
 /// The true reward of a random MDP.
@@ -44,17 +49,25 @@ pub enum RandomReward {
 /// Settings of [`random_mdp`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct RandomMdpConfig {
+    /// Number of states S.
     pub n_states: usize,
+    /// Number of actions A.
     pub n_actions: usize,
     /// Distinct successors per (s, a), 1 ≤ b ≤ S.
     pub branching: usize,
     /// Dirichlet concentration α > 0.
     pub alpha: f64,
+    /// State features f_s.
     pub features: RandomFeatures,
+    /// The true reward r.
     pub reward: RandomReward,
+    /// Initial state distribution D_0.
     pub initial: Initial,
+    /// Finite horizon H (number of actions), or `None` for an infinite horizon (γ < 1).
     pub horizon: Option<usize>,
+    /// Discount γ in (0, 1].
     pub discount: f64,
+    /// Seed of the world's random streams ([`super::stream_rng`]).
     pub seed: u64,
 }
 
