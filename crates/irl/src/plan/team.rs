@@ -8,10 +8,54 @@
 //! A thread that finds no partner does every chunk itself, so nothing waits on a thread that
 //! never came; each chunk's numbers are computed alone, so the team's size never changes
 //! them.
+//!
+//! When other work shares the cores, a chunk may be claimed by a thread that is then off the
+//! CPU, and every pass after it waits for a time slice: maxent on the tour's world at a load
+//! of 3 on 2 cores took 30 s with the team against 3 s on one thread (1.9 s with the team when
+//! idle). So each call measures its time per chunk, and the next call runs as a team or
+//! alone, whichever has been faster lately, trying the other one every [`EXPLORE`] calls.
 
 use std::marker::PhantomData;
 use std::ops::Range;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// Every this many calls, the mode that has been slower lately runs once, to see whether the
+/// machine's load has changed.
+pub(crate) const EXPLORE: usize = 64;
+
+/// Recent seconds per chunk of the team's calls and of the calls run alone (f64 bits, 0: none
+/// yet; an average with weight 1/8 on the newest), and the number of calls.
+static TEAM_SECS: AtomicU64 = AtomicU64::new(0);
+static ALONE_SECS: AtomicU64 = AtomicU64::new(0);
+static CALLS: AtomicUsize = AtomicUsize::new(0);
+
+/// Whether this call should run as a team: the faster mode lately, the other one every
+/// [`EXPLORE`] calls, the team first and then once alone when nothing is known yet.
+fn choose_team() -> bool {
+    let k = CALLS.fetch_add(1, Ordering::Relaxed);
+    let (team, alone) = (
+        f64::from_bits(TEAM_SECS.load(Ordering::Relaxed)),
+        f64::from_bits(ALONE_SECS.load(Ordering::Relaxed)),
+    );
+    if team == 0.0 {
+        return true;
+    }
+    if alone == 0.0 {
+        return false;
+    }
+    (team <= alone) != k.is_multiple_of(EXPLORE)
+}
+
+fn record(cell: &AtomicU64, secs_per_chunk: f64) {
+    let old = f64::from_bits(cell.load(Ordering::Relaxed));
+    let new = if old == 0.0 {
+        secs_per_chunk
+    } else {
+        old + (secs_per_chunk - old) / 8.0
+    };
+    cell.store(new.max(f64::MIN_POSITIVE).to_bits(), Ordering::Relaxed);
+}
 
 /// Run `body(pass, chunk)` for every pass in order and every chunk of it, on up to
 /// `rayon::current_num_threads()` threads. All chunks of a pass may run at once; a pass
@@ -54,15 +98,22 @@ where
         }
     };
     let helpers = rayon::current_num_threads().min(n_chunks).saturating_sub(1);
-    if helpers == 0 {
+    if helpers == 0 || total == 0 {
         return work();
     }
-    rayon::scope(|s| {
-        for _ in 0..helpers {
-            s.spawn(|_| work());
-        }
+    let (team, t0) = (choose_team(), Instant::now());
+    if team {
+        rayon::scope(|s| {
+            for _ in 0..helpers {
+                s.spawn(|_| work());
+            }
+            work();
+        });
+    } else {
         work();
-    });
+    }
+    let per_chunk = t0.elapsed().as_secs_f64() / total as f64;
+    record(if team { &TEAM_SECS } else { &ALONE_SECS }, per_chunk);
 }
 
 struct FailOnUnwind<'a>(&'a AtomicBool);
