@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # All the checks and tests, as CI runs them (.ci/run): formatting, clippy with warnings as
 # errors, rustdoc with warnings as errors, the Rust test suite optimised (the ci profile:
-# release without LTO; default features), then a venv (target/py-venv, from PyPI) for the rest: the MuJoCo tasks (the
-# `mujoco` feature, linked against the venv's mujoco wheel) against Gymnasium, and the Python
-# package (`pip install .`, pytest). Stops at the first failure. PYTHON picks the interpreter
-# for the venv (default python3).
+# release without LTO; default features), then a venv (target/py-venv, from PyPI) for the
+# rest: the MuJoCo tasks (the `mujoco` feature, linked against the venv's mujoco wheel)
+# against Gymnasium, and the Python package (`pip install .`, pytest). Stops at the first
+# failure. PYTHON picks the interpreter for the venv (default python3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 echo "== cargo fmt --all --check" >&2
