@@ -397,7 +397,12 @@ pub fn fit(
         mdp
     };
     let init = s.init_for(algo);
-    let psi_defaults = PsiConfig::default().optim;
+    // The learner's own defaults, where a setting is not given.
+    let defaults = match algo {
+        "psi" => PsiConfig::default().optim,
+        "maxent" => MaxEntConfig::default().optim,
+        _ => OptimConfig::default(),
+    };
     let optim = OptimConfig {
         optimizer: match s.optimizer {
             Opt::Lbfgs => Optimizer::Lbfgs { memory: 10 },
@@ -408,28 +413,16 @@ pub fn fit(
                 lr: s.lr.unwrap_or(0.05),
             },
         },
-        max_iters: s.max_iters.unwrap_or(match algo {
-            "psi" => psi_defaults.max_iters,
-            _ => OptimConfig::default().max_iters,
-        }),
-        tol: s.tol.unwrap_or(match algo {
-            "psi" => psi_defaults.tol,
-            _ => OptimConfig::default().tol,
-        }),
+        max_iters: s.max_iters.unwrap_or(defaults.max_iters),
+        tol: s.tol.unwrap_or(defaults.tol),
         l2: match s.l2 {
             Some(L2::Fixed(v)) => v,
             _ => 0.0,
         },
         l1: s.l1,
         theta_bound: s.theta_bound,
-        patience: match algo {
-            "maxent" => s.patience.or(MaxEntConfig::default().optim.patience),
-            _ => s.patience,
-        },
-        curvature: match algo {
-            "maxent" => MaxEntConfig::default().optim.curvature,
-            _ => OptimConfig::default().curvature,
-        },
+        patience: s.patience.or(defaults.patience),
+        curvature: defaults.curvature,
     };
     progress.set_len(optim.max_iters as u64);
     let start = Instant::now();

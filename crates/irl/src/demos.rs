@@ -469,40 +469,60 @@ impl Trajectories {
     pub fn occupancy(&self, n_states: usize, gamma: f64, acting_only: bool) -> Option<Array1<f64>> {
         let mut d = Array1::zeros(n_states);
         for i in 0..self.n_traj() {
-            let s = self.states(i)?;
-            let s = if acting_only { &s[..s.len() - 1] } else { s };
-            let mut w = 1.0;
-            for &x in s {
+            for (x, w) in self.visits(i, gamma, acting_only)? {
                 d[x] += w;
-                w *= gamma;
             }
         }
         d /= self.n_traj() as f64;
         Some(d)
     }
-}
 
-fn read_obs(f: &mut NpzIn) -> Result<Observations> {
-    match f.i64_array::<Ix1>("obs") {
-        Ok(s) => Ok(Observations::States(nonneg(f, "obs", &s)?)),
-        // Not integers: floats (whose values must then be finite), or the integer error.
-        Err(int_err) => match f.float_array::<IxDyn>("obs") {
-            Ok(a) => {
-                let a = f.finite("obs", a)?;
-                Ok(Observations::Vectors(as_rows(f, "obs", a)?))
-            }
-            Err(_) => Err(int_err),
-        },
+    /// Trajectory `i`'s counted states with their weights (s_t, γ^t), as [`Self::occupancy`]
+    /// counts them: every observation, or the acting ones. Tabular only.
+    pub fn visits(
+        &self,
+        i: usize,
+        gamma: f64,
+        acting_only: bool,
+    ) -> Option<impl Iterator<Item = (usize, f64)> + '_> {
+        let s = self.states(i)?;
+        let s = if acting_only { &s[..s.len() - 1] } else { s };
+        Some(s.iter().scan(1.0, move |w, &x| {
+            let here = *w;
+            *w *= gamma;
+            Some((x, here))
+        }))
     }
 }
 
+fn read_obs(f: &mut NpzIn) -> Result<Observations> {
+    Ok(match read_column(f, "obs")? {
+        Column::Indices(s) => Observations::States(s),
+        Column::Rows(a) => Observations::Vectors(a),
+    })
+}
+
 fn read_acts(f: &mut NpzIn) -> Result<Actions> {
-    match f.i64_array::<Ix1>("acts") {
-        Ok(a) => Ok(Actions::Discrete(nonneg(f, "acts", &a)?)),
-        Err(int_err) => match f.float_array::<IxDyn>("acts") {
+    Ok(match read_column(f, "acts")? {
+        Column::Indices(a) => Actions::Discrete(a),
+        Column::Rows(a) => Actions::Continuous(a),
+    })
+}
+
+/// `obs` or `acts`: tabular indices or real rows, as the file stores them.
+enum Column {
+    Indices(Vec<usize>),
+    Rows(Array2<f64>),
+}
+
+fn read_column(f: &mut NpzIn, key: &str) -> Result<Column> {
+    match f.i64_array::<Ix1>(key) {
+        Ok(a) => Ok(Column::Indices(nonneg(f, key, &a)?)),
+        // Not integers: floats (whose values must then be finite), or the integer error.
+        Err(int_err) => match f.float_array::<IxDyn>(key) {
             Ok(a) => {
-                let a = f.finite("acts", a)?;
-                Ok(Actions::Continuous(as_rows(f, "acts", a)?))
+                let a = f.finite(key, a)?;
+                Ok(Column::Rows(as_rows(f, key, a)?))
             }
             Err(_) => Err(int_err),
         },

@@ -204,24 +204,18 @@ pub fn feature_count_se(
     let mut touched: Vec<usize> = Vec::new();
     let mut longest = 0.0f64;
     for i in 0..demos.n_traj() {
-        let s = demos.states(i).ok_or_else(|| {
+        let visits = demos.visits(i, gamma, acting_only).ok_or_else(|| {
             Error::invalid(format!("{}: expected tabular states", demos.source()))
         })?;
-        let s = if acting_only {
-            &s[..s.len().saturating_sub(1)]
-        } else {
-            s
-        };
-        longest = longest.max((0..s.len()).map(|t| gamma.powi(t as i32)).sum());
-        let mut w = 1.0;
+        let mut reach = 0.0;
         match features {
             Features::OneHot(_) => {
-                for &x in s {
+                for (x, w) in visits {
                     if c[x] == 0.0 {
                         touched.push(x);
                     }
                     c[x] += w;
-                    w *= gamma;
+                    reach += w;
                 }
                 for &x in &touched {
                     sum[x] += c[x];
@@ -232,14 +226,15 @@ pub fn feature_count_se(
             }
             Features::Dense(f) => {
                 c.fill(0.0);
-                for &x in s {
+                for (x, w) in visits {
                     c.scaled_add(w, &f.row(x));
-                    w *= gamma;
+                    reach += w;
                 }
                 sum += &c;
                 sq += &c.mapv(|v| v * v);
             }
         }
+        longest = longest.max(reach);
     }
     let range = |j: usize| match features {
         Features::OneHot(_) => 1.0,
