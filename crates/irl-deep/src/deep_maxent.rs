@@ -19,6 +19,7 @@ use ndarray::{Array1, Array2, ArrayView2};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::nn::{Adam, AdamConfig, Init, Mlp};
 
 /// Settings of deep MaxEnt IRL (Wulfmeier et al. 2015 used two hidden layers and Adam).
@@ -102,6 +103,8 @@ impl DeepMaxEntConfig {
 pub struct DeepMaxEnt {
     /// The settings.
     pub config: DeepMaxEntConfig,
+    /// Save the fit every few steps (or go on from the last save).
+    pub checkpoint: Option<Checkpoint>,
 }
 
 /// A fitted reward network with the reward it gives every state.
@@ -216,7 +219,51 @@ impl DeepMaxEnt {
         let mut stop = Stop::MaxIters;
         progress.set_len(c.iterations as u64);
         let mut reward = Array1::zeros(n);
-        for _ in 0..c.iterations {
+        let made_by = format!(
+            "deep-maxent\n{c:?}\nstates {n}, features {n_in}, horizon {:?}, discount {}\nstarts and demonstrations {:016x}",
+            mdp.horizon,
+            mdp.discount,
+            crate::checkpoint::fingerprint(mu_d.iter().chain(&initial).map(|v| v.to_bits()))
+        );
+        let total = c.iterations as u64;
+        let mut start = 0;
+        if let Some(st) = self
+            .checkpoint
+            .as_ref()
+            .map(|k| k.load(&made_by))
+            .transpose()?
+            .flatten()
+        {
+            start = st.count("loop.steps", total)?;
+            net.load_state("net", &st)?;
+            adam.load_state("adam", &st)?;
+            let v = st.floats("loop.curve", 3 * start as usize)?;
+            curve = v
+                .chunks(3)
+                .map(|r| Record {
+                    objective: r[0],
+                    residual: r[1],
+                    theta_norm: r[2],
+                })
+                .collect();
+            progress.inc(start);
+        }
+        for done in start..total {
+            if let Some(k) = &self.checkpoint
+                && done > start
+                && k.due(done, total)
+            {
+                let mut st = State::new();
+                st.put_count("loop.steps", done);
+                net.save_state("net", &mut st);
+                adam.save_state("adam", &mut st);
+                let v: Vec<f64> = curve
+                    .iter()
+                    .flat_map(|r| [r.objective, r.residual, r.theta_norm])
+                    .collect();
+                st.put("loop.curve", &v);
+                k.save(st, &made_by)?;
+            }
             reward.assign(&forward(&net, &mdp.features, &mut ws).column(0));
             let (log_z, occ) = soft_visitation(
                 mdp,
@@ -426,6 +473,45 @@ mod tests {
         );
     }
 
+    /// Stopped at step 13 after saves every 5 steps, then resumed: the fit of a run never
+    /// stopped, bit for bit.
+    #[test]
+    fn a_resumed_fit_is_the_uninterrupted_one() {
+        let mdp = world();
+        let truth = mdp.reward.clone().unwrap();
+        let pol = teacher_policy(&mdp, &truth, &Teacher::default()).unwrap();
+        let demos = sample(&mdp, &pol, 50, 12, 5, None, true, &NoProgress).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let ck = Checkpoint {
+            dir: dir.path().to_path_buf(),
+            every: 5,
+            resume: false,
+        };
+        let mut learner = DeepMaxEnt {
+            config: DeepMaxEntConfig {
+                iterations: 30,
+                tol: 0.0,
+                ..DeepMaxEntConfig::default()
+            },
+            checkpoint: None,
+        };
+        let whole = learner.fit(&mdp, &demos, &NoProgress).unwrap();
+        learner.checkpoint = Some(ck.clone());
+        let stopped = learner.fit(&mdp, &demos, &crate::checkpoint::StopAfter::new(13));
+        assert!(matches!(stopped, Err(Error::Interrupted)));
+        learner.checkpoint = Some(Checkpoint { resume: true, ..ck });
+        let resumed = learner.fit(&mdp, &demos, &NoProgress).unwrap();
+        assert_eq!(resumed.reward, whole.reward);
+        assert_eq!(resumed.log.curve, whole.log.curve);
+        // Other settings: refused.
+        learner.config.lr *= 2.0;
+        let e = learner
+            .fit(&mdp, &demos, &NoProgress)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("other settings"), "{e}");
+    }
+
     /// One-hot states (the identity batch) fit exactly as dense identity features do.
     #[test]
     fn one_hot_states_fit_as_the_dense_identity() {
@@ -438,6 +524,7 @@ mod tests {
                 iterations: 30,
                 ..DeepMaxEntConfig::default()
             },
+            checkpoint: None,
         };
         let n = mdp.n_states();
         mdp.features = Features::OneHot(n);

@@ -1,6 +1,7 @@
 //! `irl-deep`: the neural parts of `irl` (MLP, policies, PPO, TRPO, adversarial imitation).
 
 pub mod adversarial;
+pub mod checkpoint;
 pub mod deep_maxent;
 pub mod netfile;
 pub mod nn;

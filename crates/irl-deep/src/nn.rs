@@ -704,6 +704,23 @@ impl Adam {
     }
 }
 
+impl crate::checkpoint::Stateful for Adam {
+    fn save_state(&self, key: &str, s: &mut crate::checkpoint::State) {
+        s.put(&format!("{key}.m"), &self.m);
+        s.put(&format!("{key}.v"), &self.v);
+        s.put(&format!("{key}.lr"), &[self.config.lr]);
+        s.put_count(&format!("{key}.t"), self.t);
+    }
+    fn load_state(&mut self, key: &str, s: &crate::checkpoint::State) -> irl::Result<()> {
+        let n = self.m.len();
+        self.m = s.finite(&format!("{key}.m"), n)?.to_vec();
+        self.v = s.finite(&format!("{key}.v"), n)?.to_vec();
+        self.config.lr = s.finite(&format!("{key}.lr"), 1)?[0];
+        self.t = s.count(&format!("{key}.t"), i32::MAX as u64)?;
+        Ok(())
+    }
+}
+
 /// Linear annealing as in CleanRL: the rate for update `k` of `n` (0-based) is
 /// `lr0 · (1 − k/n)`.
 pub fn linear_schedule(lr0: f64, k: usize, n: usize) -> f64 {

@@ -241,6 +241,10 @@ pub struct TabularSettings {
     pub psi: Psi,
     /// psi: λ (l2's weight, default 1; linear's L2 penalty, default 0).
     pub weight: Option<f64>,
+    /// deep-maxent: save the fit every few steps, or go on from the last save (not a
+    /// setting of the fit: not recorded in the output).
+    #[serde(skip)]
+    pub checkpoint: Option<crate::checkpoint::Checkpoint>,
 }
 
 impl Default for TabularSettings {
@@ -264,6 +268,7 @@ impl Default for TabularSettings {
             seed: 0,
             psi: Psi::Ga,
             weight: None,
+            checkpoint: None,
         }
     }
 }
@@ -440,6 +445,7 @@ pub fn fit(
                     final_state: s.final_state,
                     ..DeepMaxEntConfig::default()
                 },
+                checkpoint: s.checkpoint.clone(),
             };
             let f = deep.fit_net(mdp, demos, progress)?;
             (f.fitted, Some(f.net))

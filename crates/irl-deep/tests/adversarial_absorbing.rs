@@ -193,7 +193,16 @@ fn gail_learns_acrobot_where_ending_is_success() {
     let expert = expert_data(&demos, env.as_ref()).unwrap();
     assert_eq!(expert.n_terminated(), 10);
     let cfg = GailConfig::trpo("Acrobot-v1");
-    let fit = train_gail("Acrobot-v1", &expert, &cfg, 60_000, 0, &irl::NoProgress).unwrap();
+    let fit = train_gail(
+        "Acrobot-v1",
+        &expert,
+        &cfg,
+        60_000,
+        0,
+        None,
+        &irl::NoProgress,
+    )
+    .unwrap();
     let eps = run_episodes(&fit.trained.policy, "Acrobot-v1", 20, 5, true).unwrap();
     let (mean, _) = eps.mean_std_return();
     assert!(mean > -150.0, "mean return {mean}");

@@ -75,6 +75,7 @@ fn bc_clones_a_cartpole_controller_from_ten_trajectories() {
         action_space_of(&env.action_space()),
         &cfg,
         0,
+        None,
         &irl::NoProgress,
     )
     .unwrap();
@@ -110,9 +111,9 @@ fn bc_is_reproducible() {
         ..BcConfig::default()
     };
     let sp = action_space_of(&env.action_space());
-    let a = train_bc(&expert, sp.clone(), &cfg, 7, &irl::NoProgress).unwrap();
-    let b = train_bc(&expert, sp.clone(), &cfg, 7, &irl::NoProgress).unwrap();
-    let c = train_bc(&expert, sp, &cfg, 8, &irl::NoProgress).unwrap();
+    let a = train_bc(&expert, sp.clone(), &cfg, 7, None, &irl::NoProgress).unwrap();
+    let b = train_bc(&expert, sp.clone(), &cfg, 7, None, &irl::NoProgress).unwrap();
+    let c = train_bc(&expert, sp, &cfg, 8, None, &irl::NoProgress).unwrap();
     assert_eq!(a.policy.params(), b.policy.params());
     assert_ne!(a.policy.params(), c.policy.params());
 }

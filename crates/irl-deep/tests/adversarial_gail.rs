@@ -161,7 +161,16 @@ fn gail_improves_the_return_on_cartpole_in_a_small_budget() {
     let env = make("CartPole-v1").unwrap();
     let expert = expert_data(&demos, env.as_ref()).unwrap();
     let cfg = GailConfig::trpo("CartPole-v1");
-    let fit = train_gail("CartPole-v1", &expert, &cfg, 40_000, 0, &irl::NoProgress).unwrap();
+    let fit = train_gail(
+        "CartPole-v1",
+        &expert,
+        &cfg,
+        40_000,
+        0,
+        None,
+        &irl::NoProgress,
+    )
+    .unwrap();
     let r = &fit.trained.episode_returns;
     let early: f64 = r[..20].iter().sum::<f64>() / 20.0;
     let eps = run_episodes(&fit.trained.policy, "CartPole-v1", 20, 7, true).unwrap();
@@ -178,7 +187,16 @@ fn gail_reaches_expert_return_on_cartpole() {
     let env = make("CartPole-v1").unwrap();
     let expert = expert_data(&demos, env.as_ref()).unwrap();
     let cfg = GailConfig::trpo("CartPole-v1");
-    let fit = train_gail("CartPole-v1", &expert, &cfg, 200_000, 0, &irl::NoProgress).unwrap();
+    let fit = train_gail(
+        "CartPole-v1",
+        &expert,
+        &cfg,
+        200_000,
+        0,
+        None,
+        &irl::NoProgress,
+    )
+    .unwrap();
     let eps = run_episodes(&fit.trained.policy, "CartPole-v1", 50, 7, true).unwrap();
     let (mean, _) = eps.mean_std_return();
     assert!(mean >= 475.0, "mean return {mean}");

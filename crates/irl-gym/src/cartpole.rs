@@ -108,6 +108,18 @@ impl Dynamics for CartPole {
     fn set_state(&mut self, state: &[f64]) {
         self.state.copy_from_slice(state);
     }
+
+    /// The state, then `steps_beyond_terminated` (−1 for None).
+    fn snapshot(&self) -> Vec<f64> {
+        let mut s = self.state.to_vec();
+        s.push(self.steps_beyond_terminated.map_or(-1.0, |k| k as f64));
+        s
+    }
+
+    fn restore(&mut self, snapshot: &[f64]) {
+        self.state.copy_from_slice(&snapshot[..4]);
+        self.steps_beyond_terminated = (snapshot[4] >= 0.0).then_some(snapshot[4] as u64);
+    }
 }
 
 #[cfg(test)]

@@ -121,6 +121,20 @@ impl Dynamics for MountainCarContinuous {
         self.state.copy_from_slice(state);
         self.state_is_f32 = false;
     }
+
+    /// The state, then whether it is float32 (1) or float64 (0).
+    fn snapshot(&self) -> Vec<f64> {
+        vec![
+            self.state[0],
+            self.state[1],
+            f64::from(u8::from(self.state_is_f32)),
+        ]
+    }
+
+    fn restore(&mut self, snapshot: &[f64]) {
+        self.state.copy_from_slice(&snapshot[..2]);
+        self.state_is_f32 = snapshot[2] != 0.0;
+    }
 }
 
 #[cfg(test)]

@@ -65,7 +65,7 @@ pub use mountain_car::MountainCar;
 pub use pendulum::Pendulum;
 pub use seals_cartpole::SealsCartPole;
 pub use seals_mountain_car::SealsMountainCar;
-pub use vec_env::{Actions, VecEnv, VecStep, VectorEnv};
+pub use vec_env::{Actions, VecEnv, VecSnapshot, VecStep, VectorEnv};
 
 pub use rand_chacha::ChaCha8Rng;
 
@@ -251,6 +251,12 @@ pub trait Env: Send {
     /// the elapsed-step count is kept, as it is in Gymnasium. Errors on a wrong length or a
     /// non-finite entry.
     fn set_state(&mut self, state: &[f64]) -> Result<(), Error>;
+    /// Everything the next steps depend on, for checkpoints: the simulator's
+    /// [`Dynamics::snapshot`], then the steps elapsed. Its length is fixed per environment.
+    fn snapshot(&self) -> Vec<f64>;
+    /// Continue from a [`Env::snapshot`] of the same environment: the next steps are those
+    /// that followed it, bit for bit. Errors on a wrong length or a non-finite entry.
+    fn restore(&mut self, snapshot: &[f64]) -> Result<(), Error>;
     /// Environments per thread below which [`VecEnv`] steps sequentially.
     fn min_envs_per_thread(&self) -> usize {
         MIN_ENVS_PER_THREAD
@@ -312,6 +318,16 @@ pub trait Dynamics: Send {
     fn state(&self) -> Vec<f64>;
     /// `state` has length `STATE_DIM` and finite entries (checked by the caller).
     fn set_state(&mut self, state: &[f64]);
+    /// Everything the next steps depend on, of the same length whatever the state: `state`
+    /// unless the simulator keeps more (flags, counters, a solver's warm start).
+    fn snapshot(&self) -> Vec<f64> {
+        self.state()
+    }
+    /// Restore a [`Dynamics::snapshot`] (of the right length and finite, checked by the
+    /// caller).
+    fn restore(&mut self, snapshot: &[f64]) {
+        self.set_state(snapshot)
+    }
 }
 
 /// Discrete with `n` actions, or continuous with `dim` components.
@@ -461,6 +477,66 @@ impl<D: Dynamics> Env for TimeLimit<D> {
         self.env.set_state(state);
         Ok(())
     }
+    fn snapshot(&self) -> Vec<f64> {
+        let mut s = self.env.snapshot();
+        s.push(self.elapsed as f64);
+        s
+    }
+    fn restore(&mut self, snapshot: &[f64]) -> Result<(), Error> {
+        let n = self.env.snapshot().len() + 1;
+        if snapshot.len() != n {
+            return Err(Error::invalid(format!(
+                "{}: expected a snapshot of length {n}, got length {}",
+                D::ID,
+                snapshot.len()
+            )));
+        }
+        if let Some((i, v)) = snapshot.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::invalid(format!(
+                "{}: snapshot entry {i} is {v}, expected a finite number",
+                D::ID
+            )));
+        }
+        let elapsed = snapshot[n - 1];
+        if elapsed < 0.0 || elapsed.fract() != 0.0 || elapsed > D::MAX_EPISODE_STEPS as f64 {
+            return Err(Error::invalid(format!(
+                "{}: snapshot's elapsed steps {elapsed}, expected a whole number in 0..={}",
+                D::ID,
+                D::MAX_EPISODE_STEPS
+            )));
+        }
+        self.env.restore(&snapshot[..n - 1]);
+        self.elapsed = elapsed as usize;
+        Ok(())
+    }
+}
+
+/// A ChaCha8 generator's whole state as seven words: the seed's four, the stream, and the
+/// position in words (low, high), for checkpoints.
+pub fn rng_words(rng: &ChaCha8Rng) -> [u64; 7] {
+    let seed = rng.get_seed();
+    let mut w = [0u64; 7];
+    for (k, chunk) in seed.chunks_exact(8).enumerate() {
+        w[k] = u64::from_le_bytes(chunk.try_into().expect("8 bytes"));
+    }
+    w[4] = rng.get_stream();
+    let pos = rng.get_word_pos();
+    w[5] = pos as u64;
+    w[6] = (pos >> 64) as u64;
+    w
+}
+
+/// The generator [`rng_words`] describes, at the same position.
+pub fn rng_from_words(w: &[u64; 7]) -> ChaCha8Rng {
+    use rand::SeedableRng;
+    let mut seed = [0u8; 32];
+    for (k, chunk) in seed.chunks_exact_mut(8).enumerate() {
+        chunk.copy_from_slice(&w[k].to_le_bytes());
+    }
+    let mut rng = ChaCha8Rng::from_seed(seed);
+    rng.set_stream(w[4]);
+    rng.set_word_pos(u128::from(w[5]) | (u128::from(w[6]) << 64));
+    rng
 }
 
 /// numpy's `Generator.uniform(low, high)`: `low + (high - low) * u`, u uniform in [0, 1).

@@ -64,6 +64,14 @@ impl Dynamics for SealsCartPole {
         // Like `env.unwrapped.state = x`: not wrapped until the next step.
         self.inner.set_state(state);
     }
+
+    fn snapshot(&self) -> Vec<f64> {
+        self.inner.snapshot()
+    }
+
+    fn restore(&mut self, snapshot: &[f64]) {
+        self.inner.restore(snapshot)
+    }
 }
 
 #[cfg(test)]

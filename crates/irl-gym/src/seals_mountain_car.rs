@@ -77,6 +77,22 @@ impl Dynamics for SealsMountainCar {
         // step count stay.
         self.inner.set_state(state);
     }
+
+    /// The state, the inner step count, then whether absorbed (1 or 0) and the observation
+    /// repeated.
+    fn snapshot(&self) -> Vec<f64> {
+        let mut s = self.inner.state();
+        s.push(self.inner_steps as f64);
+        let (flag, a) = self.absorbed.map_or((0.0, [0.0; 2]), |a| (1.0, a));
+        s.extend([flag, a[0], a[1]]);
+        s
+    }
+
+    fn restore(&mut self, snapshot: &[f64]) {
+        self.inner.set_state(&snapshot[..2]);
+        self.inner_steps = snapshot[2] as usize;
+        self.absorbed = (snapshot[3] != 0.0).then_some([snapshot[4], snapshot[5]]);
+    }
 }
 
 #[cfg(test)]

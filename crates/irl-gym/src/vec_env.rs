@@ -88,6 +88,28 @@ pub trait VectorEnv: Send {
     fn reset(&mut self, out: &mut VecStep) -> Result<(), Error>;
     /// Step every environment with its action; same-step autoreset.
     fn step(&mut self, actions: Actions<'_>, out: &mut VecStep) -> Result<(), Error>;
+    /// Everything the environments' next steps depend on, for checkpoints; `None` when
+    /// they cannot say (the default: environments made outside `irl`).
+    fn snapshot(&self) -> Option<VecSnapshot> {
+        None
+    }
+    /// Continue from a [`VectorEnv::snapshot`] of the same environments.
+    fn restore(&mut self, _snapshot: &VecSnapshot) -> Result<(), Error> {
+        Err(Error::invalid(
+            "these environments cannot be restored from a snapshot",
+        ))
+    }
+}
+
+/// What [`VecEnv::snapshot`] saves, per environment in order: its reset stream as
+/// [`crate::rng_words`] and its episode's length so far (8 words each), its episode's return
+/// so far and its [`Env::snapshot`] (floats, the same number for each).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VecSnapshot {
+    /// 8 words per environment.
+    pub words: Vec<u64>,
+    /// The return so far, then the environment's snapshot, per environment.
+    pub floats: Vec<f64>,
 }
 
 impl VectorEnv for VecEnv {
@@ -114,6 +136,12 @@ impl VectorEnv for VecEnv {
     }
     fn step(&mut self, actions: Actions<'_>, out: &mut VecStep) -> Result<(), Error> {
         VecEnv::step(self, actions, out)
+    }
+    fn snapshot(&self) -> Option<VecSnapshot> {
+        Some(VecEnv::snapshot(self))
+    }
+    fn restore(&mut self, snapshot: &VecSnapshot) -> Result<(), Error> {
+        VecEnv::restore(self, snapshot)
     }
 }
 
@@ -193,6 +221,61 @@ impl VecEnv {
     /// The environments (e.g. to read their states).
     pub fn env(&self, i: usize) -> &dyn Env {
         self.slots[i].env.as_ref()
+    }
+
+    /// Everything the next steps depend on ([`VecSnapshot`]).
+    pub fn snapshot(&self) -> VecSnapshot {
+        let mut snap = VecSnapshot::default();
+        for slot in &self.slots {
+            snap.words.extend(crate::rng_words(&slot.rng));
+            snap.words.push(slot.len as u64);
+            snap.floats.push(slot.ret);
+            snap.floats.extend(slot.env.snapshot());
+        }
+        snap
+    }
+
+    /// Continue from a [`VecEnv::snapshot`] of environments like these; nothing changes on
+    /// an error (wrong sizes, a bad entry).
+    pub fn restore(&mut self, snap: &VecSnapshot) -> Result<(), Error> {
+        let n = self.slots.len();
+        let per = self.slots[0].env.snapshot().len() + 1;
+        if snap.words.len() != 8 * n || snap.floats.len() != per * n {
+            return Err(Error::invalid(format!(
+                "a snapshot of {} words and {} floats, expected {} and {} ({n} environments of {})",
+                snap.words.len(),
+                snap.floats.len(),
+                8 * n,
+                per * n,
+                self.slots[0].env.id()
+            )));
+        }
+        let mut restored = Vec::with_capacity(n);
+        for (i, (w, f)) in snap
+            .words
+            .chunks(8)
+            .zip(snap.floats.chunks(per))
+            .enumerate()
+        {
+            let mut env = make(self.slots[i].env.id())?;
+            env.restore(&f[1..])
+                .map_err(|e| Error::invalid(format!("environment {i}: {e}")))?;
+            if !f[0].is_finite() {
+                return Err(Error::invalid(format!(
+                    "environment {i}: the episode's return is {}, expected a finite number",
+                    f[0]
+                )));
+            }
+            let words: &[u64; 7] = w[..7].try_into().expect("7 words");
+            restored.push(Slot {
+                env,
+                rng: crate::rng_from_words(words),
+                ret: f[0],
+                len: w[7] as usize,
+            });
+        }
+        self.slots = restored;
+        Ok(())
     }
 
     /// Override the parallel threshold (environments per rayon task); results do not change.
@@ -407,6 +490,68 @@ mod tests {
             trace.extend_from_slice(&b.rewards);
         }
         trace
+    }
+
+    /// Step `v` from update `t0` to `t1` with [`actions_for`], tracing every output.
+    fn trace(v: &mut VecEnv, b: &mut VecStep, t0: usize, t1: usize) -> Vec<u64> {
+        let mut out = Vec::new();
+        for t in t0..t1 {
+            let (d, c) = actions_for(v, t);
+            let a = if v.action_space().is_discrete() {
+                Actions::Discrete(&d)
+            } else {
+                Actions::Continuous(&c)
+            };
+            v.step(a, b).unwrap();
+            for x in b.obs.iter().chain(&b.final_obs).chain(&b.rewards) {
+                out.push(x.to_bits());
+            }
+            out.extend(
+                b.terminated
+                    .iter()
+                    .chain(&b.truncated)
+                    .map(|&f| u64::from(f)),
+            );
+            // (an episode's return and length are written where it ends)
+            for i in (0..v.num_envs()).filter(|&i| b.done(i)) {
+                out.extend([b.episode_return[i].to_bits(), b.episode_len[i] as u64]);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_restored_snapshot_steps_as_the_original_bit_for_bit() {
+        for id in ENV_IDS {
+            let mut v = VecEnv::new(id, 6, 42).unwrap();
+            let mut b = v.buffers();
+            v.reset(&mut b).unwrap();
+            trace(&mut v, &mut b, 0, 137);
+            let snap = v.snapshot();
+            let rest = trace(&mut v, &mut b, 137, 400);
+            // Other seeds and states before: everything comes from the snapshot.
+            let mut w = VecEnv::new(id, 6, 7).unwrap();
+            let mut c = w.buffers();
+            w.reset(&mut c).unwrap();
+            trace(&mut w, &mut c, 0, 11);
+            w.restore(&snap).unwrap();
+            assert_eq!(w.snapshot(), snap, "{id}");
+            let again = trace(&mut w, &mut c, 137, 400);
+            let first = again.iter().zip(&rest).position(|(a, b)| a != b);
+            assert_eq!(first, None, "{id}: the traces part at entry {first:?}");
+            // A snapshot of other environments is refused, and changes nothing.
+            let mut bad = snap.clone();
+            bad.floats.pop();
+            assert!(w.restore(&bad).is_err(), "{id}");
+            let mut bad = snap.clone();
+            bad.floats[1] = f64::NAN;
+            assert!(w.restore(&bad).is_err(), "{id}");
+            let mut bad = snap.clone();
+            let per = bad.floats.len() / 6;
+            bad.floats[per - 1] = 1e9; // elapsed steps beyond the limit
+            assert!(w.restore(&bad).is_err(), "{id}");
+            assert_eq!(w.snapshot(), v.snapshot(), "{id}");
+        }
     }
 
     #[test]

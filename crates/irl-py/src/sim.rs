@@ -744,7 +744,7 @@ fn imitate<'py>(
                     .map_err(py_err)?;
                 let fit = detached(py, quiet, "learn gail", |p| {
                     p.set_len(steps);
-                    train_gail(simulator(id, user_env), &expert, &cfg, steps, seed, p)
+                    train_gail(simulator(id, user_env), &expert, &cfg, steps, seed, None, p)
                 })
                 .map_err(|e| interrupted_or(&flag, e))?;
                 let learned = fit.reward.learned(id);
@@ -760,7 +760,7 @@ fn imitate<'py>(
                     .map_err(py_err)?;
                 let fit = detached(py, quiet, "learn airl", |p| {
                     p.set_len(steps);
-                    train_airl(simulator(id, user_env), &expert, &cfg, steps, seed, p)
+                    train_airl(simulator(id, user_env), &expert, &cfg, steps, seed, None, p)
                 })
                 .map_err(|e| interrupted_or(&flag, e))?;
                 let learned = fit.reward.learned(id, &act_space);
@@ -783,7 +783,7 @@ fn imitate<'py>(
                 .map_err(|m| bad(format!("bc settings: {m}")))?;
             let space = action_space_of(&act_space);
             let fit = detached(py, quiet, "learn bc", |p| {
-                train_bc(&expert, space, &cfg, seed, p)
+                train_bc(&expert, space, &cfg, seed, None, p)
             })?;
             let mut meta = base("bc", 0);
             meta.retain(|(k, _)| k != "steps");
@@ -817,7 +817,7 @@ fn imitate<'py>(
                 .map_err(|m| bad(format!("dagger settings: {m}")))?;
             let fit = detached(py, quiet, "learn dagger", |p| {
                 p.set_len(cfg.rounds as u64);
-                train_dagger(&env_id, &teacher.inner, extra.as_ref(), &cfg, seed, p)
+                train_dagger(&env_id, &teacher.inner, extra.as_ref(), &cfg, seed, None, p)
             })?;
             let mut meta = base("dagger", fit.steps);
             meta.push((

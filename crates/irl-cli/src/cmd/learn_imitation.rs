@@ -111,6 +111,8 @@ pub struct AdversarialArgs {
     /// and h) as a reward file (.safetensors) for `irl train --reward`.
     #[arg(long)]
     reward_out: Option<PathBuf>,
+    #[command(flatten)]
+    checkpoint: super::CheckpointArgs,
 }
 
 /// GAIL's flags: the adversarial ones and the discriminator's weight decay.
@@ -167,6 +169,8 @@ pub struct BcArgs {
     epochs: Option<usize>,
     #[command(flatten)]
     bc: BcFlags,
+    #[command(flatten)]
+    checkpoint: super::CheckpointArgs,
 }
 
 /// DAgger's flags.
@@ -194,6 +198,8 @@ pub struct DaggerArgs {
     epochs_per_round: Option<usize>,
     #[command(flatten)]
     bc: BcFlags,
+    #[command(flatten)]
+    checkpoint: super::CheckpointArgs,
 }
 
 /// The generator's RL algorithm (`--generator`) for GAIL and AIRL.
@@ -445,16 +451,33 @@ fn run_adversarial(
         return Err(bad_input("--steps must be at least 1"));
     }
     let env_id = a.common.env.as_str();
+    let ck = a.checkpoint.get()?;
     let (expert, demo_return) = demos_of(&a.demos, env)?;
     let start = Instant::now();
     let bar = ui.bar(a.steps, &format!("learn {name}"));
     let (trained, disc, learned) = match &learner {
         Learner::Gail(cfg) => {
-            let fit = train_gail(env_id, &expert, cfg, a.steps, a.common.seed, &bar)?;
+            let fit = train_gail(
+                env_id,
+                &expert,
+                cfg,
+                a.steps,
+                a.common.seed,
+                ck.as_ref(),
+                &bar,
+            )?;
             (fit.trained, fit.reward.last, fit.reward.learned(env_id))
         }
         Learner::Airl(cfg) => {
-            let fit = train_airl(env_id, &expert, cfg, a.steps, a.common.seed, &bar)?;
+            let fit = train_airl(
+                env_id,
+                &expert,
+                cfg,
+                a.steps,
+                a.common.seed,
+                ck.as_ref(),
+                &bar,
+            )?;
             let learned = fit.reward.learned(env_id, &env.action_space());
             (fit.trained, fit.reward.last, learned)
         }
@@ -515,6 +538,7 @@ pub fn run_bc(args: BcArgs, ui: &Ui) -> Result<()> {
         print!("{}", toml::to_string(&cfg)?);
         return Ok(());
     }
+    let ck = args.checkpoint.get()?;
     let (expert, demo_return) = demos_of(&args.demos, env.as_ref())?;
     let start = Instant::now();
     let bar = ui.bar(0, "learn bc");
@@ -523,6 +547,7 @@ pub fn run_bc(args: BcArgs, ui: &Ui) -> Result<()> {
         action_space_of(&env.action_space()),
         &cfg,
         args.common.seed,
+        ck.as_ref(),
         &bar,
     )?;
     bar.finish();
@@ -586,6 +611,7 @@ pub fn run_dagger(args: DaggerArgs, ui: &Ui) -> Result<()> {
         print!("{}", toml::to_string(&cfg)?);
         return Ok(());
     }
+    let ck = args.checkpoint.get()?;
     let (expert, _) = Policy::load(&args.expert)?;
     let demos = match &args.demos {
         Some(p) => Some(demos_of(p, env.as_ref())?.0),
@@ -599,6 +625,7 @@ pub fn run_dagger(args: DaggerArgs, ui: &Ui) -> Result<()> {
         demos.as_ref(),
         &cfg,
         args.common.seed,
+        ck.as_ref(),
         &bar,
     )?;
     bar.finish();

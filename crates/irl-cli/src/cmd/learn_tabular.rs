@@ -119,6 +119,9 @@ pub struct Args {
     /// Recorded in the output (the tabular learners draw no random numbers).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// deep-maxent only.
+    #[command(flatten)]
+    checkpoint: super::CheckpointArgs,
 }
 
 fn name(algo: Algo) -> &'static str {
@@ -176,6 +179,13 @@ fn run_with(
             name(algo)
         )));
     }
+    let checkpoint = args.checkpoint.get()?;
+    if checkpoint.is_some() && !matches!(algo, Algo::DeepMaxent) {
+        return Err(crate::ui::bad_input(format!(
+            "--checkpoint: only deep-maxent saves itself ({} runs in seconds)",
+            name(algo)
+        )));
+    }
     let defaults = TabularSettings::default();
     let settings = TabularSettings {
         init: args.init,
@@ -197,6 +207,7 @@ fn run_with(
         seed: args.seed,
         psi: psi.map_or(defaults.psi, |p| p.0),
         weight: psi.and_then(|p| p.1),
+        checkpoint,
     };
     let bar = ui.bar(0, name(algo));
     let mut fit = irl_deep::tabular::fit(name(algo), &mdp, &demos, &settings, &bar)?;

@@ -33,3 +33,43 @@ pub fn write_csv(path: &std::path::Path, header: &str, rows: &[String]) -> anyho
     })?;
     Ok(())
 }
+
+/// `--checkpoint DIR`, `--checkpoint-every N`, `--resume`: what the long learners take.
+#[derive(clap::Args, Debug, Clone)]
+pub struct CheckpointArgs {
+    /// Save the run's whole state to DIR/checkpoint.npz (atomically) every few updates, so
+    /// that `--resume` can go on after a kill with the same final bytes.
+    #[arg(long, value_name = "DIR")]
+    checkpoint: Option<std::path::PathBuf>,
+    /// Updates (rollouts; bc: epochs; dagger: rounds; deep-maxent: steps) between checkpoints.
+    #[arg(long, value_name = "N", default_value_t = 10, requires = "checkpoint")]
+    checkpoint_every: u64,
+    /// Go on from DIR's checkpoint, made by a run with the same flags, settings, seed and data.
+    #[arg(long, requires = "checkpoint")]
+    resume: bool,
+}
+
+impl CheckpointArgs {
+    /// The library's checkpoint settings (None without `--checkpoint`), validated.
+    pub fn get(&self) -> anyhow::Result<Option<irl_deep::checkpoint::Checkpoint>> {
+        let Some(dir) = &self.checkpoint else {
+            return Ok(None);
+        };
+        if self.checkpoint_every == 0 {
+            return Err(crate::ui::bad_input(
+                "--checkpoint-every 0: expected at least 1 update between checkpoints",
+            ));
+        }
+        if dir.exists() && !dir.is_dir() {
+            return Err(crate::ui::bad_input(format!(
+                "--checkpoint {}: exists and is not a directory",
+                dir.display()
+            )));
+        }
+        Ok(Some(irl_deep::checkpoint::Checkpoint {
+            dir: dir.clone(),
+            every: self.checkpoint_every,
+            resume: self.resume,
+        }))
+    }
+}

@@ -14,8 +14,9 @@ use std::time::Instant;
 
 use anyhow::Result;
 use irl_deep::adversarial::reward_file::{LearnedReward, LearnedRewardSource};
+use irl_deep::rl::on_policy::train_with;
 use irl_deep::rl::{
-    ConstantReward, EnvReward, PpoConfig, RewardSource, Trained, TrpoConfig, train_ppo, train_trpo,
+    ConstantReward, EnvReward, OnPolicy, PpoConfig, RewardSource, Trained, TrpoConfig,
 };
 
 use super::settings::merged;
@@ -81,6 +82,8 @@ pub struct Args {
     /// episodes finished, and the update's diagnostics.
     #[arg(long)]
     log: Option<PathBuf>,
+    #[command(flatten)]
+    checkpoint: super::CheckpointArgs,
 }
 
 /// The reward to train on: the simulator's, a constant, or a learned reward file.
@@ -166,19 +169,29 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         return Ok(());
     }
     let mut reward = reward_source(args.reward.as_deref(), args.reward_entropy, env)?;
+    let checkpoint = args.checkpoint.get()?;
+    // What else makes the run: the reward trained on.
+    let made_by = format!(
+        "reward {}\nreward entropy {:?}",
+        args.reward.as_deref().unwrap_or("env"),
+        args.reward_entropy
+    );
     let out = args.out.expect("clap requires --out");
     let start = Instant::now();
     let bar = ui.bar(args.steps, &format!("train {algo}"));
-    let trained: Trained = match args.algo {
-        Algo::Ppo => {
-            let c: PpoConfig = toml::from_str(&settings)?;
-            train_ppo(env, &c, args.steps, args.seed, reward.as_mut(), &bar)?
-        }
-        Algo::Trpo => {
-            let c: TrpoConfig = toml::from_str(&settings)?;
-            train_trpo(env, &c, args.steps, args.seed, reward.as_mut(), &bar)?
-        }
+    let algo_settings = match args.algo {
+        Algo::Ppo => OnPolicy::Ppo(toml::from_str(&settings)?),
+        Algo::Trpo => OnPolicy::Trpo(toml::from_str(&settings)?),
     };
+    let trained: Trained = train_with(
+        env,
+        &algo_settings,
+        args.steps,
+        args.seed,
+        reward.as_mut(),
+        checkpoint.as_ref().map(|c| (c, made_by.as_str())),
+        &bar,
+    )?;
     bar.finish();
     if let Some(path) = &args.log {
         let rows: Vec<String> = trained.log.iter().map(|r| r.csv()).collect();

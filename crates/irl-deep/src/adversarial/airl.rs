@@ -48,6 +48,7 @@ use crate::adversarial::{
     ExpertData, Generator, InputNorm, InputStats, RewardForm, RewardNorm, discriminator_loss,
     interpolates, side_accuracies, state_inputs,
 };
+use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ActionSpace, Dist, ObsNormalizer, Policy};
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
@@ -609,6 +610,26 @@ fn rows(src: &Array2<f64>, idx: &[usize]) -> Array2<f64> {
     src.select(ndarray::Axis(0), idx)
 }
 
+impl Stateful for ShapedDiscriminator {
+    fn save_state(&self, key: &str, s: &mut State) {
+        self.g.save_state(&format!("{key}.g"), s);
+        self.h.save_state(&format!("{key}.h"), s);
+        self.adam.save_state(&format!("{key}.adam"), s);
+        let (l, t) = self.last_accuracies;
+        s.put(&format!("{key}.g_abs"), &[self.g_abs]);
+        s.put(&format!("{key}.last_accuracies"), &[l, t]);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        self.g.load_state(&format!("{key}.g"), s)?;
+        self.h.load_state(&format!("{key}.h"), s)?;
+        self.adam.load_state(&format!("{key}.adam"), s)?;
+        self.g_abs = s.float(&format!("{key}.g_abs"))?;
+        let a = s.floats(&format!("{key}.last_accuracies"), 2)?;
+        self.last_accuracies = (a[0], a[1]);
+        Ok(())
+    }
+}
+
 impl AirlReward {
     /// A fresh shaped discriminator for `expert`, drawn from `seed` (call `set_policy` before
     /// each rollout).
@@ -749,6 +770,39 @@ impl RewardSource for AirlReward {
         let (l, t) = self.disc.last_accuracies;
         Some((self.last.0, l, t))
     }
+    fn save_state(&self, key: &str, s: &mut State) {
+        self.disc.save_state(&format!("{key}.disc"), s);
+        self.inputs.save_state(&format!("{key}.inputs"), s);
+        self.reward_norm
+            .save_state(&format!("{key}.reward_norm"), s);
+        s.put_rng(&format!("{key}.rng"), &self.rng);
+        s.put(
+            &format!("{key}.r_abs"),
+            &self.r_abs.map_or(vec![], |r| vec![r]),
+        );
+        s.put(
+            &format!("{key}.learner_abs"),
+            &[self.learner_abs.0, self.learner_abs.1],
+        );
+        s.put(&format!("{key}.last"), &[self.last.0, self.last.1]);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        self.disc.load_state(&format!("{key}.disc"), s)?;
+        self.inputs.load_state(&format!("{key}.inputs"), s)?;
+        self.reward_norm
+            .load_state(&format!("{key}.reward_norm"), s)?;
+        self.rng = s.rng(&format!("{key}.rng"))?;
+        let r = s.floats_any(&format!("{key}.r_abs"))?;
+        self.r_abs = r.first().copied();
+        let a = s.finite(&format!("{key}.learner_abs"), 2)?;
+        self.learner_abs = (a[0], a[1]);
+        let l = s.floats(&format!("{key}.last"), 2)?;
+        self.last = (l[0], l[1]);
+        // The demonstrations' transitions under the restored normaliser.
+        self.expert =
+            Transitions::of_demos(self.inputs.norm(), &self.demos, self.cfg.absorbing_use());
+        Ok(())
+    }
 }
 
 /// What an AIRL run produced: the generator's training and the shaped discriminator.
@@ -767,6 +821,7 @@ pub fn train_airl<'a>(
     cfg: &AirlConfig,
     total_steps: u64,
     seed: u64,
+    checkpoint: Option<&Checkpoint>,
     progress: &dyn Progress,
 ) -> Result<AirlFit> {
     cfg.validate()
@@ -774,13 +829,18 @@ pub fn train_airl<'a>(
     let n_in = expert.obs.ncols() + usize::from(cfg.absorbing);
     crate::nn::ensure_fits(n_in, &cfg.reward_hidden, 1)?;
     crate::nn::ensure_fits(n_in, &cfg.potential_hidden, 1)?;
+    let made_by = format!(
+        "AIRL\n{cfg:?}\ndemonstrations {:016x}",
+        expert.fingerprint()
+    );
     let mut reward = AirlReward::new(cfg.clone(), expert, seed);
-    let trained = crate::rl::train(
+    let trained = crate::rl::on_policy::train_with(
         sim,
         &cfg.generator,
         total_steps,
         seed,
         &mut reward,
+        checkpoint.map(|c| (c, made_by.as_str())),
         progress,
     )?;
     Ok(AirlFit { trained, reward })

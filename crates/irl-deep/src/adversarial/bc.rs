@@ -15,6 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use irl::{Error, Progress, Result};
 
 use crate::adversarial::ExpertData;
+use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::nn::{Adam, AdamConfig};
 use crate::policy::{ActionSpace, Policy};
 
@@ -138,8 +139,13 @@ pub struct Bc {
     adam: Adam,
     rng: ChaCha8Rng,
     theta: Vec<f64>,
+    /// The sample order, shuffled in place each epoch (kept across `fit` calls on data of
+    /// one size, so that epochs one call at a time are the same epochs as in one call).
+    order: Vec<usize>,
     /// Minibatch gradient steps taken.
     pub updates: usize,
+    /// Epochs taken (over every `fit` call).
+    pub epochs: usize,
 }
 
 impl Bc {
@@ -166,7 +172,9 @@ impl Bc {
             policy,
             adam,
             rng,
+            order: Vec::new(),
             updates: 0,
+            epochs: 0,
         })
     }
 
@@ -181,12 +189,17 @@ impl Bc {
     ) -> Result<Vec<BcEpoch>> {
         let n = x.nrows();
         let mb = self.cfg.batch_size.min(n).max(1);
-        let mut idx: Vec<usize> = (0..n).collect();
+        if self.order.len() != n {
+            self.order = (0..n).collect();
+        }
+        let mut idx = std::mem::take(&mut self.order);
         let mut xb = Array2::<f64>::zeros((mb, x.ncols()));
         let mut ab = Array2::<f64>::zeros((mb, acts.ncols()));
         let mut grad = vec![0.0; self.policy.n_params()];
         let mut log = Vec::with_capacity(epochs.min(1 << 16));
-        for epoch in 0..epochs {
+        for _ in 0..epochs {
+            let epoch = self.epochs;
+            self.epochs += 1;
             for i in (1..n).rev() {
                 let j = self.rng.random_range(0..=i);
                 idx.swap(i, j);
@@ -234,8 +247,64 @@ impl Bc {
             progress.message(&format!("epoch {} loss {:.4}", epoch + 1, e.loss));
             log.push(e);
         }
+        self.order = idx;
         Ok(log)
     }
+}
+
+impl Stateful for Bc {
+    fn save_state(&self, key: &str, s: &mut State) {
+        self.policy.save_state(&format!("{key}.policy"), s);
+        self.adam.save_state(&format!("{key}.adam"), s);
+        s.put_rng(&format!("{key}.rng"), &self.rng);
+        let order: Vec<u64> = self.order.iter().map(|&i| i as u64).collect();
+        s.put_words(&format!("{key}.order"), &order);
+        s.put_count(&format!("{key}.updates"), self.updates as u64);
+        s.put_count(&format!("{key}.epochs"), self.epochs as u64);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        self.policy.load_state(&format!("{key}.policy"), s)?;
+        self.theta = self.policy.params();
+        self.adam.load_state(&format!("{key}.adam"), s)?;
+        self.rng = s.rng(&format!("{key}.rng"))?;
+        let order = s.words_any(&format!("{key}.order"))?;
+        let n = order.len();
+        let mut seen = vec![false; n];
+        for &i in &order {
+            if i as usize >= n || std::mem::replace(&mut seen[i as usize], true) {
+                return Err(Error::invalid(format!(
+                    "checkpoint: key `{key}.order`: not a permutation of 0..{n}"
+                )));
+            }
+        }
+        self.order = order.into_iter().map(|i| i as usize).collect();
+        self.updates = s.count(&format!("{key}.updates"), u64::MAX >> 1)? as usize;
+        self.epochs = s.count(&format!("{key}.epochs"), u64::MAX >> 1)? as usize;
+        Ok(())
+    }
+}
+
+/// A BC epoch's means as floats, for checkpoints.
+pub(crate) fn epochs_to_floats(log: &[BcEpoch]) -> Vec<f64> {
+    log.iter()
+        .flat_map(|e| [e.loss, e.neglogp, e.entropy])
+        .collect()
+}
+
+/// [`epochs_to_floats`] back.
+pub(crate) fn epochs_of_floats(v: &[f64]) -> Result<Vec<BcEpoch>> {
+    if !v.len().is_multiple_of(3) {
+        return Err(Error::invalid(
+            "checkpoint: the epochs' log is not a whole number of rows",
+        ));
+    }
+    Ok(v.chunks(3)
+        .map(|r| BcEpoch {
+            loss: r[0],
+            neglogp: r[1],
+            entropy: r[2],
+        })
+        .collect())
 }
 
 /// Clone the demonstrations `expert` into a policy over `space`.
@@ -244,14 +313,40 @@ pub fn train_bc(
     space: ActionSpace,
     cfg: &BcConfig,
     seed: u64,
+    checkpoint: Option<&Checkpoint>,
     progress: &dyn Progress,
 ) -> Result<BcFit> {
     let norm = expert.obs_normalizer();
     let x = norm.apply(expert.obs.view());
     let mut bc = Bc::new(x.ncols(), space, cfg, seed)?;
     let mb = cfg.batch_size.min(x.nrows()).max(1);
-    progress.set_len(x.nrows().div_ceil(mb) as u64 * cfg.epochs as u64);
-    let epochs = bc.fit(x.view(), expert.acts.view(), cfg.epochs, progress)?;
+    let per_epoch = x.nrows().div_ceil(mb) as u64;
+    progress.set_len(per_epoch * cfg.epochs as u64);
+    let made_by = format!(
+        "BC\n{cfg:?}\nseed {seed}\ndemonstrations {:016x}",
+        expert.fingerprint()
+    );
+    let total = cfg.epochs as u64;
+    let mut epochs = Vec::with_capacity(cfg.epochs.min(1 << 16));
+    let mut start = 0;
+    if let Some(st) = checkpoint.map(|c| c.load(&made_by)).transpose()?.flatten() {
+        start = st.count("loop.epochs", total)?;
+        bc.load_state("bc", &st)?;
+        epochs = epochs_of_floats(st.floats_any("loop.log")?)?;
+        progress.inc(start * per_epoch);
+    }
+    for done in start..total {
+        epochs.extend(bc.fit(x.view(), expert.acts.view(), 1, progress)?);
+        if let Some(c) = checkpoint
+            && c.due(done + 1, total)
+        {
+            let mut st = State::new();
+            st.put_count("loop.epochs", done + 1);
+            bc.save_state("bc", &mut st);
+            st.put("loop.log", &epochs_to_floats(&epochs));
+            c.save(st, &made_by)?;
+        }
+    }
     let mut policy = bc.policy;
     policy.set_normalizer(Some(norm));
     Ok(BcFit {
@@ -259,4 +354,49 @@ pub fn train_bc(
         epochs,
         updates: bc.updates,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::checkpoint::StopAfter;
+
+    /// Stopped in the middle of an epoch after saves every 3 epochs, then resumed: the
+    /// policy of a run never stopped, bit for bit.
+    #[test]
+    fn a_resumed_fit_is_the_uninterrupted_one() {
+        let n = 300;
+        let obs = Array2::from_shape_fn((n, 3), |(i, j)| ((i * 7 + j * 13) % 17) as f64 * 0.1);
+        let acts = Array2::from_shape_fn((n, 1), |(i, _)| ((i * 5) % 3) as f64);
+        let expert = ExpertData {
+            next_obs: obs.clone(),
+            obs,
+            acts,
+            terminal: vec![false; n],
+            episode_len: vec![0; n],
+            time_limit: 100,
+            n_traj: 3,
+        };
+        let cfg = BcConfig {
+            epochs: 12,
+            ..BcConfig::default()
+        };
+        let space = ActionSpace::Discrete(3);
+        let whole = train_bc(&expert, space.clone(), &cfg, 4, None, &irl::NoProgress).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let ck = Checkpoint {
+            dir: dir.path().to_path_buf(),
+            every: 3,
+            resume: false,
+        };
+        // 10 minibatches an epoch: stopped in epoch 8, after the save of epoch 6.
+        let stop = StopAfter::new(75);
+        let r = train_bc(&expert, space.clone(), &cfg, 4, Some(&ck), &stop);
+        assert!(matches!(r, Err(Error::Interrupted)));
+        let ck = Checkpoint { resume: true, ..ck };
+        let resumed = train_bc(&expert, space, &cfg, 4, Some(&ck), &irl::NoProgress).unwrap();
+        assert_eq!(resumed.policy.params(), whole.policy.params());
+        assert_eq!(resumed.epochs, whole.epochs);
+        assert_eq!(resumed.updates, whole.updates);
+    }
 }

@@ -21,6 +21,7 @@ use irl::{Error, Progress, Result};
 
 use crate::adversarial::bc::{Bc, BcConfig};
 use crate::adversarial::{ExpertData, obs_normalizer_of};
+use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::policy::{ObsNormalizer, Policy};
 use crate::rl::rollout::action_space_of;
 use crate::rl::run_episodes_with;
@@ -105,6 +106,7 @@ pub fn train_dagger(
     demos: Option<&ExpertData>,
     cfg: &DaggerConfig,
     seed: u64,
+    checkpoint: Option<&Checkpoint>,
     progress: &dyn Progress,
 ) -> Result<DaggerFit> {
     cfg.validate()
@@ -131,7 +133,48 @@ pub fn train_dagger(
     let mut rounds = Vec::with_capacity(cfg.rounds.min(1 << 16));
     let mut steps = 0u64;
     progress.set_len(cfg.rounds as u64);
-    for i in 0..cfg.rounds {
+    let made_by = format!(
+        "DAgger on {env_id}\n{cfg:?}\nseed {seed}\nexpert {:016x}\ndemonstrations {}",
+        crate::checkpoint::fingerprint(expert.params().iter().map(|p| p.to_bits())),
+        demos.map_or("none".into(), |d| format!("{:016x}", d.fingerprint()))
+    );
+    let total = cfg.rounds as u64;
+    let mut start = 0;
+    if let Some(st) = checkpoint.map(|c| c.load(&made_by)).transpose()?.flatten() {
+        start = st.count("loop.rounds", total)?;
+        let (d, a) = (obs.ncols(), acts.ncols());
+        let n = st.count("loop.samples", u64::MAX >> 8)? as usize;
+        obs = Array2::from_shape_vec((n, d), st.finite("loop.obs", n * d)?.to_vec())
+            .expect("checked length");
+        acts = Array2::from_shape_vec((n, a), st.finite("loop.acts", n * a)?.to_vec())
+            .expect("checked length");
+        norm = Some(ObsNormalizer {
+            mean: st.finite("loop.norm.mean", d)?.to_vec(),
+            std: st.finite("loop.norm.std", d)?.to_vec(),
+        });
+        let mut b = Bc::new(d, space.clone(), &cfg.bc, seed)?;
+        b.load_state("bc", &st)?;
+        bc = Some(b);
+        let log = st.floats_any("loop.log")?;
+        if log.len() != 4 * start as usize {
+            return Err(Error::invalid(format!(
+                "checkpoint: key `loop.log`: {} values, expected 4 per round done ({start})",
+                log.len()
+            )));
+        }
+        rounds = log
+            .chunks(4)
+            .map(|r| DaggerRound {
+                beta: r[0],
+                samples: r[1] as usize,
+                mean_return: r[2],
+                loss: r[3],
+            })
+            .collect();
+        steps = st.count("loop.steps", u64::MAX >> 1)?;
+        progress.inc(start);
+    }
+    for i in start as usize..cfg.rounds {
         let beta = cfg.beta(i);
         // Round i's episodes use the streams of episodes i·K … i·K + K − 1.
         let learner = bc.as_ref().map(|b| {
@@ -198,8 +241,34 @@ pub fn train_dagger(
             r.samples
         ));
         progress.inc(1);
-        progress.check()?;
         rounds.push(r);
+        if let Some(c) = checkpoint
+            && c.due(i as u64 + 1, total)
+        {
+            let mut st = State::new();
+            st.put_count("loop.rounds", i as u64 + 1);
+            st.put_count("loop.samples", obs.nrows() as u64);
+            st.put(
+                "loop.obs",
+                obs.as_standard_layout().as_slice().expect("standard"),
+            );
+            st.put(
+                "loop.acts",
+                acts.as_standard_layout().as_slice().expect("standard"),
+            );
+            let nm = norm.as_ref().expect("set in the first round");
+            st.put("loop.norm.mean", &nm.mean);
+            st.put("loop.norm.std", &nm.std);
+            b.save_state("bc", &mut st);
+            let log: Vec<f64> = rounds
+                .iter()
+                .flat_map(|r| [r.beta, r.samples as f64, r.mean_return, r.loss])
+                .collect();
+            st.put("loop.log", &log);
+            st.put_count("loop.steps", steps);
+            c.save(st, &made_by)?;
+        }
+        progress.check()?;
     }
     let mut policy = bc.expect("at least one round").policy;
     policy.set_normalizer(norm);
@@ -213,6 +282,44 @@ pub fn train_dagger(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Stopped after round 4 of 7 with saves every 2 rounds, then resumed: the policy and
+    /// log of a run never stopped, bit for bit.
+    #[test]
+    fn a_resumed_run_is_the_uninterrupted_one() {
+        use rand::SeedableRng;
+        let mut init = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let expert = Policy::new(
+            4,
+            crate::policy::ActionSpace::Discrete(2),
+            &[8],
+            0.0,
+            &mut init,
+        );
+        let cfg = DaggerConfig {
+            rounds: 7,
+            episodes_per_round: 2,
+            epochs_per_round: 2,
+            ..DaggerConfig::default()
+        };
+        let run = |ck: Option<&Checkpoint>, p: &dyn Progress| {
+            train_dagger("CartPole-v1", &expert, None, &cfg, 5, ck, p)
+        };
+        let whole = run(None, &irl::NoProgress).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let ck = Checkpoint {
+            dir: dir.path().to_path_buf(),
+            every: 2,
+            resume: false,
+        };
+        let r = run(Some(&ck), &crate::checkpoint::StopAfter::new(5));
+        assert!(matches!(r, Err(Error::Interrupted)));
+        let ck = Checkpoint { resume: true, ..ck };
+        let resumed = run(Some(&ck), &irl::NoProgress).unwrap();
+        assert_eq!(resumed.policy.params(), whole.policy.params());
+        assert_eq!(resumed.rounds, whole.rounds);
+        assert_eq!(resumed.steps, whole.steps);
+    }
 
     /// imitation's `LinearBetaSchedule(15)`: 1, 14/15, …, 1/15, then 0.
     #[test]

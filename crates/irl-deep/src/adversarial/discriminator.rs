@@ -7,6 +7,7 @@ use rand::Rng;
 #[cfg(doc)]
 use crate::adversarial::interpolates;
 use crate::adversarial::{discriminator_loss, side_accuracies};
+use crate::checkpoint::{State, Stateful};
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 
 /// An MLP logit with its optimiser and scratch buffers.
@@ -111,5 +112,21 @@ impl Discriminator {
         self.adam.step(self.net.params_mut(), &mut g);
         self.grad = g;
         out
+    }
+}
+
+impl Stateful for Discriminator {
+    fn save_state(&self, key: &str, s: &mut State) {
+        self.net.save_state(&format!("{key}.net"), s);
+        self.adam.save_state(&format!("{key}.adam"), s);
+        let (l, t) = self.last_accuracies;
+        s.put(&format!("{key}.last_accuracies"), &[l, t]);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> irl::Result<()> {
+        self.net.load_state(&format!("{key}.net"), s)?;
+        self.adam.load_state(&format!("{key}.adam"), s)?;
+        let a = s.floats(&format!("{key}.last_accuracies"), 2)?;
+        self.last_accuracies = (a[0], a[1]);
+        Ok(())
     }
 }

@@ -34,6 +34,7 @@ use crate::adversarial::{
     ExpertData, Generator, InputNorm, InputStats, RewardForm, RewardNorm, interpolates,
     state_action_inputs,
 };
+use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::policy::ObsNormalizer;
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 
@@ -361,6 +362,43 @@ impl RewardSource for GailReward {
         let (l, t) = self.disc.last_accuracies;
         Some((self.last.0, l, t))
     }
+    fn save_state(&self, key: &str, s: &mut State) {
+        self.disc.save_state(&format!("{key}.disc"), s);
+        self.inputs.save_state(&format!("{key}.inputs"), s);
+        self.reward_norm
+            .save_state(&format!("{key}.reward_norm"), s);
+        s.put_rng(&format!("{key}.rng"), &self.rng);
+        s.put(
+            &format!("{key}.r_abs"),
+            &self.r_abs.map_or(vec![], |r| vec![r]),
+        );
+        s.put(
+            &format!("{key}.learner_abs"),
+            &[self.learner_abs.0, self.learner_abs.1],
+        );
+        s.put(&format!("{key}.last"), &[self.last.0, self.last.1]);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        self.disc.load_state(&format!("{key}.disc"), s)?;
+        self.inputs.load_state(&format!("{key}.inputs"), s)?;
+        self.reward_norm
+            .load_state(&format!("{key}.reward_norm"), s)?;
+        self.rng = s.rng(&format!("{key}.rng"))?;
+        let r = s.floats_any(&format!("{key}.r_abs"))?;
+        self.r_abs = r.first().copied();
+        let a = s.finite(&format!("{key}.learner_abs"), 2)?;
+        self.learner_abs = (a[0], a[1]);
+        let l = s.floats(&format!("{key}.last"), 2)?;
+        self.last = (l[0], l[1]);
+        // The demonstrations' inputs under the restored normaliser.
+        self.expert_x = expert_inputs(
+            self.inputs.norm(),
+            &self.expert,
+            self.n_actions,
+            self.cfg.absorbing,
+        );
+        Ok(())
+    }
 }
 
 /// What a GAIL run produced: the generator's training and the discriminator.
@@ -379,6 +417,7 @@ pub fn train_gail<'a>(
     cfg: &GailConfig,
     total_steps: u64,
     seed: u64,
+    checkpoint: Option<&Checkpoint>,
     progress: &dyn Progress,
 ) -> Result<GailFit> {
     cfg.validate()
@@ -396,13 +435,18 @@ pub fn train_gail<'a>(
     // The discriminator's inputs: observation, action (one-hot when discrete), indicator.
     let n_in = obs_space.dim() + space.n().unwrap_or(space.dim()) + usize::from(cfg.absorbing);
     crate::nn::ensure_fits(n_in, &cfg.disc_hidden, 1)?;
+    let made_by = format!(
+        "GAIL\n{cfg:?}\ndemonstrations {:016x}",
+        expert.fingerprint()
+    );
     let mut reward = GailReward::new(cfg.clone(), expert, &space, seed);
-    let trained = crate::rl::train(
+    let trained = crate::rl::on_policy::train_with(
         sim,
         &cfg.generator,
         total_steps,
         seed,
         &mut reward,
+        checkpoint.map(|c| (c, made_by.as_str())),
         progress,
     )?;
     Ok(GailFit { trained, reward })

@@ -34,6 +34,7 @@ use irl::demos::{Actions, Trajectories};
 use irl::{Error, Result};
 use irl_gym::{Env, Space};
 
+use crate::checkpoint::{State, Stateful};
 use crate::policy::{ObsNormalizer, RunningObsNorm};
 
 /// The generator of GAIL and AIRL: an on-policy optimiser, run by the one loop
@@ -160,6 +161,20 @@ pub struct ExpertData {
 }
 
 impl ExpertData {
+    /// A hash of every value (for checkpoints: a run resumes on the data it started on).
+    pub fn fingerprint(&self) -> u64 {
+        let bits = |a: &Array2<f64>| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        crate::checkpoint::fingerprint(
+            bits(&self.obs)
+                .into_iter()
+                .chain(bits(&self.acts))
+                .chain(bits(&self.next_obs))
+                .chain(self.terminal.iter().map(|&t| u64::from(t)))
+                .chain(self.episode_len.iter().map(|&l| l as u64))
+                .chain([self.time_limit as u64, self.n_traj as u64]),
+        )
+    }
+
     /// Number of transitions.
     pub fn len(&self) -> usize {
         self.terminal.len()
@@ -467,6 +482,38 @@ pub struct RewardNorm {
     count: f64,
     clip: f64,
     center: bool,
+}
+
+impl Stateful for InputStats {
+    fn save_state(&self, key: &str, s: &mut State) {
+        s.put(&format!("{key}.mean"), &self.norm.mean);
+        s.put(&format!("{key}.std"), &self.norm.std);
+        s.put_count(&format!("{key}.fitted"), u64::from(self.fitted));
+        if let Some(r) = &self.running {
+            r.save_state(&format!("{key}.running"), s);
+        }
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        let d = self.norm.mean.len();
+        self.norm.mean = s.finite(&format!("{key}.mean"), d)?.to_vec();
+        self.norm.std = s.finite(&format!("{key}.std"), d)?.to_vec();
+        self.fitted = s.count(&format!("{key}.fitted"), 1)? == 1;
+        if let Some(r) = &mut self.running {
+            r.load_state(&format!("{key}.running"), s)?;
+        }
+        Ok(())
+    }
+}
+
+impl Stateful for RewardNorm {
+    fn save_state(&self, key: &str, s: &mut State) {
+        s.put(key, &[self.mean, self.var, self.count]);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        let v = s.finite(key, 3)?;
+        (self.mean, self.var, self.count) = (v[0], v[1], v[2]);
+        Ok(())
+    }
 }
 
 impl RewardNorm {

@@ -99,6 +99,20 @@ impl RewardScaler {
     }
 }
 
+impl crate::checkpoint::Stateful for RewardScaler {
+    fn save_state(&self, key: &str, s: &mut crate::checkpoint::State) {
+        s.put(&format!("{key}.returns"), &self.returns);
+        s.put(&format!("{key}.last_std"), &[self.last_std]);
+        self.rms.save_state(&format!("{key}.rms"), s);
+    }
+    fn load_state(&mut self, key: &str, s: &crate::checkpoint::State) -> irl::Result<()> {
+        let n = self.returns.len();
+        self.returns = s.finite(&format!("{key}.returns"), n)?.to_vec();
+        self.last_std = s.finite(&format!("{key}.last_std"), 1)?[0];
+        self.rms.load_state(&format!("{key}.rms"), s)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -17,11 +17,97 @@ use rand_chacha::ChaCha8Rng;
 
 use irl::{Error, Progress, Result};
 
+use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::policy::{Policy, ValueNet};
 use crate::rl::rollout::{Collector, RewardSource, RolloutBuffer, action_space_of};
 use crate::rl::{
-    Ppo, PpoConfig, Simulator, Trained, Trpo, TrpoConfig, UpdateStats, gym_err, report,
+    LogRow, Ppo, PpoConfig, Simulator, Trained, Trpo, TrpoConfig, UpdateStats, gym_err, report,
 };
+
+/// Fields of a [`LogRow`] as floats, in order (the discriminator's three last, NaN when
+/// absent, with a flag before them).
+const LOG_FIELDS: usize = 16;
+
+/// The learning curve and its log into a checkpoint.
+fn save_log(log: &[LogRow], curve: &[(u64, f64)], s: &mut State) {
+    let mut rows = Vec::with_capacity(log.len() * LOG_FIELDS);
+    for r in log {
+        let u = &r.update;
+        let (flag, d) = r
+            .disc
+            .map_or((0.0, (f64::NAN, f64::NAN, f64::NAN)), |d| (1.0, d));
+        rows.extend([
+            r.steps as f64,
+            r.episodes as f64,
+            r.mean_return,
+            u.policy_loss,
+            u.value_loss,
+            u.entropy,
+            u.approx_kl,
+            u.clip_fraction,
+            u.grad_norm,
+            u.step_fraction,
+            u.updates as f64,
+            u.samples as f64,
+            flag,
+            d.0,
+            d.1,
+            d.2,
+        ]);
+    }
+    s.put("loop.log", &rows);
+    s.put_words(
+        "loop.curve_steps",
+        &curve.iter().map(|c| c.0).collect::<Vec<_>>(),
+    );
+    s.put(
+        "loop.curve_returns",
+        &curve.iter().map(|c| c.1).collect::<Vec<_>>(),
+    );
+}
+
+/// [`save_log`]'s log back.
+fn load_log(s: &State) -> Result<Vec<LogRow>> {
+    let rows = s.floats_any("loop.log")?;
+    if !rows.len().is_multiple_of(LOG_FIELDS) {
+        return Err(Error::invalid(format!(
+            "checkpoint: key `loop.log`: {} values, expected a multiple of {LOG_FIELDS}",
+            rows.len()
+        )));
+    }
+    Ok(rows
+        .chunks(LOG_FIELDS)
+        .map(|r| LogRow {
+            steps: r[0] as u64,
+            episodes: r[1] as usize,
+            mean_return: r[2],
+            update: UpdateStats {
+                policy_loss: r[3],
+                value_loss: r[4],
+                entropy: r[5],
+                approx_kl: r[6],
+                clip_fraction: r[7],
+                grad_norm: r[8],
+                step_fraction: r[9],
+                updates: r[10] as usize,
+                samples: r[11] as usize,
+            },
+            disc: (r[12] != 0.0).then_some((r[13], r[14], r[15])),
+        })
+        .collect())
+}
+
+/// [`save_log`]'s curve back.
+fn load_curve(s: &State) -> Result<Vec<(u64, f64)>> {
+    let steps = s.words_any("loop.curve_steps")?;
+    let rets = s.floats_any("loop.curve_returns")?;
+    if steps.len() != rets.len() {
+        return Err(Error::invalid(
+            "checkpoint: the learning curve's steps and returns differ in length",
+        ));
+    }
+    Ok(steps.into_iter().zip(rets.iter().copied()).collect())
+}
 
 /// Which on-policy optimiser, with its settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -132,6 +218,21 @@ impl Learner {
     }
 }
 
+impl Learner {
+    fn save_state(&self, s: &mut State) {
+        match self {
+            Learner::Trpo(t) => t.save_state("trpo", s),
+            Learner::Ppo(p) => p.save_state("ppo", s),
+        }
+    }
+    fn load_state(&mut self, s: &State) -> Result<()> {
+        match self {
+            Learner::Trpo(t) => t.load_state("trpo", s),
+            Learner::Ppo(p) => p.load_state("ppo", s),
+        }
+    }
+}
+
 /// Train `algo` on `sim` (a simulator id, or the caller's environments) for (at least)
 /// `total_steps` environment steps with the rewards of `reward`. The returned policy carries
 /// the frozen observation normaliser.
@@ -141,6 +242,21 @@ pub fn train<'a>(
     total_steps: u64,
     seed: u64,
     reward: &mut dyn RewardSource,
+    progress: &dyn Progress,
+) -> Result<Trained> {
+    train_with(sim, algo, total_steps, seed, reward, None, progress)
+}
+
+/// [`train`], saving itself to `checkpoint` every few updates (or going on from its last
+/// save). `checkpoint.1` names what else made the run (the reward source's settings and
+/// data); a resumed run must have been made by the same.
+pub fn train_with<'a>(
+    sim: impl Into<Simulator<'a>>,
+    algo: &OnPolicy,
+    total_steps: u64,
+    seed: u64,
+    reward: &mut dyn RewardSource,
+    checkpoint: Option<(&Checkpoint, &str)>,
     progress: &dyn Progress,
 ) -> Result<Trained> {
     let sim = sim.into();
@@ -163,6 +279,7 @@ pub fn train<'a>(
             s.n_steps, s.n_envs
         ),
     )?;
+    let sim_name = sim.name().to_string();
     let mut collector = match sim {
         Simulator::Id(env_id) => Collector::new(
             env_id,
@@ -197,7 +314,31 @@ pub fn train<'a>(
     let mut curve = Vec::with_capacity(cap);
     let mut log = Vec::with_capacity(cap);
     let mut last = UpdateStats::default();
-    for k in 0..n_updates {
+    let made_by = checkpoint.map(|(_, other)| {
+        format!(
+            "on-policy run on {}\nsteps {total_steps}\nseed {seed}\n{algo:?}\n{other}",
+            sim_name
+        )
+    });
+    let mut start = 0;
+    if let Some((ck, _)) = checkpoint {
+        if !collector.can_checkpoint() {
+            return Err(Error::invalid(
+                "these environments cannot be checkpointed (only the built-in simulators can)",
+            ));
+        }
+        if let Some(st) = ck.load(made_by.as_deref().unwrap_or_default())? {
+            start = st.count("loop.updates", n_updates)?;
+            learner.load_state(&st)?;
+            collector.load_state("collector", &st)?;
+            reward.load_state("reward", &st)?;
+            log = load_log(&st)?;
+            curve = load_curve(&st)?;
+            last = log.last().map_or(UpdateStats::default(), |r| r.update);
+            progress.inc(start * per);
+        }
+    }
+    for k in start..n_updates {
         // 1. Roll out π_θ; the reward source (a discriminator learns first) rewards the batch.
         let inputs = collector.obs_norm.as_ref().map(|r| r.frozen());
         reward.set_policy(learner.policy(), inputs.as_ref());
@@ -232,6 +373,17 @@ pub fn train<'a>(
             progress,
             per,
         );
+        if let Some((ck, _)) = checkpoint
+            && ck.due(k + 1, n_updates)
+        {
+            let mut st = State::new();
+            st.put_count("loop.updates", k + 1);
+            learner.save_state(&mut st);
+            collector.save_state("collector", &mut st);
+            reward.save_state("reward", &mut st);
+            save_log(&log, &curve, &mut st);
+            ck.save(st, made_by.as_deref().unwrap_or_default())?;
+        }
         progress.check()?;
     }
     let (mut policy, value) = match learner {

@@ -16,6 +16,8 @@ use rand_chacha::ChaCha8Rng;
 
 use irl::{Progress, Result};
 
+use crate::checkpoint::{State, Stateful};
+
 use crate::nn::{Adam, AdamConfig, Workspace};
 use crate::policy::{Policy, PolicyWorkspace, ValueNet};
 use crate::rl::config::PpoConfig;
@@ -313,4 +315,23 @@ pub fn train_ppo<'a>(
 ) -> Result<Trained> {
     let algo = crate::rl::OnPolicy::Ppo(cfg.clone());
     crate::rl::on_policy::train(env, &algo, total_steps, seed, reward, progress)
+}
+
+impl Stateful for Ppo {
+    fn save_state(&self, key: &str, s: &mut State) {
+        self.policy.save_state(&format!("{key}.policy"), s);
+        self.value.save_state(&format!("{key}.value"), s);
+        self.pol_adam.save_state(&format!("{key}.pol_adam"), s);
+        self.val_adam.save_state(&format!("{key}.val_adam"), s);
+        s.put_rng(&format!("{key}.rng"), &self.rng);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        self.policy.load_state(&format!("{key}.policy"), s)?;
+        self.theta = self.policy.params();
+        self.value.load_state(&format!("{key}.value"), s)?;
+        self.pol_adam.load_state(&format!("{key}.pol_adam"), s)?;
+        self.val_adam.load_state(&format!("{key}.val_adam"), s)?;
+        self.rng = s.rng(&format!("{key}.rng"))?;
+        Ok(())
+    }
 }

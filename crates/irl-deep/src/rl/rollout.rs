@@ -18,6 +18,7 @@ use rand_chacha::ChaCha8Rng;
 
 use irl_gym::{Actions, Space, VecEnv, VecStep, VectorEnv};
 
+use crate::checkpoint::{State, Stateful};
 use crate::nn::Workspace;
 use crate::policy::{ActionSpace, ObsNormalizer, Policy, RunningObsNorm, ValueNet};
 use crate::rl::gae::{absorbing_value, gae};
@@ -76,6 +77,13 @@ pub trait RewardSource {
     /// samples, for the learning curve.
     fn disc_stats(&self) -> Option<(f64, f64, f64)> {
         None
+    }
+    /// Write what the next rewards depend on (a discriminator, its optimiser, its streams)
+    /// into a checkpoint under `key`; nothing by default (a reward without a state).
+    fn save_state(&self, _key: &str, _s: &mut State) {}
+    /// Read back a [`RewardSource::save_state`].
+    fn load_state(&mut self, _key: &str, _s: &State) -> irl::Result<()> {
+        Ok(())
     }
 }
 
@@ -276,6 +284,12 @@ impl Collector {
         }
     }
 
+    /// Whether the environments can be saved in a checkpoint (the built-in ones can; a
+    /// caller's may not).
+    pub fn can_checkpoint(&self) -> bool {
+        self.venv.snapshot().is_some()
+    }
+
     /// Network inputs for raw observations with the current statistics.
     pub fn normalize(&self, obs: ArrayView2<'_, f64>) -> Array2<f64> {
         match &self.obs_norm {
@@ -426,6 +440,71 @@ impl Collector {
             &mut buf.advantages,
             &mut buf.returns,
         );
+        Ok(())
+    }
+}
+
+impl Stateful for Collector {
+    /// The environments' snapshot (nothing for environments that cannot give one: a run
+    /// checks [`Collector::can_checkpoint`] first), their current observations and inputs,
+    /// the running statistics, the action stream and the episodes so far.
+    fn save_state(&self, key: &str, s: &mut State) {
+        if let Some(snap) = self.venv.snapshot() {
+            s.put_words(&format!("{key}.envs.words"), &snap.words);
+            s.put(&format!("{key}.envs.floats"), &snap.floats);
+        }
+        s.put(&format!("{key}.obs"), &self.step.obs);
+        s.put(
+            &format!("{key}.x"),
+            self.cur_x.as_slice().expect("contiguous"),
+        );
+        if let Some(r) = &self.obs_norm {
+            r.save_state(&format!("{key}.obs_norm"), s);
+        }
+        if let Some(r) = &self.reward_scaler {
+            r.save_state(&format!("{key}.reward_scaler"), s);
+        }
+        s.put_rng(&format!("{key}.rng"), &self.rng);
+        s.put(&format!("{key}.episode_returns"), &self.episode_returns);
+        let lens: Vec<u64> = self.episode_lengths.iter().map(|&l| l as u64).collect();
+        s.put_words(&format!("{key}.episode_lengths"), &lens);
+        s.put_count(&format!("{key}.steps"), self.steps);
+    }
+
+    fn load_state(&mut self, key: &str, s: &State) -> irl::Result<()> {
+        let snap = irl_gym::VecSnapshot {
+            words: s.words_any(&format!("{key}.envs.words"))?,
+            floats: s.floats_any(&format!("{key}.envs.floats"))?.to_vec(),
+        };
+        self.venv
+            .restore(&snap)
+            .map_err(|e| irl::Error::invalid(format!("checkpoint's environments: {e}")))?;
+        let n = self.step.obs.len();
+        self.step.obs = s.finite(&format!("{key}.obs"), n)?.to_vec();
+        let x = s.finite(&format!("{key}.x"), self.cur_x.len())?;
+        self.cur_x
+            .as_slice_mut()
+            .expect("contiguous")
+            .copy_from_slice(x);
+        if let Some(r) = &mut self.obs_norm {
+            r.load_state(&format!("{key}.obs_norm"), s)?;
+        }
+        if let Some(r) = &mut self.reward_scaler {
+            r.load_state(&format!("{key}.reward_scaler"), s)?;
+        }
+        self.rng = s.rng(&format!("{key}.rng"))?;
+        let rets = s.floats_any(&format!("{key}.episode_returns"))?;
+        let lens = s.words_any(&format!("{key}.episode_lengths"))?;
+        if lens.len() != rets.len() {
+            return Err(irl::Error::invalid(format!(
+                "checkpoint: {} episode returns but {} lengths",
+                rets.len(),
+                lens.len()
+            )));
+        }
+        self.episode_returns = rets.to_vec();
+        self.episode_lengths = lens.iter().map(|&l| l as usize).collect();
+        self.steps = s.count(&format!("{key}.steps"), u64::MAX >> 1)?;
         Ok(())
     }
 }

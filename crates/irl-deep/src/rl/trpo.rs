@@ -15,6 +15,8 @@ use rand_chacha::ChaCha8Rng;
 
 use irl::{Progress, Result};
 
+use crate::checkpoint::{State, Stateful};
+
 use crate::nn::{Adam, AdamConfig, Workspace};
 use crate::policy::{Policy, PolicyWorkspace, ValueNet};
 use crate::rl::cg::{conjugate_gradient, dot};
@@ -224,4 +226,20 @@ pub fn train_trpo<'a>(
 ) -> Result<Trained> {
     let algo = crate::rl::OnPolicy::Trpo(cfg.clone());
     crate::rl::on_policy::train(env, &algo, total_steps, seed, reward, progress)
+}
+
+impl Stateful for Trpo {
+    fn save_state(&self, key: &str, s: &mut State) {
+        self.policy.save_state(&format!("{key}.policy"), s);
+        self.value.save_state(&format!("{key}.value"), s);
+        self.val_adam.save_state(&format!("{key}.val_adam"), s);
+        s.put_rng(&format!("{key}.rng"), &self.rng);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        self.policy.load_state(&format!("{key}.policy"), s)?;
+        self.value.load_state(&format!("{key}.value"), s)?;
+        self.val_adam.load_state(&format!("{key}.val_adam"), s)?;
+        self.rng = s.rng(&format!("{key}.rng"))?;
+        Ok(())
+    }
 }

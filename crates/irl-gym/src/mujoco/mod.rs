@@ -94,6 +94,9 @@ fn model(id: &str, file: &str) -> Result<Arc<MjModel>, Error> {
     Ok(m)
 }
 
+/// The state components a snapshot carries (`mjSTATE_INTEGRATION`).
+const INTEGRATION: u32 = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as u32;
+
 /// What every task shares: Gymnasium's `MujocoEnv` (model, data, initial state, frame skip).
 pub(crate) struct Sim {
     data: MjData<Arc<MjModel>>,
@@ -190,6 +193,35 @@ impl Sim {
     /// qpos then qvel.
     pub(crate) fn state(&self) -> Vec<f64> {
         [self.qpos(), self.qvel()].concat()
+    }
+
+    /// MuJoCo's integration state (`mj_getState` with `mjSTATE_INTEGRATION`: time, qpos,
+    /// qvel, act, the solver's warm start qacc_warmstart, ctrl, applied forces, …), then the
+    /// bodies' positions xpos. The next `mj_step` recomputes everything else, but the
+    /// warm start changes the solver's result in the last bits, and Ant reads its torso's
+    /// xpos before stepping (left from the last step's `mj_forward`, one substep behind
+    /// qpos), so both travel with the snapshot.
+    pub(crate) fn snapshot(&self) -> Vec<f64> {
+        let mut s = self.data.state(INTEGRATION).into_vec();
+        s.extend(self.data.xpos().iter().flatten());
+        s
+    }
+
+    /// Restore a [`Sim::snapshot`] of this model (its length checked by the caller).
+    pub(crate) fn restore(&mut self, snapshot: &[f64]) {
+        let n = snapshot.len() - 3 * self.data.xpos().len();
+        self.data
+            .set_state(&snapshot[..n], INTEGRATION)
+            .expect("a snapshot of this model has the integration state's length");
+        for (x, s) in self
+            .data
+            .xpos_mut()
+            .iter_mut()
+            .flatten()
+            .zip(&snapshot[n..])
+        {
+            *x = *s;
+        }
     }
 }
 

@@ -75,4 +75,10 @@ impl Dynamics for Walker2d {
     fn set_state(&mut self, state: &[f64]) {
         self.sim.set_state(state);
     }
+    fn snapshot(&self) -> Vec<f64> {
+        self.sim.snapshot()
+    }
+    fn restore(&mut self, snapshot: &[f64]) {
+        self.sim.restore(snapshot);
+    }
 }
