@@ -383,8 +383,10 @@ impl MappedNpz {
     /// `None` when the file cannot be mapped or is not a zip archive.
     pub(crate) fn open(path: &Path) -> Option<MappedNpz> {
         let file = File::open(path).ok()?;
-        // SAFETY: a private read-only map, dropped once the arrays are read. If another
-        // process truncated the file meanwhile, reading would fault (mmap's known caveat).
+        // SAFETY: a private read-only map, dropped once the arrays are read. A file rewritten
+        // meanwhile the way irl (and any atomic writer) writes, a new file renamed over the
+        // path, leaves the mapped one whole (tested below); only another program truncating
+        // this very file during the read could make it fault, mmap's known caveat.
         let map = unsafe { memmap2::Mmap::map(&file) }.ok()?;
         let mut members = Vec::new();
         {
@@ -557,6 +559,25 @@ where
 mod tests {
     use super::*;
     use ndarray::{Array1, Array2, Ix1, Ix2, array};
+
+    /// The map's justification: rewriting the input as `irl` writes every file (a temporary
+    /// file renamed over it), even shorter, while it is mapped, leaves the map reading the
+    /// old bytes, without a fault.
+    #[test]
+    fn a_mapped_file_rewritten_atomically_keeps_its_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("m.npz");
+        let big = Array1::from_iter((0..100_000).map(|i| i as f64));
+        write_npz(&p, |o| o.add("x", &big)).unwrap();
+        let map = MappedNpz::open(&p).unwrap();
+        write_npz(&p, |o| o.add("x", &array![1.0f64])).unwrap();
+        let (kind, bytes) = map.vector("x").unwrap();
+        assert_eq!(kind, b'f');
+        assert_eq!(bytes.len(), 8 * 100_000);
+        let last = f64::from_le_bytes(bytes[bytes.len() - 8..].try_into().unwrap());
+        assert_eq!(last, 99_999.0);
+        assert_eq!(NpzIn::open(&p).unwrap().f64_array::<Ix1>("x").unwrap().len(), 1);
+    }
 
     #[test]
     fn round_trip_and_dtype_leniency() {

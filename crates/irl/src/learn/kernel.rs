@@ -11,7 +11,7 @@ use crate::plan::kernel::{
     Backup, Next, PAR_MIN_WORK, backward_chunk, chunk_states, entry_start, forward_chunk,
     shifted_exp, weights_chunk,
 };
-use crate::plan::team::{Shared, run_passes};
+use crate::plan::team::{At, Shared, run_passes};
 use crate::plan::{FinalState, Method};
 
 /// Reusable buffers of [`soft_gradient`].
@@ -129,46 +129,59 @@ pub fn soft_gradient(
         let acc = Shared::new(occ);
         let coef = &ws.coef;
         let slot = |t: usize| t % 2 * n..t % 2 * n + n;
+        let maxima = |t: usize| t % 2 * n_chunks..t % 2 * n_chunks + n_chunks;
         // max V_t from the chunks' maxima (max is exact: the same c as one pass over V_t)
-        let max_of = |t: usize| {
-            // SAFETY: read after Back(t), before Back(t − 2) writes the slot again.
-            let maxima = unsafe { chunk_max.read(t % 2 * n_chunks..t % 2 * n_chunks + n_chunks) };
-            maxima.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        let max_of = |at: At, t: usize| {
+            // SAFETY: Back(t) wrote them in an earlier pass; Back(t − 2) writes them again.
+            let m = unsafe { chunk_max.read(at, maxima(t)) };
+            m.iter().copied().fold(f64::NEG_INFINITY, f64::max)
         };
-        // SAFETY: (every access below) a pass writes only its chunk's states (or entries) of
-        // one buffer slot and reads slots that no chunk of the pass writes: Back(t) writes
-        // V_t and its chunk's max (slots t mod 2) and π_t, and reads V_{t+1} and the maxima
-        // (the other slots) and Z'; Z(t) writes Z' and reads V_{t+1} and the maxima of
-        // V_{t+1}; Forward(t) writes D_{t+1}, the occupancy and the weights of step t + 1
-        // (slot t + 1 mod 2), and reads the weights of step t and π_{t+1}.
-        run_passes(passes.len(), n_chunks, &|k, i| unsafe {
+        // Each pass writes only its chunk's states (or entries) of one buffer slot, and reads
+        // slots that no chunk of the pass writes: Back(t) writes V_t, its chunk's max (slots
+        // t mod 2) and π_t, and reads V_{t+1}, its maxima (the other slots) and Z'; Z(t)
+        // writes Z' and reads V_{t+1} and its maxima; Forward(t) writes D_{t+1}, the occupancy
+        // and the weights of step t + 1 (slot t + 1 mod 2), and reads the weights of step t
+        // and π_{t+1}. Checked builds verify every access below against that.
+        run_passes(passes.len(), n_chunks, &|k, i| {
+            let at = (k, i);
             let (lo, hi) = (i * c, (i * c + c).min(n));
             match passes[k] {
                 Pass::Z(t) => {
                     let (src, max) = if t + 1 < h {
-                        (&v.read(slot(t + 1))[lo..hi], max_of(t + 1))
+                        // SAFETY: V_{t+1}, written by Back(t + 1) before.
+                        let v1 = unsafe { v.read(at, slot(t + 1)) };
+                        (&v1[lo..hi], max_of(at, t + 1))
                     } else {
                         (&reward[lo..hi], reward_max)
                     };
-                    shifted_exp(src, max, z.write(lo..hi));
+                    // SAFETY: this chunk's states of Z'.
+                    shifted_exp(src, max, unsafe { z.write(at, lo..hi) });
                 }
                 Pass::Back(t) => {
                     let next = backed_up(t).then(|| {
                         let src = if t + 1 < h {
-                            v.read(slot(t + 1))
+                            // SAFETY: V_{t+1}, the other slot.
+                            unsafe { v.read(at, slot(t + 1)) }
                         } else {
                             reward
                         };
                         let max = match (maxent, t + 1 < h) {
                             (false, _) => 0.0,
-                            (true, true) => max_of(t + 1),
+                            (true, true) => max_of(at, t + 1),
                             (true, false) => reward_max,
                         };
-                        let zs = if maxent { z.read(0..n) } else { &[][..] };
+                        let zs = if maxent {
+                            // SAFETY: Z', written by Z(t) before.
+                            unsafe { z.read(at, 0..n) }
+                        } else {
+                            &[][..]
+                        };
                         Next::with_z(src, zs, max)
                     });
-                    let v_t = v.write(t % 2 * n + lo..t % 2 * n + hi);
-                    let pol = pi.write(t * m + ent(lo)..t * m + ent(hi));
+                    // SAFETY: this chunk's states of V_t.
+                    let v_t = unsafe { v.write(at, t % 2 * n + lo..t % 2 * n + hi) };
+                    // SAFETY: the entries of π_t of this chunk's states.
+                    let pol = unsafe { pi.write(at, t * m + ent(lo)..t * m + ent(hi)) };
                     let (pi_t, p_pi) = match b.fanout {
                         Some(_) => (None, Some(pol)),
                         None => (Some(pol), None),
@@ -176,42 +189,36 @@ pub fn soft_gradient(
                     backward_chunk(&b, next, lo, None, v_t, pi_t, p_pi);
                     if maxent {
                         let max = v_t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                        chunk_max.write(t % 2 * n_chunks + i..t % 2 * n_chunks + i + 1)[0] = max;
+                        let k = t % 2 * n_chunks + i;
+                        // SAFETY: this chunk's own maximum.
+                        let own = unsafe { chunk_max.write(at, k..k + 1) };
+                        own[0] = max;
                     }
                 }
                 Pass::Weights => {
-                    let pol = pi.read(0..m);
-                    weights_chunk(
-                        na,
-                        b.fanout,
-                        lo,
-                        &initial[lo..hi],
-                        pol,
-                        w.write(ent(lo)..ent(hi)),
-                    );
+                    // SAFETY: π_0, written by Back(0) before; this chunk's entries of the
+                    // weights.
+                    let (pol, w0) = unsafe { (pi.read(at, 0..m), w.write(at, ent(lo)..ent(hi))) };
+                    weights_chunk(na, b.fanout, lo, &initial[lo..hi], pol, w0);
                 }
                 Pass::Forward(t) => {
-                    let w_t = w.read(t % 2 * m..t % 2 * m + m);
+                    // SAFETY: the weights of step t, written by the pass before.
+                    let w_t = unsafe { w.read(at, t % 2 * m..t % 2 * m + m) };
                     let then = (t + 1 < steps).then(|| {
                         let base = (t + 1) % 2 * m;
-                        (
-                            pi.read((t + 1) * m..(t + 2) * m),
-                            w.write(base + ent(lo)..base + ent(hi)),
-                        )
+                        // SAFETY: π_{t+1}, written by Back(t + 1); this chunk's entries of
+                        // the other slot of weights.
+                        unsafe {
+                            (
+                                pi.read(at, (t + 1) * m..(t + 2) * m),
+                                w.write(at, base + ent(lo)..base + ent(hi)),
+                            )
+                        }
                     });
                     let (pol, w_next) = then.unzip();
-                    let acc_c = Some(acc.write(lo..hi));
-                    forward_chunk(
-                        p,
-                        b.fanout,
-                        lo,
-                        w_t,
-                        d.write(lo..hi),
-                        acc_c,
-                        coef[t],
-                        pol,
-                        w_next,
-                    );
+                    // SAFETY: this chunk's states of D_{t+1} and of the occupancy.
+                    let (d_c, acc_c) = unsafe { (d.write(at, lo..hi), acc.write(at, lo..hi)) };
+                    forward_chunk(p, b.fanout, lo, w_t, d_c, Some(acc_c), coef[t], pol, w_next);
                 }
             }
         });

@@ -437,15 +437,16 @@ fn q_block(b: &Backup, next: Option<Next>, s0: usize, out: &mut [f64]) {
     }
 }
 
-/// Σ_k p_k x(j_k) over one CSR row. The caller checks once per step that `x` has an entry
-/// per state; the indices are below the state count by [`Transitions`]' invariant.
+/// Σ_k p_k x(j_k) over one CSR row. Every index of `succ` must be below `x.len()`: the
+/// callers assert `x`'s length once per chunk against the bound their indices have by
+/// [`Transitions`]' invariant (successors below the state count; the rows of `incoming`
+/// below S·A).
 #[inline(always)]
 fn row_dot(succ: &[u32], prob: &[f64], x: &[f64]) -> f64 {
     let mut acc = 0.0;
     for (&j, &p) in succ.iter().zip(prob) {
         debug_assert!((j as usize) < x.len());
-        // SAFETY: j < n_states (checked when the transitions were built) = x.len() (asserted
-        // by the caller).
+        // SAFETY: j < x.len(), the caller's assertion with Transitions' invariant.
         acc += p * unsafe { *x.get_unchecked(j as usize) };
     }
     acc
@@ -709,11 +710,12 @@ fn forward_chunk_any(
 fn gather_chunk(p: &Transitions, fanout: Option<&Fanout>, s0: usize, w: &[f64], d: &mut [f64]) {
     match fanout {
         Some(f) => {
+            assert_eq!(w.len(), f.entries(), "one weight per fanout entry");
             let starts = &f.in_start[s0..=s0 + d.len()];
             for (x, se) in d.iter_mut().zip(starts.windows(2)) {
                 let mut sum = 0.0;
                 for &e in &f.in_entry[se[0]..se[1]] {
-                    // SAFETY: e < entries() = w.len(), asserted by the caller.
+                    // SAFETY: e < entries() (the fanout's invariant) = w.len() (asserted).
                     sum += unsafe { *w.get_unchecked(e as usize) };
                 }
                 *x = sum;
@@ -721,9 +723,14 @@ fn gather_chunk(p: &Transitions, fanout: Option<&Fanout>, s0: usize, w: &[f64], 
         }
         None => {
             let inc = p.incoming();
+            assert_eq!(
+                w.len(),
+                p.n_states() * p.n_actions(),
+                "one weight per (s, a)"
+            );
             let starts = &inc.start[s0..=s0 + d.len()];
             for (x, se) in d.iter_mut().zip(starts.windows(2)) {
-                // (inc.row < S·A = w.len(), asserted by the caller)
+                // (inc.row < S·A = w.len(), asserted above)
                 *x = row_dot(&inc.row[se[0]..se[1]], &inc.prob[se[0]..se[1]], w);
             }
         }

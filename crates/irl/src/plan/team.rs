@@ -125,10 +125,28 @@ impl Drop for FailOnUnwind<'_> {
 }
 
 /// A buffer that the chunks of one pass write in disjoint pieces and later passes read.
+///
+/// Each access names the pass and chunk it is made from ([`At`]). Builds with debug
+/// assertions (and this crate's tests) log the accesses of the current pass and panic on one
+/// that breaks the promise of [`Shared::write`] / [`Shared::read`]: a range that one chunk
+/// writes while another chunk of the same pass reads or writes any part of it. Passes are
+/// separated by [`run_passes`]' barrier, so the log only holds the current pass.
 pub(crate) struct Shared<'a> {
     ptr: *mut f64,
     len: usize,
     _buf: PhantomData<&'a mut [f64]>,
+    #[cfg(any(debug_assertions, test))]
+    log: std::sync::Mutex<Vec<Access>>,
+}
+
+/// Where an access comes from: (pass, chunk), the arguments of [`run_passes`]' body.
+pub(crate) type At = (usize, usize);
+
+#[cfg(any(debug_assertions, test))]
+struct Access {
+    at: At,
+    range: Range<usize>,
+    write: bool,
 }
 
 // SAFETY: access goes through the unsafe methods below, whose callers keep the pieces that
@@ -143,31 +161,66 @@ impl<'a> Shared<'a> {
             ptr: buf.as_mut_ptr(),
             len: buf.len(),
             _buf: PhantomData,
+            #[cfg(any(debug_assertions, test))]
+            log: std::sync::Mutex::new(Vec::new()),
         }
     }
 
-    /// # Safety
-    /// No other thread reads or writes `r` until the current pass ends.
-    #[allow(clippy::mut_from_ref)]
-    pub unsafe fn write(&self, r: Range<usize>) -> &mut [f64] {
+    /// The bounds always; the promise of `write` / `read` in checked builds.
+    fn check(&self, at: At, r: &Range<usize>, write: bool) {
         assert!(
             r.start <= r.end && r.end <= self.len,
             "{r:?} within {}",
             self.len
         );
-        // SAFETY: in bounds (asserted); exclusive by the caller's promise.
+        #[cfg(any(debug_assertions, test))]
+        {
+            let mut log = self.log.lock().unwrap_or_else(|e| e.into_inner());
+            // Every access of an earlier pass happened before the barrier that began this one.
+            log.retain(|a| a.at.0 == at.0);
+            let clash = log.iter().find(|a| {
+                a.at.1 != at.1
+                    && (a.write || write)
+                    && a.range.start < r.end
+                    && r.start < a.range.end
+            });
+            if let Some(a) = clash {
+                panic!(
+                    "pass {}: chunk {} {} {r:?} while chunk {} {} {:?}",
+                    at.0,
+                    at.1,
+                    if write { "writes" } else { "reads" },
+                    a.at.1,
+                    if a.write { "writes" } else { "reads" },
+                    a.range
+                );
+            }
+            log.push(Access {
+                at,
+                range: r.clone(),
+                write,
+            });
+        }
+    }
+
+    /// The piece `r` to write, from chunk `at.1` of pass `at.0`.
+    ///
+    /// # Safety
+    /// No other chunk of the pass reads or writes any part of `r` (checked in debug builds).
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn write(&self, at: At, r: Range<usize>) -> &mut [f64] {
+        self.check(at, &r, true);
+        // SAFETY: in bounds (checked); exclusive by the caller's promise.
         unsafe { std::slice::from_raw_parts_mut(self.ptr.add(r.start), r.len()) }
     }
 
+    /// The piece `r` to read, from chunk `at.1` of pass `at.0`.
+    ///
     /// # Safety
-    /// No thread writes `r` during the current pass.
-    pub unsafe fn read(&self, r: Range<usize>) -> &[f64] {
-        assert!(
-            r.start <= r.end && r.end <= self.len,
-            "{r:?} within {}",
-            self.len
-        );
-        // SAFETY: in bounds (asserted); not written concurrently by the caller's promise.
+    /// No other chunk of the pass writes any part of `r` (checked in debug builds).
+    pub unsafe fn read(&self, at: At, r: Range<usize>) -> &[f64] {
+        self.check(at, &r, false);
+        // SAFETY: in bounds (checked); not written concurrently by the caller's promise.
         unsafe { std::slice::from_raw_parts(self.ptr.add(r.start), r.len()) }
     }
 }
@@ -202,8 +255,8 @@ mod tests {
                 // SAFETY: pass k reads slot k mod 2 whole and writes its chunk of the other.
                 let (src, dst) = unsafe {
                     (
-                        x.read(from..from + n),
-                        x.write(to + c * chunk..to + (c + 1) * chunk),
+                        x.read((k, c), from..from + n),
+                        x.write((k, c), to + c * chunk..to + (c + 1) * chunk),
                     )
                 };
                 for (j, y) in dst.iter_mut().enumerate() {
@@ -214,6 +267,31 @@ mod tests {
         });
         let got = &buf[passes % 2 * n..][..n];
         assert_eq!(got, &want[..]);
+    }
+
+    #[test]
+    fn checked_builds_catch_a_broken_promise() {
+        let mut buf = vec![0.0; 64];
+        let x = Shared::new(&mut buf);
+        // SAFETY: nothing runs concurrently here; the check must refuse the second access.
+        unsafe {
+            x.write((0, 0), 0..32);
+            x.read((0, 0), 16..24); // the chunk's own piece
+            x.read((0, 1), 32..64);
+            x.read((0, 2), 40..48); // two chunks may read one piece
+            x.write((1, 1), 0..8); // a new pass: the last one's pieces are free again
+        }
+        for (at, r, write) in [((1, 2), 4..12, false), ((1, 3), 7..9, true)] {
+            let got = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| unsafe {
+                // SAFETY: as above; refused before any access.
+                if write {
+                    x.write(at, r);
+                } else {
+                    x.read(at, r);
+                }
+            }));
+            assert!(got.is_err());
+        }
     }
 
     #[test]
