@@ -302,33 +302,43 @@ impl Stateful for crate::policy::ValueNet {
     }
 }
 
+/// Running moments (mean, variance and count) under `key`.
+fn save_moments(key: &str, s: &mut State, mean: &[f64], var: &[f64], count: f64) {
+    s.put(&format!("{key}.mean"), mean);
+    s.put(&format!("{key}.var"), var);
+    s.put(&format!("{key}.count"), &[count]);
+}
+
+/// [`save_moments`]' moments back into `mean`, `var` (their lengths kept) and `count`.
+fn load_moments(
+    key: &str,
+    s: &State,
+    mean: &mut Vec<f64>,
+    var: &mut Vec<f64>,
+    count: &mut f64,
+) -> Result<()> {
+    let d = mean.len();
+    *mean = s.finite(&format!("{key}.mean"), d)?.to_vec();
+    *var = s.finite(&format!("{key}.var"), d)?.to_vec();
+    *count = s.finite(&format!("{key}.count"), 1)?[0];
+    Ok(())
+}
+
 impl Stateful for crate::policy::RunningObsNorm {
     fn save_state(&self, key: &str, s: &mut State) {
-        s.put(&format!("{key}.mean"), &self.mean);
-        s.put(&format!("{key}.var"), &self.var);
-        s.put(&format!("{key}.count"), &[self.count]);
+        save_moments(key, s, &self.mean, &self.var, self.count);
     }
     fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
-        let d = self.mean.len();
-        self.mean = s.finite(&format!("{key}.mean"), d)?.to_vec();
-        self.var = s.finite(&format!("{key}.var"), d)?.to_vec();
-        self.count = s.finite(&format!("{key}.count"), 1)?[0];
-        Ok(())
+        load_moments(key, s, &mut self.mean, &mut self.var, &mut self.count)
     }
 }
 
 impl Stateful for crate::rl::normalize::RunningMeanStd {
     fn save_state(&self, key: &str, s: &mut State) {
-        s.put(&format!("{key}.mean"), &self.mean);
-        s.put(&format!("{key}.var"), &self.var);
-        s.put(&format!("{key}.count"), &[self.count]);
+        save_moments(key, s, &self.mean, &self.var, self.count);
     }
     fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
-        let d = self.mean.len();
-        self.mean = s.finite(&format!("{key}.mean"), d)?.to_vec();
-        self.var = s.finite(&format!("{key}.var"), d)?.to_vec();
-        self.count = s.finite(&format!("{key}.count"), 1)?[0];
-        Ok(())
+        load_moments(key, s, &mut self.mean, &mut self.var, &mut self.count)
     }
 }
 

@@ -673,13 +673,10 @@ impl Adam {
     pub fn step(&mut self, params: &mut [f64], grad: &mut [f64]) -> f64 {
         assert_eq!(params.len(), self.m.len(), "Adam: parameter count");
         assert_eq!(grad.len(), self.m.len(), "Adam: gradient length");
-        let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
-        if let Some(max) = self.config.max_grad_norm {
-            let coef = max / (norm + 1e-6);
-            if coef < 1.0 {
-                grad.iter_mut().for_each(|g| *g *= coef);
-            }
-        }
+        let norm = match self.config.max_grad_norm {
+            Some(max) => clip_grad_norm(&mut [grad], max),
+            None => grad.iter().map(|g| g * g).sum::<f64>().sqrt(),
+        };
         self.t += 1;
         let AdamConfig {
             lr,
@@ -718,6 +715,34 @@ impl crate::checkpoint::Stateful for Adam {
         self.config.lr = s.finite(&format!("{key}.lr"), 1)?[0];
         self.t = s.count(&format!("{key}.t"), i32::MAX as u64)?;
         Ok(())
+    }
+}
+
+/// Scale `grads` (several flat blocks sharing one norm) so that their joint Euclidean norm is
+/// at most `max_norm`, as torch's `clip_grad_norm_`: by max_norm / (norm + 1e-6) when that is
+/// below 1 (a non-finite norm scales nothing). Returns the norm before clipping.
+pub fn clip_grad_norm(grads: &mut [&mut [f64]], max_norm: f64) -> f64 {
+    let norm = grads
+        .iter()
+        .map(|g| g.iter().map(|x| x * x).sum::<f64>())
+        .sum::<f64>()
+        .sqrt();
+    let coef = max_norm / (norm + 1e-6);
+    if norm.is_finite() && coef < 1.0 {
+        for g in grads.iter_mut() {
+            g.iter_mut().for_each(|x| *x *= coef);
+        }
+    }
+    norm
+}
+
+/// Shuffle the minibatch order `idx` in place (Fisher–Yates from the end, one draw per
+/// position, from the learner's own stream): PPO's epochs, TRPO's critic, behaviour cloning.
+pub fn shuffle<R: rand::Rng + ?Sized>(idx: &mut [usize], rng: &mut R) {
+    use rand::RngExt;
+    for i in (1..idx.len()).rev() {
+        let j = rng.random_range(0..=i);
+        idx.swap(i, j);
     }
 }
 

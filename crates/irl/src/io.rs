@@ -576,7 +576,14 @@ mod tests {
         assert_eq!(bytes.len(), 8 * 100_000);
         let last = f64::from_le_bytes(bytes[bytes.len() - 8..].try_into().unwrap());
         assert_eq!(last, 99_999.0);
-        assert_eq!(NpzIn::open(&p).unwrap().f64_array::<Ix1>("x").unwrap().len(), 1);
+        assert_eq!(
+            NpzIn::open(&p)
+                .unwrap()
+                .f64_array::<Ix1>("x")
+                .unwrap()
+                .len(),
+            1
+        );
     }
 
     #[test]

@@ -9,14 +9,14 @@
 //! into the policy file (`obs_mean`, `obs_std`), so the saved policy acts on raw observations.
 
 use ndarray::{Array1, Array2};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use irl::{Error, Progress, Result};
 
 use crate::adversarial::ExpertData;
 use crate::checkpoint::{Checkpoint, State, Stateful};
-use crate::nn::{Adam, AdamConfig};
+use crate::nn::{Adam, AdamConfig, shuffle};
 use crate::policy::{ActionSpace, Policy};
 
 /// BC's settings (imitation 1.0's defaults).
@@ -200,10 +200,7 @@ impl Bc {
         for _ in 0..epochs {
             let epoch = self.epochs;
             self.epochs += 1;
-            for i in (1..n).rev() {
-                let j = self.rng.random_range(0..=i);
-                idx.swap(i, j);
-            }
+            shuffle(&mut idx, &mut self.rng);
             let mut sum = BcEpoch {
                 loss: 0.0,
                 neglogp: 0.0,

@@ -62,28 +62,10 @@ pub fn linear_schedule(start: f64, progress: f64, anneal: bool) -> f64 {
     }
 }
 
-/// Scale `grads` (several flat blocks sharing one norm) so that their joint Euclidean norm is at
-/// most `max_norm`; returns the norm before clipping.
-pub fn clip_grad_norm(grads: &mut [&mut [f64]], max_norm: f64) -> f64 {
-    let norm = grads
-        .iter()
-        .map(|g| g.iter().map(|x| x * x).sum::<f64>())
-        .sum::<f64>()
-        .sqrt();
-    if norm > max_norm && norm.is_finite() {
-        let s = max_norm / (norm + 1e-6);
-        for g in grads.iter_mut() {
-            for x in g.iter_mut() {
-                *x *= s;
-            }
-        }
-    }
-    norm
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::clip_grad_norm;
 
     fn fd(f: impl Fn(f64) -> f64, x: f64) -> f64 {
         let h = 1e-6;

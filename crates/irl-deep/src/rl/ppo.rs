@@ -11,19 +11,17 @@
 //! clipped, Adam with an optional linear learning-rate and clip-range anneal).
 
 use ndarray::{Array1, Array2};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use irl::{Progress, Result};
 
 use crate::checkpoint::{State, Stateful};
 
-use crate::nn::{Adam, AdamConfig, Workspace};
+use crate::nn::{Adam, AdamConfig, Workspace, clip_grad_norm, shuffle};
 use crate::policy::{Policy, PolicyWorkspace, ValueNet};
 use crate::rl::config::PpoConfig;
-use crate::rl::objectives::{
-    clip_grad_norm, clipped_surrogate, linear_schedule, normalize_advantages, value_loss,
-};
+use crate::rl::objectives::{clipped_surrogate, linear_schedule, normalize_advantages, value_loss};
 use crate::rl::rollout::{RewardSource, RolloutBuffer};
 use crate::rl::{Trained, UpdateStats};
 
@@ -85,11 +83,7 @@ impl Ppo {
         let mut stats = UpdateStats::default();
         let mut n_mb = 0usize;
         'epochs: for _ in 0..cfg.n_epochs {
-            // Fisher–Yates with our own stream.
-            for i in (1..n).rev() {
-                let j = self.rng.random_range(0..=i);
-                idx.swap(i, j);
-            }
+            shuffle(&mut idx, &mut self.rng);
             let mut kl_sum = 0.0;
             let mut kl_n = 0usize;
             for chunk in idx.chunks(mb) {

@@ -10,14 +10,14 @@
 //! (GAIL) can use it directly.
 
 use ndarray::{Array1, Array2};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use irl::{Progress, Result};
 
 use crate::checkpoint::{State, Stateful};
 
-use crate::nn::{Adam, AdamConfig, Workspace};
+use crate::nn::{Adam, AdamConfig, Workspace, shuffle};
 use crate::policy::{Policy, PolicyWorkspace, ValueNet};
 use crate::rl::cg::{conjugate_gradient, dot};
 use crate::rl::config::TrpoConfig;
@@ -181,10 +181,7 @@ impl Trpo {
         let mut last = 0.0;
         let mut steps = 0;
         for _ in 0..self.cfg.n_critic_updates {
-            for i in (1..n).rev() {
-                let j = self.rng.random_range(0..=i);
-                idx.swap(i, j);
-            }
+            shuffle(&mut idx, &mut self.rng);
             let mut loss = 0.0;
             for chunk in idx.chunks(mb) {
                 let m = chunk.len();
