@@ -1,8 +1,11 @@
 //! `irl-deep`: the neural parts of `irl` (MLP, policies, PPO, TRPO, adversarial imitation).
 
 pub mod adversarial;
+pub mod bc;
 pub mod checkpoint;
+pub mod dagger;
 pub mod deep_maxent;
+pub mod expert;
 pub mod netfile;
 pub mod nn;
 pub mod policy;

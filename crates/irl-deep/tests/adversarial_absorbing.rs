@@ -6,8 +6,8 @@
 use irl::demos::{Actions, Observations, Trajectories};
 use irl_deep::adversarial::absorbing::{AbsorbingWeight, absorbing_value};
 use irl_deep::adversarial::airl::Transitions;
-use irl_deep::adversarial::expert_data;
 use irl_deep::adversarial::gail::{GailConfig, GailReward, train_gail};
+use irl_deep::expert::expert_data;
 use irl_deep::policy::{Policy, ValueNet};
 use irl_deep::rl::rollout::action_space_of;
 use irl_deep::rl::{Collector, RewardSource, RolloutBuffer, TransitionBatch, run_episodes};

@@ -2,8 +2,8 @@
 //! against the environment, and cloning a hand-written CartPole controller.
 
 use irl::demos::{Actions, Observations, Trajectories};
-use irl_deep::adversarial::bc::{BcConfig, bc_loss_and_grad, train_bc};
-use irl_deep::adversarial::expert_data;
+use irl_deep::bc::{BcConfig, bc_loss_and_grad, train_bc};
+use irl_deep::expert::expert_data;
 use irl_deep::policy::{ActionSpace, Policy};
 use irl_deep::rl::rollout::action_space_of;
 use irl_deep::rl::run_episodes;

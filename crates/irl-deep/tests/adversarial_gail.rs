@@ -3,8 +3,8 @@
 
 use irl::demos::{Actions, Observations, Trajectories};
 use irl_deep::adversarial::discriminator::Discriminator;
-use irl_deep::adversarial::expert_data;
 use irl_deep::adversarial::gail::{GailConfig, GailReward, train_gail};
+use irl_deep::expert::expert_data;
 use irl_deep::rl::run_episodes;
 use irl_gym::{Action, make};
 use ndarray::Array2;

@@ -15,11 +15,11 @@ use rand_chacha::ChaCha8Rng;
 
 use irl::Progress as _;
 use irl_deep::adversarial::airl::{AirlConfig, train_airl};
-use irl_deep::adversarial::bc::{BcConfig, train_bc};
-use irl_deep::adversarial::dagger::{DaggerConfig, train_dagger};
 use irl_deep::adversarial::gail::{GailConfig, train_gail};
 use irl_deep::adversarial::reward_file::LearnedReward;
-use irl_deep::adversarial::{expert_data, expert_data_for};
+use irl_deep::bc::{BcConfig, train_bc};
+use irl_deep::dagger::{DaggerConfig, train_dagger};
+use irl_deep::expert::{expert_data, expert_data_for};
 use irl_deep::policy::Policy;
 use irl_deep::rl::rollout::action_space_of;
 use irl_deep::rl::{PpoConfig, Trained, TrpoConfig, train_ppo, train_trpo};
@@ -699,7 +699,7 @@ fn imitate<'py>(
     let (obs_space, act_space, limit) = target.spaces()?;
     let custom = matches!(target, Target::Custom(_));
     let layers = layer_of(settings_json, algo)?;
-    let expert_of = |d: &PyTrajectories| -> PyResult<irl_deep::adversarial::ExpertData> {
+    let expert_of = |d: &PyTrajectories| -> PyResult<irl_deep::expert::ExpertData> {
         match &target {
             Target::Id(id) => {
                 let e = irl_gym::make(id).map_err(gym_err)?;

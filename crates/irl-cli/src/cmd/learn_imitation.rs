@@ -19,10 +19,11 @@ use std::time::Instant;
 use anyhow::Result;
 use irl::demos::Trajectories;
 use irl_deep::adversarial::airl::{AirlConfig, train_airl};
-use irl_deep::adversarial::bc::{BcConfig, train_bc};
-use irl_deep::adversarial::dagger::{DaggerConfig, train_dagger};
 use irl_deep::adversarial::gail::{GailConfig, train_gail};
-use irl_deep::adversarial::{ExpertData, Generator, RewardForm, expert_data};
+use irl_deep::adversarial::{Generator, RewardForm};
+use irl_deep::bc::{BcConfig, train_bc};
+use irl_deep::dagger::{DaggerConfig, train_dagger};
+use irl_deep::expert::{ExpertData, expert_data};
 use irl_deep::policy::Policy;
 use irl_deep::rl::rollout::action_space_of;
 

@@ -45,10 +45,11 @@ use crate::adversarial::absorbing::{AbsorbingWeight, absorbing_input, absorbing_
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    ExpertData, Generator, InputNorm, InputStats, RewardForm, RewardNorm, discriminator_loss,
-    interpolates, side_accuracies, state_inputs,
+    Generator, InputNorm, InputStats, RewardForm, RewardNorm, discriminator_loss, interpolates,
+    side_accuracies, state_inputs,
 };
 use crate::checkpoint::{Checkpoint, State, Stateful};
+use crate::expert::ExpertData;
 use crate::nn::{Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ActionSpace, Dist, ObsNormalizer, Policy};
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};

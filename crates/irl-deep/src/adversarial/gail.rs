@@ -31,10 +31,10 @@ use crate::adversarial::absorbing::{
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    ExpertData, Generator, InputNorm, InputStats, RewardForm, RewardNorm, interpolates,
-    state_action_inputs,
+    Generator, InputNorm, InputStats, RewardForm, RewardNorm, interpolates, state_action_inputs,
 };
 use crate::checkpoint::{Checkpoint, State, Stateful};
+use crate::expert::ExpertData;
 use crate::policy::ObsNormalizer;
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 

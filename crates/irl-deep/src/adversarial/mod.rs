@@ -1,8 +1,9 @@
-//! Imitation from demonstrations on a simulator: behaviour cloning ([`bc`]), GAIL
-//! ([`gail`]) and AIRL ([`airl`]).
+//! Adversarial imitation from demonstrations on a simulator: GAIL ([`gail`]) and AIRL
+//! ([`airl`]); behaviour cloning and DAgger, which need no discriminator, are
+//! [`crate::bc`] and [`crate::dagger`], and the demonstrations as transitions
+//! [`crate::expert`].
 //!
-//! Shared pieces live here: the expert transitions checked against the environment's spaces
-//! ([`ExpertData`]), the discriminator's cross-entropy ([`discriminator_loss`]), the running
+//! Shared pieces live here: the discriminator's cross-entropy ([`discriminator_loss`]), the running
 //! reward normaliser ([`RewardNorm`]) and the discriminator's input normaliser
 //! ([`InputStats`]). The generator is [`crate::rl::on_policy`]'s loop, the same as RL's: each
 //! rollout goes to the discriminator (a [`crate::rl::RewardSource`]), which learns from it and
@@ -22,19 +23,16 @@
 
 pub mod absorbing;
 pub mod airl;
-pub mod bc;
-pub mod dagger;
 pub mod discriminator;
 pub mod gail;
 pub mod reward_file;
 
 use ndarray::{Array2, ArrayView2};
 
-use irl::demos::{Actions, Trajectories};
-use irl::{Error, Result};
-use irl_gym::{Env, Space};
+use irl::Result;
 
 use crate::checkpoint::{State, Stateful};
+use crate::expert::obs_normalizer_of;
 use crate::policy::{ObsNormalizer, RunningObsNorm};
 
 /// The generator of GAIL and AIRL: an on-policy optimiser, run by the one loop
@@ -138,209 +136,6 @@ impl InputStats {
             None => false,
         }
     }
-}
-
-/// The demonstrations as aligned transition rows (s, a, s', terminal).
-#[derive(Clone, Debug)]
-pub struct ExpertData {
-    /// `(n, obs_dim)` raw observations s_t.
-    pub obs: Array2<f64>,
-    /// `(n, act_dim)` actions (discrete: the index as f64).
-    pub acts: Array2<f64>,
-    /// `(n, obs_dim)` the observation the step reached.
-    pub next_obs: Array2<f64>,
-    /// Whether s' is a true termination: the last step of a trajectory flagged `terminal`
-    /// that did not end at the time limit (see [`expert_data`]).
-    pub terminal: Vec<bool>,
-    /// The trajectory's length at its terminal row, else 0.
-    pub episode_len: Vec<usize>,
-    /// The environment's time limit.
-    pub time_limit: usize,
-    /// Number of trajectories.
-    pub n_traj: usize,
-}
-
-impl ExpertData {
-    /// A hash of every value (for checkpoints: a run resumes on the data it started on).
-    pub fn fingerprint(&self) -> u64 {
-        let bits = |a: &Array2<f64>| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        crate::checkpoint::fingerprint(
-            bits(&self.obs)
-                .into_iter()
-                .chain(bits(&self.acts))
-                .chain(bits(&self.next_obs))
-                .chain(self.terminal.iter().map(|&t| u64::from(t)))
-                .chain(self.episode_len.iter().map(|&l| l as u64))
-                .chain([self.time_limit as u64, self.n_traj as u64]),
-        )
-    }
-
-    /// Number of transitions.
-    pub fn len(&self) -> usize {
-        self.terminal.len()
-    }
-    /// Whether there are none.
-    pub fn is_empty(&self) -> bool {
-        self.terminal.is_empty()
-    }
-    /// Number of trajectories that ended by termination.
-    pub fn n_terminated(&self) -> usize {
-        self.terminal.iter().filter(|t| **t).count()
-    }
-
-    /// The frozen input normaliser of BC's policy and of the discriminators: the
-    /// observations' statistics ([`obs_normalizer_of`]).
-    pub fn obs_normalizer(&self) -> ObsNormalizer {
-        obs_normalizer_of(self.obs.view())
-    }
-}
-
-/// Mean and std (√(var + 1e-8), as `RunningObsNorm::frozen`) of the rows of `obs`.
-pub fn obs_normalizer_of(obs: ArrayView2<'_, f64>) -> ObsNormalizer {
-    let n = obs.nrows().max(1) as f64;
-    let d = obs.ncols();
-    let mut mean = vec![0.0; d];
-    let mut var = vec![0.0; d];
-    for r in obs.rows() {
-        for j in 0..d {
-            mean[j] += r[j] / n;
-        }
-    }
-    for r in obs.rows() {
-        for j in 0..d {
-            var[j] += (r[j] - mean[j]).powi(2) / n;
-        }
-    }
-    let std = var.iter().map(|v| (v + 1e-8).sqrt()).collect();
-    ObsNormalizer { mean, std }
-}
-
-/// The demonstrations of `demos` as transitions, after checking them against the simulator's
-/// observation space (width) and action space (kind, width, range). Errors are
-/// [`Error::Invalid`] naming the file, the key and the first offending row.
-///
-/// Terminations: imitation (like Stable-Baselines3's `done`) flags `terminal` on every episode
-/// that ended, time-limit ends included, while `irl rollout` flags only true terminations. A
-/// flagged trajectory counts as terminated when it is shorter than the environment's time
-/// limit or its final observation satisfies the environment's termination test
-/// ([`Env::terminates_at`]); otherwise it was truncated, and it gets no absorbing state.
-pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
-    expert_data_for(
-        demos,
-        &env.observation_space(),
-        &env.action_space(),
-        env.max_episode_steps(),
-        &|o| env.terminates_at(o),
-    )
-}
-
-/// [`expert_data`] for an environment known by its spaces, time limit and termination test
-/// (a user's Gymnasium environment: `|_| false`, so a flagged trajectory counts as terminated
-/// when it is shorter than the time limit).
-pub fn expert_data_for(
-    demos: &Trajectories,
-    obs_space: &Space,
-    act_space: &Space,
-    time_limit: usize,
-    terminates_at: &dyn Fn(&[f64]) -> bool,
-) -> Result<ExpertData> {
-    let src = demos.source();
-    let obs_dim = obs_space.dim();
-    let first = demos
-        .obs_rows(0)
-        .ok_or_else(|| Error::invalid(format!("{src}: key `obs`: tabular state indices, but the environment needs observation vectors of width {obs_dim}")))?;
-    if first.ncols() != obs_dim {
-        return Err(Error::invalid(format!(
-            "{src}: key `obs`: observations of width {}, but the environment's have width {obs_dim}",
-            first.ncols()
-        )));
-    }
-    let act_dim = act_space.dim();
-    match (demos.actions(), act_space) {
-        (Actions::Discrete(a), Space::Discrete { n }) => {
-            if let Some((i, v)) = a.iter().enumerate().find(|(_, v)| **v >= *n) {
-                return Err(Error::invalid(format!(
-                    "{src}: key `acts`: index {i}: action {v}, but the environment has {n} actions (0..{})",
-                    n - 1
-                )));
-            }
-        }
-        (Actions::Continuous(m), Space::Box { low, high }) => {
-            if m.ncols() != act_dim {
-                return Err(Error::invalid(format!(
-                    "{src}: key `acts`: actions of width {}, but the environment's have width {act_dim}",
-                    m.ncols()
-                )));
-            }
-            for (i, r) in m.rows().into_iter().enumerate() {
-                for j in 0..act_dim {
-                    // f32-stored bounds: allow their rounding.
-                    let tol = 1e-6 * (1.0 + low[j].abs().max(high[j].abs()));
-                    if r[j] < low[j] - tol || r[j] > high[j] + tol {
-                        return Err(Error::invalid(format!(
-                            "{src}: key `acts`: index {i}: component {j} is {}, outside the action range [{}, {}]",
-                            r[j], low[j], high[j]
-                        )));
-                    }
-                }
-            }
-        }
-        (Actions::Discrete(_), Space::Box { .. }) => {
-            return Err(Error::invalid(format!(
-                "{src}: key `acts`: integer (discrete) actions, but the environment's actions are continuous of width {act_dim}"
-            )));
-        }
-        (Actions::Continuous(_), Space::Discrete { n }) => {
-            return Err(Error::invalid(format!(
-                "{src}: key `acts`: real (continuous) actions, but the environment has {n} discrete actions"
-            )));
-        }
-    }
-    let n: usize = demos.n_actions_total();
-    let mut obs = Array2::zeros((n, obs_dim));
-    let mut next_obs = Array2::zeros((n, obs_dim));
-    let mut acts = Array2::zeros((n, act_dim));
-    let mut terminal = vec![false; n];
-    let mut episode_len = vec![0; n];
-    let mut k = 0;
-    for i in 0..demos.n_traj() {
-        let o = demos.obs_rows(i).expect("vector observations");
-        let t = demos.len_of(i);
-        obs.slice_mut(ndarray::s![k..k + t, ..])
-            .assign(&o.slice(ndarray::s![..t, ..]));
-        next_obs
-            .slice_mut(ndarray::s![k..k + t, ..])
-            .assign(&o.slice(ndarray::s![1.., ..]));
-        match demos.discrete_actions(i) {
-            Some(a) => {
-                for (r, &v) in a.iter().enumerate() {
-                    acts[[k + r, 0]] = v as f64;
-                }
-            }
-            None => acts
-                .slice_mut(ndarray::s![k..k + t, ..])
-                .assign(&demos.act_rows(i).expect("continuous actions")),
-        }
-        if t > 0 && demos.terminal()[i] && (t < time_limit || terminates_at(&o.row(t).to_vec())) {
-            terminal[k + t - 1] = true;
-            episode_len[k + t - 1] = t;
-        }
-        k += t;
-    }
-    if n == 0 {
-        return Err(Error::invalid(format!(
-            "{src}: key `acts`: no transitions (every trajectory is empty)"
-        )));
-    }
-    Ok(ExpertData {
-        obs,
-        acts,
-        next_obs,
-        terminal,
-        episode_len,
-        time_limit,
-        n_traj: demos.n_traj(),
-    })
 }
 
 /// Points on the segments between paired learner and teacher rows, x̂_r = u_r·x_l,r +

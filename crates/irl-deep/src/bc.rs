@@ -14,8 +14,8 @@ use rand_chacha::ChaCha8Rng;
 
 use irl::{Error, Progress, Result};
 
-use crate::adversarial::ExpertData;
 use crate::checkpoint::{Checkpoint, State, Stateful};
+use crate::expert::ExpertData;
 use crate::nn::{Adam, AdamConfig, shuffle};
 use crate::policy::{ActionSpace, Policy};
 

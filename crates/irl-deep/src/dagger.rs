@@ -19,9 +19,9 @@ use ndarray::{Array2, Axis, concatenate};
 
 use irl::{Error, Progress, Result};
 
-use crate::adversarial::bc::{Bc, BcConfig};
-use crate::adversarial::{ExpertData, obs_normalizer_of};
+use crate::bc::{Bc, BcConfig};
 use crate::checkpoint::{Checkpoint, State, Stateful};
+use crate::expert::{ExpertData, obs_normalizer_of};
 use crate::policy::{ObsNormalizer, Policy};
 use crate::rl::rollout::action_space_of;
 use crate::rl::run_episodes_with;
