@@ -539,6 +539,7 @@ impl TabularFit {
         let curve =
             |f: fn(&irl::learn::Record) -> f64| log.curve.iter().map(f).collect::<Array1<f64>>();
         let settings = self.settings.to_string();
+        let config = toml_of(&self.settings)?;
         irl::io::write_npz(path, |o| {
             o.add("reward", &fit.reward)?;
             o.add("theta", &fit.theta)?;
@@ -587,14 +588,46 @@ impl TabularFit {
                 &Array1::from(log.final_state.to_string().into_bytes()),
             )?;
             o.add("model", &Array1::from(self.model.as_bytes().to_vec()))?;
-            o.add("settings", &Array1::from(settings.into_bytes()))
+            o.add("settings", &Array1::from(settings.into_bytes()))?;
+            o.add("config", &Array1::from(config.into_bytes()))
         })
     }
+}
+
+/// The settings as TOML, as every other output records them (`config`): the JSON object's
+/// keys without its nulls (TOML has none: an unset setting is absent).
+fn toml_of(settings: &serde_json::Value) -> Result<String> {
+    fn strip(v: &serde_json::Value) -> serde_json::Value {
+        match v {
+            serde_json::Value::Object(m) => serde_json::Value::Object(
+                m.iter()
+                    .filter(|(_, x)| !x.is_null())
+                    .map(|(k, x)| (k.clone(), strip(x)))
+                    .collect(),
+            ),
+            other => other.clone(),
+        }
+    }
+    toml::to_string(&strip(settings))
+        .map_err(|e| Error::Numeric(format!("writing the settings as TOML: {e}")))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_toml_config_is_the_json_settings_without_nulls() {
+        let j = serde_json::json!({"algo": "mce", "lr": null, "hidden": [16, 16], "tol": 1e-4,
+            "horizon": 50, "discount": 0.99});
+        let t: toml::Table = toml::from_str(&toml_of(&j).unwrap()).unwrap();
+        assert_eq!(t.len(), 5);
+        assert!(!t.contains_key("lr"));
+        assert_eq!(t["algo"].as_str(), Some("mce"));
+        assert_eq!(t["tol"].as_float(), Some(1e-4));
+        assert_eq!(t["horizon"].as_integer(), Some(50));
+        assert_eq!(t["hidden"].as_array().unwrap().len(), 2);
+    }
 
     #[test]
     fn settings_parse_by_name_and_refuse_unknown_keys() {

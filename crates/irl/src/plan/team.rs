@@ -201,6 +201,8 @@ impl<'a> Shared<'a> {
                 write,
             });
         }
+        #[cfg(not(any(debug_assertions, test)))]
+        let _ = (at, write);
     }
 
     /// The piece `r` to write, from chunk `at.1` of pass `at.0`.
