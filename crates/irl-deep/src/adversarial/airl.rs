@@ -46,7 +46,7 @@ use crate::adversarial::gail::sample_indices;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
     Generator, InputNorm, InputStats, RewardForm, RewardNorm, discriminator_loss, interpolates,
-    side_accuracies, state_inputs,
+    load_source, save_source, side_accuracies, state_inputs,
 };
 use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::expert::ExpertData;
@@ -772,33 +772,23 @@ impl RewardSource for AirlReward {
         Some((self.last.0, l, t))
     }
     fn save_state(&self, key: &str, s: &mut State) {
-        self.disc.save_state(&format!("{key}.disc"), s);
-        self.inputs.save_state(&format!("{key}.inputs"), s);
-        self.reward_norm
-            .save_state(&format!("{key}.reward_norm"), s);
-        s.put_rng(&format!("{key}.rng"), &self.rng);
-        s.put(
-            &format!("{key}.r_abs"),
-            &self.r_abs.map_or(vec![], |r| vec![r]),
+        let parts = (
+            &self.disc as &dyn Stateful,
+            &self.inputs,
+            &self.reward_norm,
+            &self.rng,
         );
-        s.put(
-            &format!("{key}.learner_abs"),
-            &[self.learner_abs.0, self.learner_abs.1],
-        );
-        s.put(&format!("{key}.last"), &[self.last.0, self.last.1]);
+        save_source(key, s, parts, self.r_abs, self.learner_abs, self.last);
     }
     fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
-        self.disc.load_state(&format!("{key}.disc"), s)?;
-        self.inputs.load_state(&format!("{key}.inputs"), s)?;
-        self.reward_norm
-            .load_state(&format!("{key}.reward_norm"), s)?;
-        self.rng = s.rng(&format!("{key}.rng"))?;
-        let r = s.floats_any(&format!("{key}.r_abs"))?;
-        self.r_abs = r.first().copied();
-        let a = s.finite(&format!("{key}.learner_abs"), 2)?;
-        self.learner_abs = (a[0], a[1]);
-        let l = s.floats(&format!("{key}.last"), 2)?;
-        self.last = (l[0], l[1]);
+        (self.r_abs, self.learner_abs, self.last) = load_source(
+            key,
+            s,
+            &mut self.disc,
+            &mut self.inputs,
+            &mut self.reward_norm,
+            &mut self.rng,
+        )?;
         // The demonstrations' transitions under the restored normaliser.
         self.expert =
             Transitions::of_demos(self.inputs.norm(), &self.demos, self.cfg.absorbing_use());

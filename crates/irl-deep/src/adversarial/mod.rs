@@ -300,6 +300,54 @@ impl Stateful for InputStats {
     }
 }
 
+/// What GAIL's and AIRL's reward sources keep besides their settings and data, under `key`:
+/// the discriminator, the input and reward normalisers, the stream, the absorbing state's last
+/// reward, the learner's absorbing tally and the last (loss, accuracy).
+pub(crate) fn save_source(
+    key: &str,
+    s: &mut State,
+    (disc, inputs, norm, rng): (
+        &dyn Stateful,
+        &InputStats,
+        &RewardNorm,
+        &rand_chacha::ChaCha8Rng,
+    ),
+    r_abs: Option<f64>,
+    learner_abs: (f64, f64),
+    last: (f64, f64),
+) {
+    disc.save_state(&format!("{key}.disc"), s);
+    inputs.save_state(&format!("{key}.inputs"), s);
+    norm.save_state(&format!("{key}.reward_norm"), s);
+    s.put_rng(&format!("{key}.rng"), rng);
+    s.put(&format!("{key}.r_abs"), &r_abs.map_or(vec![], |r| vec![r]));
+    s.put(
+        &format!("{key}.learner_abs"),
+        &[learner_abs.0, learner_abs.1],
+    );
+    s.put(&format!("{key}.last"), &[last.0, last.1]);
+}
+
+/// [`save_source`]'s parts back; returns the absorbing reward, tally and last step.
+#[allow(clippy::type_complexity)]
+pub(crate) fn load_source(
+    key: &str,
+    s: &State,
+    disc: &mut dyn Stateful,
+    inputs: &mut InputStats,
+    norm: &mut RewardNorm,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Result<(Option<f64>, (f64, f64), (f64, f64))> {
+    disc.load_state(&format!("{key}.disc"), s)?;
+    inputs.load_state(&format!("{key}.inputs"), s)?;
+    norm.load_state(&format!("{key}.reward_norm"), s)?;
+    *rng = s.rng(&format!("{key}.rng"))?;
+    let r_abs = s.floats_any(&format!("{key}.r_abs"))?.first().copied();
+    let a = s.finite(&format!("{key}.learner_abs"), 2)?;
+    let l = s.floats(&format!("{key}.last"), 2)?;
+    Ok((r_abs, (a[0], a[1]), (l[0], l[1])))
+}
+
 impl Stateful for RewardNorm {
     fn save_state(&self, key: &str, s: &mut State) {
         s.put(key, &[self.mean, self.var, self.count]);
