@@ -214,6 +214,9 @@ def train(
     max_episode_steps: Optional[int] = None,
     tuned_for: Optional[str] = None,
     quiet: bool = False,
+    checkpoint: Union[str, "os.PathLike[str]", None] = None,
+    checkpoint_every: int = 10,
+    resume: bool = False,
     **settings: Any,
 ) -> Policy:
     """Reinforcement learning ("ppo" or "trpo"), as `irl train`.
@@ -225,6 +228,9 @@ def train(
     Settings are the keys of `irl train --show-config` over the environment's defaults.
     `reward`: train on a learned reward (a LearnedReward, or a reward file's path) or
     "constant:C" instead of the environment's. The policy's `.info` holds the training log.
+    `checkpoint`: a directory to save the whole run to every `checkpoint_every` updates;
+    with `resume=True` a killed run goes on from there and ends with the same policy as a
+    run never stopped (built-in simulators only), as `--checkpoint DIR --resume`.
     """
     env, limit = _env_arg(env, max_episode_steps)
     spec = reward
@@ -249,6 +255,9 @@ def train(
             limit,
             tuned_for,
             quiet,
+            None if checkpoint is None else str(checkpoint),
+            int(checkpoint_every),
+            bool(resume),
         )
     finally:
         if tmp is not None:
@@ -272,6 +281,9 @@ def imitate(
     max_episode_steps: Optional[int] = None,
     tuned_for: Optional[str] = None,
     quiet: bool = False,
+    checkpoint: Union[str, "os.PathLike[str]", None] = None,
+    checkpoint_every: int = 10,
+    resume: bool = False,
     **settings: Any,
 ):
     """Imitation, as `irl learn gail|airl|bc|dagger`.
@@ -281,7 +293,8 @@ def imitate(
     built-in id or a user's VectorEnv; dagger needs an id). `demos`: Trajectories, or
     imitation's trajectories. `generator` ("trpo" or "ppo") and `generator_settings` set the
     adversarial learners' policy optimiser; `expert` is dagger's teacher. The policy's
-    `.info` holds the training log.
+    `.info` holds the training log. `checkpoint`, `checkpoint_every` (rollouts; bc: epochs;
+    dagger: rounds) and `resume` as in `train`.
     """
     env, limit = _env_arg(env, max_episode_steps)
     if isinstance(demos, (list, tuple)):
@@ -289,7 +302,20 @@ def imitate(
     if generator_settings:
         settings = dict(settings, generator=dict(generator_settings))
     policy, reward, info = _irl.imitate(
-        algo, env, demos, int(steps), int(seed), _settings_json(settings), generator, expert, limit, tuned_for, quiet
+        algo,
+        env,
+        demos,
+        int(steps),
+        int(seed),
+        _settings_json(settings),
+        generator,
+        expert,
+        limit,
+        tuned_for,
+        quiet,
+        None if checkpoint is None else str(checkpoint),
+        int(checkpoint_every),
+        bool(resume),
     )
     policy.info = info
     if algo in ("gail", "airl"):

@@ -103,6 +103,23 @@ def test_train_equals_the_cli_policy_file(tmp_path, cli):
         irl.train("ppo", "Nope-v0", 100)
 
 
+def test_a_cli_checkpoint_resumes_in_python_to_the_same_bytes(tmp_path, cli):
+    common = ["--env", "CartPole-v1", "--steps", 20_000, "--seed", 3]
+    cli("train", "ppo", *common, "--out", tmp_path / "full.safetensors")
+    ck = tmp_path / "ck"
+    # A finished run leaves its last checkpoint, one update before the end.
+    cli("train", "ppo", *common, "--out", tmp_path / "x.safetensors", "--checkpoint", ck, "--checkpoint-every", 1)
+    policy = irl.train("ppo", "CartPole-v1", 20_000, seed=3, checkpoint=ck, checkpoint_every=1, resume=True)
+    policy.save(tmp_path / "py.safetensors")
+    assert (tmp_path / "py.safetensors").read_bytes() == (tmp_path / "full.safetensors").read_bytes()
+    with pytest.raises(ValueError, match="other settings"):
+        irl.train("ppo", "CartPole-v1", 20_000, seed=4, checkpoint=ck, resume=True)
+    with pytest.raises(ValueError, match="needs checkpoint"):
+        irl.train("ppo", "CartPole-v1", 20_000, resume=True)
+    with pytest.raises(ValueError, match="at least 1"):
+        irl.train("ppo", "CartPole-v1", 20_000, checkpoint=ck, checkpoint_every=0)
+
+
 @pytest.fixture(scope="module")
 def expert_demos():
     """10 trajectories of a PPO expert on CartPole-v1 (return 500), shared by the learning tests."""
@@ -158,6 +175,12 @@ def test_imitate_equals_the_cli_policy_files(tmp_path, cli):
     dagger = irl.imitate("dagger", "CartPole-v1", expert=expert, rounds=2, seed=2)
     dagger.save(tmp_path / "dg_py.safetensors")
     assert (tmp_path / "dg_py.safetensors").read_bytes() == (tmp_path / "dg.safetensors").read_bytes()
+    # Checkpointed in Python, resumed from its last checkpoint: the command line's bytes.
+    gail = dict(steps=3072, seed=2, generator="ppo", disc_lr=0.002, checkpoint=tmp_path / "gk", checkpoint_every=1)
+    irl.imitate("gail", "CartPole-v1", demos, **gail)
+    policy, reward = irl.imitate("gail", "CartPole-v1", demos, resume=True, **gail)
+    policy.save(tmp_path / "g_resumed.safetensors")
+    assert (tmp_path / "g_resumed.safetensors").read_bytes() == (tmp_path / "g.safetensors").read_bytes()
     with pytest.raises(ValueError, match="disc_lr"):
         irl.imitate("gail", "CartPole-v1", demos, steps=100, disc_lr=-1.0)
     with pytest.raises(ValueError, match="needs demos"):

@@ -18,11 +18,12 @@ use irl_deep::adversarial::airl::{AirlConfig, train_airl};
 use irl_deep::adversarial::gail::{GailConfig, train_gail};
 use irl_deep::adversarial::reward_file::LearnedReward;
 use irl_deep::bc::{BcConfig, train_bc};
+use irl_deep::checkpoint::Checkpoint;
 use irl_deep::dagger::{DaggerConfig, train_dagger};
 use irl_deep::expert::{expert_data, expert_data_for};
 use irl_deep::policy::Policy;
 use irl_deep::rl::rollout::action_space_of;
-use irl_deep::rl::{PpoConfig, Trained, TrpoConfig, train_ppo, train_trpo};
+use irl_deep::rl::{OnPolicy, PpoConfig, Trained, TrpoConfig};
 use irl_deep::settings::{Layers, merge, split_generator};
 use irl_gym::{Action, Actions, Space, VecEnv, VecStep};
 
@@ -556,9 +557,22 @@ fn interrupted_or(flag: &Option<std::sync::Arc<std::sync::atomic::AtomicBool>>, 
     }
 }
 
+/// The checkpoint settings of `checkpoint=`, `checkpoint_every=`, `resume=`.
+fn checkpoint_of(dir: Option<PathBuf>, every: u64, resume: bool) -> PyResult<Option<Checkpoint>> {
+    match dir {
+        None if resume => Err(bad("resume=True needs checkpoint= a directory")),
+        None => Ok(None),
+        Some(dir) => {
+            let c = Checkpoint { dir, every, resume };
+            c.validate().map_err(py_err)?;
+            Ok(Some(c))
+        }
+    }
+}
+
 /// Reinforcement learning: `(policy, info)`.
 #[pyfunction]
-#[pyo3(signature = (algo, env, steps, seed=0, settings_json="{}", reward=None, reward_entropy=None, time_limit=None, tuned_for=None, quiet=true))]
+#[pyo3(signature = (algo, env, steps, seed=0, settings_json="{}", reward=None, reward_entropy=None, time_limit=None, tuned_for=None, quiet=true, checkpoint=None, checkpoint_every=10, resume=false))]
 #[allow(clippy::too_many_arguments)]
 fn train<'py>(
     py: Python<'py>,
@@ -572,7 +586,11 @@ fn train<'py>(
     time_limit: Option<usize>,
     tuned_for: Option<&str>,
     quiet: bool,
+    checkpoint: Option<PathBuf>,
+    checkpoint_every: u64,
+    resume: bool,
 ) -> PyResult<(PyPolicy, Bound<'py, PyDict>)> {
+    let ck = checkpoint_of(checkpoint, checkpoint_every, resume)?;
     let target = Target::of(env, time_limit, seed)?;
     let defaults = target.defaults_id(tuned_for)?;
     if steps == 0 {
@@ -628,11 +646,15 @@ fn train<'py>(
                 Ok(e) => e,
                 Err(e) => irl::Error::invalid(format!("{e:#}")),
             })?;
+        let made_by = irl_cli::cmd::train::reward_made_by(spec.as_deref(), reward_entropy)
+            .map_err(|e| irl::Error::invalid(format!("{e:#}")))?;
         p.set_len(steps);
-        match &cfg {
-            Cfg::Ppo(c) => train_ppo(sim, c, steps, seed, source.as_mut(), p),
-            Cfg::Trpo(c) => train_trpo(sim, c, steps, seed, source.as_mut(), p),
-        }
+        let algo = match &cfg {
+            Cfg::Ppo(c) => OnPolicy::Ppo(c.clone()),
+            Cfg::Trpo(c) => OnPolicy::Trpo(c.clone()),
+        };
+        let ck = ck.as_ref().map(|c| (c, made_by.as_str()));
+        irl_deep::rl::on_policy::train_with(sim, &algo, steps, seed, source.as_mut(), ck, p)
     })
     .map_err(|e| interrupted_or(&flag, e))?;
     let seconds = start.elapsed().as_secs_f64();
@@ -678,7 +700,7 @@ impl PyLearnedReward {
 
 /// Imitation on a simulator: `(policy, learned reward or None, info)`.
 #[pyfunction]
-#[pyo3(signature = (algo, env, demos, steps=300_000, seed=0, settings_json="{}", generator="trpo", expert=None, time_limit=None, tuned_for=None, quiet=true))]
+#[pyo3(signature = (algo, env, demos, steps=300_000, seed=0, settings_json="{}", generator="trpo", expert=None, time_limit=None, tuned_for=None, quiet=true, checkpoint=None, checkpoint_every=10, resume=false))]
 #[allow(clippy::too_many_arguments)]
 fn imitate<'py>(
     py: Python<'py>,
@@ -693,7 +715,12 @@ fn imitate<'py>(
     time_limit: Option<usize>,
     tuned_for: Option<&str>,
     quiet: bool,
+    checkpoint: Option<PathBuf>,
+    checkpoint_every: u64,
+    resume: bool,
 ) -> PyResult<(PyPolicy, Option<PyLearnedReward>, Bound<'py, PyDict>)> {
+    let ck = checkpoint_of(checkpoint, checkpoint_every, resume)?;
+    let ck = ck.as_ref();
     let target = Target::of(env, time_limit, seed)?;
     let defaults = target.defaults_id(tuned_for)?;
     let (obs_space, act_space, limit) = target.spaces()?;
@@ -744,7 +771,7 @@ fn imitate<'py>(
                     .map_err(py_err)?;
                 let fit = detached(py, quiet, "learn gail", |p| {
                     p.set_len(steps);
-                    train_gail(simulator(id, user_env), &expert, &cfg, steps, seed, None, p)
+                    train_gail(simulator(id, user_env), &expert, &cfg, steps, seed, ck, p)
                 })
                 .map_err(|e| interrupted_or(&flag, e))?;
                 let learned = fit.reward.learned(id);
@@ -760,7 +787,7 @@ fn imitate<'py>(
                     .map_err(py_err)?;
                 let fit = detached(py, quiet, "learn airl", |p| {
                     p.set_len(steps);
-                    train_airl(simulator(id, user_env), &expert, &cfg, steps, seed, None, p)
+                    train_airl(simulator(id, user_env), &expert, &cfg, steps, seed, ck, p)
                 })
                 .map_err(|e| interrupted_or(&flag, e))?;
                 let learned = fit.reward.learned(id, &act_space);
@@ -783,7 +810,7 @@ fn imitate<'py>(
                 .map_err(|m| bad(format!("bc settings: {m}")))?;
             let space = action_space_of(&act_space);
             let fit = detached(py, quiet, "learn bc", |p| {
-                train_bc(&expert, space, &cfg, seed, None, p)
+                train_bc(&expert, space, &cfg, seed, ck, p)
             })?;
             let mut meta = base("bc", 0);
             meta.retain(|(k, _)| k != "steps");
@@ -817,7 +844,7 @@ fn imitate<'py>(
                 .map_err(|m| bad(format!("dagger settings: {m}")))?;
             let fit = detached(py, quiet, "learn dagger", |p| {
                 p.set_len(cfg.rounds as u64);
-                train_dagger(&env_id, &teacher.inner, extra.as_ref(), &cfg, seed, None, p)
+                train_dagger(&env_id, &teacher.inner, extra.as_ref(), &cfg, seed, ck, p)
             })?;
             let mut meta = base("dagger", fit.steps);
             meta.push((

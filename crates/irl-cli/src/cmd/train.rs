@@ -134,6 +134,26 @@ pub fn reward_source(
     Ok(Box::new(LearnedRewardSource::new(learned)))
 }
 
+/// What else makes a training run, for its checkpoints: the reward it trains on (a learned
+/// reward file by a hash of its bytes, so that a copy or a temporary file of the same reward
+/// resumes) and the entropy weight.
+pub fn reward_made_by(spec: Option<&str>, entropy: Option<f64>) -> Result<String> {
+    let reward = match spec {
+        None => "env".to_string(),
+        Some(s) if s.starts_with("constant:") => s.to_string(),
+        Some(path) => {
+            let bytes = std::fs::read(path).map_err(|e| bad_input(format!("{path}: {e}")))?;
+            let words = bytes.chunks(8).map(|c| {
+                let mut w = [0u8; 8];
+                w[..c.len()].copy_from_slice(c);
+                u64::from_le_bytes(w)
+            });
+            format!("file {:016x}", irl_deep::checkpoint::fingerprint(words))
+        }
+    };
+    Ok(format!("reward {reward}\nreward entropy {entropy:?}"))
+}
+
 /// `irl train`: train the policy, write it to `--out` and print the statistics line
 /// (with `--show-config`, print the settings instead).
 pub fn run(args: Args, ui: &Ui) -> Result<()> {
@@ -170,12 +190,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     }
     let mut reward = reward_source(args.reward.as_deref(), args.reward_entropy, env)?;
     let checkpoint = args.checkpoint.get()?;
-    // What else makes the run: the reward trained on.
-    let made_by = format!(
-        "reward {}\nreward entropy {:?}",
-        args.reward.as_deref().unwrap_or("env"),
-        args.reward_entropy
-    );
+    let made_by = reward_made_by(args.reward.as_deref(), args.reward_entropy)?;
     let out = args.out.expect("clap requires --out");
     let start = Instant::now();
     let bar = ui.bar(args.steps, &format!("train {algo}"));
