@@ -39,6 +39,16 @@ impl State {
         Self::default()
     }
 
+    /// The keys of floats, in order.
+    pub fn float_keys(&self) -> Vec<String> {
+        self.floats.keys().cloned().collect()
+    }
+
+    /// The keys of integers (counters, generators, text), in order.
+    pub fn int_keys(&self) -> Vec<String> {
+        self.ints.keys().cloned().collect()
+    }
+
     /// Store floats under `key` (replacing any).
     pub fn put(&mut self, key: &str, v: &[f64]) {
         self.floats.insert(key.to_string(), v.to_vec());

@@ -143,7 +143,13 @@ pub fn train_dagger(
     if let Some(st) = checkpoint.map(|c| c.load(&made_by)).transpose()?.flatten() {
         start = st.count("loop.rounds", total)?;
         let (d, a) = (obs.ncols(), acts.ncols());
-        let n = st.count("loop.samples", u64::MAX >> 8)? as usize;
+        // (the arrays' own lengths bound the count: no product can overflow)
+        let n = st.floats_any("loop.obs")?.len() / d.max(1);
+        if st.count("loop.samples", u64::MAX >> 1)? != n as u64 {
+            return Err(Error::invalid(
+                "checkpoint: key `loop.samples`: not the number of rows of `loop.obs`",
+            ));
+        }
         obs = Array2::from_shape_vec((n, d), st.finite("loop.obs", n * d)?.to_vec())
             .expect("checked length");
         acts = Array2::from_shape_vec((n, a), st.finite("loop.acts", n * a)?.to_vec())

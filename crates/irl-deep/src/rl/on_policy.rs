@@ -97,6 +97,29 @@ fn load_log(s: &State) -> Result<Vec<LogRow>> {
         .collect())
 }
 
+/// A loaded log must be one row per update done, its episode counts rising to at most the
+/// episodes the collector has, and the curve no longer than the log.
+fn check_log(log: &[LogRow], curve: &[(u64, f64)], done: u64, episodes: usize) -> Result<()> {
+    let bad = |m: String| Err(Error::invalid(format!("checkpoint: key `loop.log`: {m}")));
+    if log.len() as u64 != done {
+        return bad(format!("{} rows for {done} updates done", log.len()));
+    }
+    let mut before = 0;
+    for (k, r) in log.iter().enumerate() {
+        if r.episodes < before || r.episodes > episodes {
+            return bad(format!(
+                "row {k} counts {} episodes (the row before {before}, the run {episodes})",
+                r.episodes
+            ));
+        }
+        before = r.episodes;
+    }
+    if curve.len() > log.len() {
+        return bad(format!("a curve of {} points for {} rows", curve.len(), log.len()));
+    }
+    Ok(())
+}
+
 /// [`save_log`]'s curve back.
 fn load_curve(s: &State) -> Result<Vec<(u64, f64)>> {
     let steps = s.words_any("loop.curve_steps")?;
@@ -334,6 +357,7 @@ pub fn train_with<'a>(
             reward.load_state("reward", &st)?;
             log = load_log(&st)?;
             curve = load_curve(&st)?;
+            check_log(&log, &curve, start, collector.episode_returns.len())?;
             last = log.last().map_or(UpdateStats::default(), |r| r.update);
             progress.inc(start * per);
         }
