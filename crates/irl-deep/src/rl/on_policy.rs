@@ -115,7 +115,11 @@ fn check_log(log: &[LogRow], curve: &[(u64, f64)], done: u64, episodes: usize) -
         before = r.episodes;
     }
     if curve.len() > log.len() {
-        return bad(format!("a curve of {} points for {} rows", curve.len(), log.len()));
+        return bad(format!(
+            "a curve of {} points for {} rows",
+            curve.len(),
+            log.len()
+        ));
     }
     Ok(())
 }
