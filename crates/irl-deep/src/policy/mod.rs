@@ -16,9 +16,11 @@
 //! same after a round trip. numpy users get float64 arrays (`.astype(np.float32)` if they want
 //! torch's default dtype). [`Policy::load`] also accepts F32 files.
 //!
-//! One module each: the action spaces ([`space`]), observation normalisation ([`normalize`]),
-//! the action distributions ([`dist`]), the Fisher-vector product ([`fisher`]), the value
-//! network ([`value`]) and the policy file ([`file`]); this file is the policy itself.
+//! One file each: the action spaces (`space.rs`, [`ActionSpace`]), observation normalisation
+//! (`normalize.rs`, [`RunningObsNorm`], [`ObsNormalizer`]), the action distributions
+//! (`dist.rs`, [`Dist`]), the Fisher-vector product (`fisher.rs`, [`Fisher`]), the value
+//! network (`value.rs`, [`ValueNet`]) and the policy file (`file.rs`); this one is the
+//! policy itself.
 
 mod dist;
 mod file;
