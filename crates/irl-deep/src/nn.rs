@@ -685,18 +685,16 @@ impl Adam {
             eps,
             ..
         } = self.config;
-        let bc1 = 1.0 - beta1.powi(self.t as i32);
-        let bc2_sqrt = (1.0 - beta2.powi(self.t as i32)).sqrt();
-        let step = lr / bc1;
-        for ((p, g), (m, v)) in params
-            .iter_mut()
-            .zip(grad.iter())
-            .zip(self.m.iter_mut().zip(self.v.iter_mut()))
-        {
-            *m = beta1 * *m + (1.0 - beta1) * g;
-            *v = beta2 * *v + (1.0 - beta2) * g * g;
-            *p -= step * *m / (v.sqrt() / bc2_sqrt + eps);
-        }
+        let moments = (&mut self.m[..], &mut self.v[..]);
+        irl::learn::optim::adam_update(
+            params,
+            grad,
+            moments,
+            self.t,
+            lr,
+            (beta1, beta2, eps),
+            true,
+        );
         norm
     }
 }

@@ -478,8 +478,7 @@ where
         Optimizer::Adam { lr } | Optimizer::Gradient { lr } => {
             let adam = matches!(cfg.optimizer, Optimizer::Adam { .. });
             let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-8);
-            let d = theta0.len();
-            let (mut m, mut v) = (vec![0.0; d], vec![0.0; d]);
+            let (mut m, mut v) = (vec![0.0; theta0.len()], vec![0.0; theta0.len()]);
             let mut theta = theta0;
             let mut e = f(&theta)?;
             let mut evaluations = 1;
@@ -495,12 +494,8 @@ where
                 let (_, dir) = penalised(cfg, &theta, &e);
                 let mut next = theta.clone();
                 if adam {
-                    let (c1, c2) = (1.0 - b1.powi(k as i32), 1.0 - b2.powi(k as i32));
-                    for i in 0..d {
-                        m[i] = b1 * m[i] + (1.0 - b1) * dir[i];
-                        v[i] = b2 * v[i] + (1.0 - b2) * dir[i] * dir[i];
-                        next[i] += lr * (m[i] / c1) / ((v[i] / c2).sqrt() + eps);
-                    }
+                    let moments = (&mut m[..], &mut v[..]);
+                    adam_update(&mut next, &dir, moments, k as u64, lr, (b1, b2, eps), false);
                 } else {
                     next.iter_mut().zip(&dir).for_each(|(t, g)| *t += lr * g);
                 }
@@ -536,6 +531,34 @@ where
                 evaluations,
                 residual,
             })
+        }
+    }
+}
+
+/// One Adam step (Kingma & Ba 2015) in torch's arithmetic, the one copy every learner uses:
+/// the moments m ← β₁m + (1 − β₁)g and v ← β₂v + (1 − β₂)g², then each parameter moves by
+/// (lr / (1 − β₁ᵗ)) · m / (√v / √(1 − β₂ᵗ) + ε), down the gradient `g` with `descend`, else up
+/// the ascent direction `g`. `t` ≥ 1 is the step's number.
+pub fn adam_update(
+    params: &mut [f64],
+    g: &[f64],
+    (m, v): (&mut [f64], &mut [f64]),
+    t: u64,
+    lr: f64,
+    (beta1, beta2, eps): (f64, f64, f64),
+    descend: bool,
+) {
+    let t = t.min(i32::MAX as u64) as i32;
+    let step = lr / (1.0 - beta1.powi(t));
+    let bc2_sqrt = (1.0 - beta2.powi(t)).sqrt();
+    for ((p, g), (m, v)) in params.iter_mut().zip(g).zip(m.iter_mut().zip(v.iter_mut())) {
+        *m = beta1 * *m + (1.0 - beta1) * g;
+        *v = beta2 * *v + (1.0 - beta2) * g * g;
+        let u = step * *m / (v.sqrt() / bc2_sqrt + eps);
+        if descend {
+            *p -= u;
+        } else {
+            *p += u;
         }
     }
 }
