@@ -106,14 +106,21 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     for (name, learner) in learners {
         let bar = ui.bar(0, name);
         let t0 = Instant::now();
-        let fit = learner.fit(&mdp, &demos, &bar)?;
+        // (deep-maxent's file carries its network, as `irl learn deep-maxent` writes it)
+        let (fit, net) = match name {
+            "deep-maxent" => {
+                let f = DeepMaxEnt::default().fit_net(&mdp, &demos, &bar)?;
+                (f.fitted, Some(f.net))
+            }
+            _ => (learner.fit(&mdp, &demos, &bar)?, None),
+        };
         let seconds = t0.elapsed().as_secs_f64();
         bar.finish();
         let scores = score(&mdp, &fit.reward, Some(&demos), fit.log.final_state)?;
         let file = TabularFit {
-            model: model_kind(&mdp, &fit, None, false),
+            model: model_kind(&mdp, &fit, net.as_ref(), false),
             fitted: fit,
-            net: None,
+            net,
             seconds,
             settings: serde_json::json!({"algo": name, "source": "irl tour"}),
             seed: args.seed,
