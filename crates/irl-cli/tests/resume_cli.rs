@@ -1,6 +1,6 @@
 //! kill -9 and `--resume`: a run killed at any moment, then resumed from its checkpoint
-//! (killed again, resumed again), writes the same policy bytes as a run never stopped with the
-//! same seed, and a killed run leaves no output file.
+//! (killed again, resumed again, on another number of threads), writes the same policy bytes
+//! as a run never stopped with the same seed, and a killed run leaves no output file.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -13,7 +13,16 @@ fn irl() -> Command {
 }
 
 fn run(args: &[String]) {
-    let o = irl().args(args).output().unwrap();
+    run_on(args, None);
+}
+
+/// `args`, on `threads` threads (default: all).
+fn run_on(args: &[String], threads: Option<usize>) {
+    let mut c = irl();
+    if let Some(t) = threads {
+        c.env("RAYON_NUM_THREADS", t.to_string());
+    }
+    let o = c.args(args).output().unwrap();
     assert!(
         o.status.success(),
         "irl {args:?}: {}",
@@ -96,7 +105,8 @@ fn killed_twice_and_resumed(base: &[&str], outs: &[&str]) {
     for f in out_files("part") {
         assert!(!f.exists(), "a killed run wrote {}", f.display());
     }
-    run(&resume);
+    // The last stretch on one thread: the bytes do not depend on the thread count either.
+    run_on(&resume, Some(1));
     for (a, b) in out_files("full").iter().zip(out_files("part")) {
         assert!(
             std::fs::read(a).unwrap() == std::fs::read(&b).unwrap(),
