@@ -122,7 +122,7 @@ def test_ctrl_c_stops_tabular_learners():
         (lambda: irl.plan(irl.worlds.gridworld(size=3, horizon=2), np.zeros(9), horizon=0), "horizon"),
         (lambda: irl.plan(irl.worlds.gridworld(size=3, horizon=2), np.zeros(9), discount=2.0), "discount"),
         (lambda: irl.learn("mce", irl.worlds.gridworld(size=3, horizon=2), irl.Trajectories([np.array([0, 9, 1])], [np.array([0, 1])])), "9"),
-        (lambda: irl.Trajectories.load(__file__), ""),
+        (lambda: irl.Trajectories.load(__file__), "test_behaviour.py: not a numpy .npz archive"),
     ],
 )
 def test_bad_input_is_value_error(call, error):

@@ -11,6 +11,11 @@
 //! Seeds: the networks are drawn from stream 2³² + 1 of the seed, resets and actions from the
 //! collector's streams, minibatches from the optimiser's; a discriminator keeps its own, so a
 //! run is repeatable bit for bit whatever the reward.
+//!
+//! Checkpoints ([`train_with`]): after every few updates the loop saves the optimiser, the
+//! collector (environments included), the reward source and its own log; a resumed run
+//! builds itself as a fresh one would, loads them all and goes on at the next update, so its
+//! bytes are those of a run never stopped.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -23,118 +28,6 @@ use crate::rl::rollout::{Collector, RewardSource, RolloutBuffer, action_space_of
 use crate::rl::{
     LogRow, Ppo, PpoConfig, Simulator, Trained, Trpo, TrpoConfig, UpdateStats, gym_err, report,
 };
-
-/// Fields of a [`LogRow`] as floats, in order (the discriminator's three last, NaN when
-/// absent, with a flag before them).
-const LOG_FIELDS: usize = 16;
-
-/// The learning curve and its log into a checkpoint.
-fn save_log(log: &[LogRow], curve: &[(u64, f64)], s: &mut State) {
-    let mut rows = Vec::with_capacity(log.len() * LOG_FIELDS);
-    for r in log {
-        let u = &r.update;
-        let (flag, d) = r
-            .disc
-            .map_or((0.0, (f64::NAN, f64::NAN, f64::NAN)), |d| (1.0, d));
-        rows.extend([
-            r.steps as f64,
-            r.episodes as f64,
-            r.mean_return,
-            u.policy_loss,
-            u.value_loss,
-            u.entropy,
-            u.approx_kl,
-            u.clip_fraction,
-            u.grad_norm,
-            u.step_fraction,
-            u.updates as f64,
-            u.samples as f64,
-            flag,
-            d.0,
-            d.1,
-            d.2,
-        ]);
-    }
-    s.put("loop.log", &rows);
-    s.put_words(
-        "loop.curve_steps",
-        &curve.iter().map(|c| c.0).collect::<Vec<_>>(),
-    );
-    s.put(
-        "loop.curve_returns",
-        &curve.iter().map(|c| c.1).collect::<Vec<_>>(),
-    );
-}
-
-/// [`save_log`]'s log back.
-fn load_log(s: &State) -> Result<Vec<LogRow>> {
-    let rows = s.floats_any("loop.log")?;
-    if !rows.len().is_multiple_of(LOG_FIELDS) {
-        return Err(Error::invalid(format!(
-            "checkpoint: key `loop.log`: {} values, expected a multiple of {LOG_FIELDS}",
-            rows.len()
-        )));
-    }
-    Ok(rows
-        .chunks(LOG_FIELDS)
-        .map(|r| LogRow {
-            steps: r[0] as u64,
-            episodes: r[1] as usize,
-            mean_return: r[2],
-            update: UpdateStats {
-                policy_loss: r[3],
-                value_loss: r[4],
-                entropy: r[5],
-                approx_kl: r[6],
-                clip_fraction: r[7],
-                grad_norm: r[8],
-                step_fraction: r[9],
-                updates: r[10] as usize,
-                samples: r[11] as usize,
-            },
-            disc: (r[12] != 0.0).then_some((r[13], r[14], r[15])),
-        })
-        .collect())
-}
-
-/// A loaded log must be one row per update done, its episode counts rising to at most the
-/// episodes the collector has, and the curve no longer than the log.
-fn check_log(log: &[LogRow], curve: &[(u64, f64)], done: u64, episodes: usize) -> Result<()> {
-    let bad = |m: String| Err(Error::invalid(format!("checkpoint: key `loop.log`: {m}")));
-    if log.len() as u64 != done {
-        return bad(format!("{} rows for {done} updates done", log.len()));
-    }
-    let mut before = 0;
-    for (k, r) in log.iter().enumerate() {
-        if r.episodes < before || r.episodes > episodes {
-            return bad(format!(
-                "row {k} counts {} episodes (the row before {before}, the run {episodes})",
-                r.episodes
-            ));
-        }
-        before = r.episodes;
-    }
-    if curve.len() > log.len() {
-        return bad(format!(
-            "a curve of {} points for {} rows",
-            curve.len(),
-            log.len()
-        ));
-    }
-    Ok(())
-}
-
-/// [`save_log`]'s curve back.
-fn load_curve(s: &State) -> Result<Vec<(u64, f64)>> {
-    let steps = s.words_any("loop.curve_steps")?;
-    let rets = s.floats_any("loop.curve_returns")?;
-    if steps.len() != rets.len() {
-        return Err(Error::invalid(
-            "checkpoint: the learning curve's steps and returns differ in length",
-        ));
-    }
-    Ok(steps.into_iter().zip(rets.iter().copied()).collect())
-}
 
 /// Which on-policy optimiser, with its settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -243,9 +136,6 @@ impl Learner {
             Learner::Ppo(p) => &p.value,
         }
     }
-}
-
-impl Learner {
     fn save_state(&self, s: &mut State) {
         match self {
             Learner::Trpo(t) => t.save_state("trpo", s),
@@ -428,4 +318,118 @@ pub fn train_with<'a>(
         last,
         log,
     })
+}
+
+// Checkpoints of the loop's own state: the log and the learning curve.
+
+/// Fields of a [`LogRow`] as floats, in order (the discriminator's three last, NaN when
+/// absent, with a flag before them).
+const LOG_FIELDS: usize = 16;
+
+/// The learning curve and its log into a checkpoint.
+fn save_log(log: &[LogRow], curve: &[(u64, f64)], s: &mut State) {
+    let mut rows = Vec::with_capacity(log.len() * LOG_FIELDS);
+    for r in log {
+        let u = &r.update;
+        let (flag, d) = r
+            .disc
+            .map_or((0.0, (f64::NAN, f64::NAN, f64::NAN)), |d| (1.0, d));
+        rows.extend([
+            r.steps as f64,
+            r.episodes as f64,
+            r.mean_return,
+            u.policy_loss,
+            u.value_loss,
+            u.entropy,
+            u.approx_kl,
+            u.clip_fraction,
+            u.grad_norm,
+            u.step_fraction,
+            u.updates as f64,
+            u.samples as f64,
+            flag,
+            d.0,
+            d.1,
+            d.2,
+        ]);
+    }
+    s.put("loop.log", &rows);
+    s.put_words(
+        "loop.curve_steps",
+        &curve.iter().map(|c| c.0).collect::<Vec<_>>(),
+    );
+    s.put(
+        "loop.curve_returns",
+        &curve.iter().map(|c| c.1).collect::<Vec<_>>(),
+    );
+}
+
+/// [`save_log`]'s log back.
+fn load_log(s: &State) -> Result<Vec<LogRow>> {
+    let rows = s.floats_any("loop.log")?;
+    if !rows.len().is_multiple_of(LOG_FIELDS) {
+        return Err(Error::invalid(format!(
+            "checkpoint: key `loop.log`: {} values, expected a multiple of {LOG_FIELDS}",
+            rows.len()
+        )));
+    }
+    Ok(rows
+        .chunks(LOG_FIELDS)
+        .map(|r| LogRow {
+            steps: r[0] as u64,
+            episodes: r[1] as usize,
+            mean_return: r[2],
+            update: UpdateStats {
+                policy_loss: r[3],
+                value_loss: r[4],
+                entropy: r[5],
+                approx_kl: r[6],
+                clip_fraction: r[7],
+                grad_norm: r[8],
+                step_fraction: r[9],
+                updates: r[10] as usize,
+                samples: r[11] as usize,
+            },
+            disc: (r[12] != 0.0).then_some((r[13], r[14], r[15])),
+        })
+        .collect())
+}
+
+/// A loaded log must be one row per update done, its episode counts rising to at most the
+/// episodes the collector has, and the curve no longer than the log.
+fn check_log(log: &[LogRow], curve: &[(u64, f64)], done: u64, episodes: usize) -> Result<()> {
+    let bad = |m: String| Err(Error::invalid(format!("checkpoint: key `loop.log`: {m}")));
+    if log.len() as u64 != done {
+        return bad(format!("{} rows for {done} updates done", log.len()));
+    }
+    let mut before = 0;
+    for (k, r) in log.iter().enumerate() {
+        if r.episodes < before || r.episodes > episodes {
+            return bad(format!(
+                "row {k} counts {} episodes (the row before {before}, the run {episodes})",
+                r.episodes
+            ));
+        }
+        before = r.episodes;
+    }
+    if curve.len() > log.len() {
+        return bad(format!(
+            "a curve of {} points for {} rows",
+            curve.len(),
+            log.len()
+        ));
+    }
+    Ok(())
+}
+
+/// [`save_log`]'s curve back.
+fn load_curve(s: &State) -> Result<Vec<(u64, f64)>> {
+    let steps = s.words_any("loop.curve_steps")?;
+    let rets = s.floats_any("loop.curve_returns")?;
+    if steps.len() != rets.len() {
+        return Err(Error::invalid(
+            "checkpoint: the learning curve's steps and returns differ in length",
+        ));
+    }
+    Ok(steps.into_iter().zip(rets.iter().copied()).collect())
 }
