@@ -326,10 +326,16 @@ pub fn train_bc(
     let total = cfg.epochs as u64;
     let mut epochs = Vec::with_capacity(cfg.epochs.min(1 << 16));
     let mut start = 0;
-    if let Some(st) = checkpoint.map(|c| c.load(&made_by)).transpose()?.flatten() {
+    if let Some(st) = Checkpoint::resume(checkpoint, &made_by)? {
         start = st.count("loop.epochs", total)?;
         bc.load_state("bc", &st)?;
         epochs = epochs_of_floats(st.floats_any("loop.log")?)?;
+        if epochs.len() as u64 != start {
+            return Err(Error::invalid(format!(
+                "checkpoint: key `loop.log`: {} epochs logged, {start} done",
+                epochs.len()
+            )));
+        }
         progress.inc(start * per_epoch);
     }
     for done in start..total {

@@ -255,6 +255,11 @@ impl Checkpoint {
         Ok(Some(s))
     }
 
+    /// [`Checkpoint::load`] of an optional checkpoint: the state to go on from, if any.
+    pub fn resume(checkpoint: Option<&Checkpoint>, made_by: &str) -> Result<Option<State>> {
+        checkpoint.map_or(Ok(None), |c| c.load(made_by))
+    }
+
     /// Whether to save after `done` of `total` updates (not after the last: the run's own
     /// outputs follow it).
     pub fn due(&self, done: u64, total: u64) -> bool {

@@ -140,16 +140,12 @@ pub fn train_dagger(
     );
     let total = cfg.rounds as u64;
     let mut start = 0;
-    if let Some(st) = checkpoint.map(|c| c.load(&made_by)).transpose()?.flatten() {
+    if let Some(st) = Checkpoint::resume(checkpoint, &made_by)? {
         start = st.count("loop.rounds", total)?;
         let (d, a) = (obs.ncols(), acts.ncols());
-        // (the arrays' own lengths bound the count: no product can overflow)
+        // The rows follow from the data's own length (so no product can overflow); a length
+        // that is not whole rows is refused below.
         let n = st.floats_any("loop.obs")?.len() / d.max(1);
-        if st.count("loop.samples", u64::MAX >> 1)? != n as u64 {
-            return Err(Error::invalid(
-                "checkpoint: key `loop.samples`: not the number of rows of `loop.obs`",
-            ));
-        }
         obs = Array2::from_shape_vec((n, d), st.finite("loop.obs", n * d)?.to_vec())
             .expect("checked length");
         acts = Array2::from_shape_vec((n, a), st.finite("loop.acts", n * a)?.to_vec())
@@ -253,7 +249,6 @@ pub fn train_dagger(
         {
             let mut st = State::new();
             st.put_count("loop.rounds", i as u64 + 1);
-            st.put_count("loop.samples", obs.nrows() as u64);
             st.put(
                 "loop.obs",
                 obs.as_standard_layout().as_slice().expect("standard"),

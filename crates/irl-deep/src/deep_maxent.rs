@@ -227,13 +227,7 @@ impl DeepMaxEnt {
         );
         let total = c.iterations as u64;
         let mut start = 0;
-        if let Some(st) = self
-            .checkpoint
-            .as_ref()
-            .map(|k| k.load(&made_by))
-            .transpose()?
-            .flatten()
-        {
+        if let Some(st) = Checkpoint::resume(self.checkpoint.as_ref(), &made_by)? {
             start = st.count("loop.steps", total)?;
             net.load_state("net", &st)?;
             adam.load_state("adam", &st)?;

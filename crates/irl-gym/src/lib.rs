@@ -460,20 +460,7 @@ impl<D: Dynamics> Env for TimeLimit<D> {
         D::MIN_ENVS_PER_THREAD
     }
     fn set_state(&mut self, state: &[f64]) -> Result<(), Error> {
-        if state.len() != D::STATE_DIM {
-            return Err(Error::invalid(format!(
-                "{}: expected a state of length {}, got length {}",
-                D::ID,
-                D::STATE_DIM,
-                state.len()
-            )));
-        }
-        if let Some((i, v)) = state.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(Error::invalid(format!(
-                "{}: state entry {i} is {v}, expected a finite number",
-                D::ID
-            )));
-        }
+        finite_of_len(D::ID, "state", state, D::STATE_DIM)?;
         self.env.set_state(state);
         Ok(())
     }
@@ -484,19 +471,7 @@ impl<D: Dynamics> Env for TimeLimit<D> {
     }
     fn restore(&mut self, snapshot: &[f64]) -> Result<(), Error> {
         let n = self.env.snapshot().len() + 1;
-        if snapshot.len() != n {
-            return Err(Error::invalid(format!(
-                "{}: expected a snapshot of length {n}, got length {}",
-                D::ID,
-                snapshot.len()
-            )));
-        }
-        if let Some((i, v)) = snapshot.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(Error::invalid(format!(
-                "{}: snapshot entry {i} is {v}, expected a finite number",
-                D::ID
-            )));
-        }
+        finite_of_len(D::ID, "snapshot", snapshot, n)?;
         let elapsed = snapshot[n - 1];
         if elapsed < 0.0 || elapsed.fract() != 0.0 || elapsed > D::MAX_EPISODE_STEPS as f64 {
             return Err(Error::invalid(format!(
@@ -509,6 +484,23 @@ impl<D: Dynamics> Env for TimeLimit<D> {
         self.elapsed = elapsed as usize;
         Ok(())
     }
+}
+
+/// `v` (a `what` of environment `id`) has length `n` and finite entries, else the error that
+/// names the first thing wrong.
+fn finite_of_len(id: &str, what: &str, v: &[f64], n: usize) -> Result<(), Error> {
+    if v.len() != n {
+        return Err(Error::invalid(format!(
+            "{id}: expected a {what} of length {n}, got length {}",
+            v.len()
+        )));
+    }
+    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(Error::invalid(format!(
+            "{id}: {what} entry {i} is {x}, expected a finite number"
+        )));
+    }
+    Ok(())
 }
 
 /// A ChaCha8 generator's whole state as seven words: the seed's four, the stream, and the

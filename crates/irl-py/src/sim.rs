@@ -646,14 +646,18 @@ fn train<'py>(
                 Ok(e) => e,
                 Err(e) => irl::Error::invalid(format!("{e:#}")),
             })?;
-        let made_by = irl_cli::cmd::train::reward_made_by(spec.as_deref(), reward_entropy)
+        // (the reward file is hashed only for a checkpointed run)
+        let made_by = ck
+            .is_some()
+            .then(|| irl_cli::cmd::train::reward_made_by(spec.as_deref(), reward_entropy))
+            .transpose()
             .map_err(|e| irl::Error::invalid(format!("{e:#}")))?;
         p.set_len(steps);
         let algo = match &cfg {
             Cfg::Ppo(c) => OnPolicy::Ppo(c.clone()),
             Cfg::Trpo(c) => OnPolicy::Trpo(c.clone()),
         };
-        let ck = ck.as_ref().map(|c| (c, made_by.as_str()));
+        let ck = ck.as_ref().zip(made_by.as_deref());
         irl_deep::rl::on_policy::train_with(sim, &algo, steps, seed, source.as_mut(), ck, p)
     })
     .map_err(|e| interrupted_or(&flag, e))?;

@@ -190,7 +190,11 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     }
     let mut reward = reward_source(args.reward.as_deref(), args.reward_entropy, env)?;
     let checkpoint = args.checkpoint.get()?;
-    let made_by = reward_made_by(args.reward.as_deref(), args.reward_entropy)?;
+    // (the reward file is hashed only for a checkpointed run)
+    let made_by = checkpoint
+        .is_some()
+        .then(|| reward_made_by(args.reward.as_deref(), args.reward_entropy))
+        .transpose()?;
     let out = args.out.expect("clap requires --out");
     let start = Instant::now();
     let bar = ui.bar(args.steps, &format!("train {algo}"));
@@ -204,7 +208,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         args.steps,
         args.seed,
         reward.as_mut(),
-        checkpoint.as_ref().map(|c| (c, made_by.as_str())),
+        checkpoint.as_ref().zip(made_by.as_deref()),
         &bar,
     )?;
     bar.finish();

@@ -231,20 +231,21 @@ pub fn train_with<'a>(
     let mut curve = Vec::with_capacity(cap);
     let mut log = Vec::with_capacity(cap);
     let mut last = UpdateStats::default();
-    let made_by = checkpoint.map(|(_, other)| {
-        format!(
-            "on-policy run on {}\nsteps {total_steps}\nseed {seed}\n{algo:?}\n{other}",
-            sim_name
-        )
+    // The checkpoint with the whole of what makes this run.
+    let checkpoint = checkpoint.map(|(ck, other)| {
+        let made_by = format!(
+            "on-policy run on {sim_name}\nsteps {total_steps}\nseed {seed}\n{algo:?}\n{other}"
+        );
+        (ck, made_by)
     });
     let mut start = 0;
-    if let Some((ck, _)) = checkpoint {
+    if let Some((ck, made_by)) = &checkpoint {
         if !collector.can_checkpoint() {
             return Err(Error::invalid(
                 "these environments cannot be checkpointed (only the built-in simulators can)",
             ));
         }
-        if let Some(st) = ck.load(made_by.as_deref().unwrap_or_default())? {
+        if let Some(st) = ck.load(made_by)? {
             start = st.count("loop.updates", n_updates)?;
             learner.load_state(&st)?;
             collector.load_state("collector", &st)?;
@@ -291,7 +292,7 @@ pub fn train_with<'a>(
             progress,
             per,
         );
-        if let Some((ck, _)) = checkpoint
+        if let Some((ck, made_by)) = &checkpoint
             && ck.due(k + 1, n_updates)
         {
             let mut st = State::new();
@@ -300,7 +301,7 @@ pub fn train_with<'a>(
             collector.save_state("collector", &mut st);
             reward.save_state("reward", &mut st);
             save_log(&log, &curve, &mut st);
-            ck.save(st, made_by.as_deref().unwrap_or_default())?;
+            ck.save(st, made_by)?;
         }
         progress.check()?;
     }

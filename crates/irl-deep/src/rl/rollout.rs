@@ -272,14 +272,19 @@ impl Collector {
 
     /// Fold the new observations into the statistics and make the network inputs.
     fn observe_new(&mut self) {
-        let d = self.venv.obs_dim();
-        let n = self.venv.num_envs();
+        if let Some(rms) = &mut self.obs_norm {
+            let (n, d) = (self.venv.num_envs(), self.venv.obs_dim());
+            rms.update(ArrayView2::from_shape((n, d), &self.step.obs).expect("obs buffer"));
+        }
+        self.make_inputs();
+    }
+
+    /// The network inputs of the current observations under the current statistics.
+    fn make_inputs(&mut self) {
+        let (n, d) = (self.venv.num_envs(), self.venv.obs_dim());
         let obs = ArrayView2::from_shape((n, d), &self.step.obs).expect("obs buffer");
-        match &mut self.obs_norm {
-            Some(rms) => {
-                rms.update(obs);
-                rms.frozen().apply_into(obs, self.cur_x.view_mut());
-            }
+        match &self.obs_norm {
+            Some(rms) => rms.frozen().apply_into(obs, self.cur_x.view_mut()),
             None => self.cur_x.assign(&obs),
         }
     }
@@ -446,18 +451,15 @@ impl Collector {
 
 impl Stateful for Collector {
     /// The environments' snapshot (nothing for environments that cannot give one: a run
-    /// checks [`Collector::can_checkpoint`] first), their current observations and inputs,
-    /// the running statistics, the action stream and the episodes so far.
+    /// checks [`Collector::can_checkpoint`] first), their current observations, the running
+    /// statistics, the action stream and the episodes so far (the network inputs follow from
+    /// the observations and statistics).
     fn save_state(&self, key: &str, s: &mut State) {
         if let Some(snap) = self.venv.snapshot() {
             s.put_words(&format!("{key}.envs.words"), &snap.words);
             s.put(&format!("{key}.envs.floats"), &snap.floats);
         }
         s.put(&format!("{key}.obs"), &self.step.obs);
-        s.put(
-            &format!("{key}.x"),
-            self.cur_x.as_slice().expect("contiguous"),
-        );
         if let Some(r) = &self.obs_norm {
             r.save_state(&format!("{key}.obs_norm"), s);
         }
@@ -481,14 +483,10 @@ impl Stateful for Collector {
             .map_err(|e| irl::Error::invalid(format!("checkpoint's environments: {e}")))?;
         let n = self.step.obs.len();
         self.step.obs = s.finite(&format!("{key}.obs"), n)?.to_vec();
-        let x = s.finite(&format!("{key}.x"), self.cur_x.len())?;
-        self.cur_x
-            .as_slice_mut()
-            .expect("contiguous")
-            .copy_from_slice(x);
         if let Some(r) = &mut self.obs_norm {
             r.load_state(&format!("{key}.obs_norm"), s)?;
         }
+        self.make_inputs();
         if let Some(r) = &mut self.reward_scaler {
             r.load_state(&format!("{key}.reward_scaler"), s)?;
         }
