@@ -32,14 +32,26 @@ reward, optimise it again".
         --algos gail,airl,bc --seeds 0,1,2 [--steps CartPole-v1=300000] [--jobs 1] \
         [--extra "--generator ppo"] [--irl target/release/irl] [--reoptimise] [--out results.json]
 
-Writes --out (a JSON list of rows, one per run) and a markdown table beside it (.md), and
-prints the table. Needs numpy, gymnasium, safetensors (and seals for the seals/ ids).
+Writes --out (a JSON list of rows, one per run) after every run, and markdown tables beside it
+(.md): one row per task and algo, and the GAIL paper's layout (a row per task and trajectory
+count, a column per algo). An existing --out is extended: a run whose task, algo, seed,
+trajectory count, steps and --extra already have a row that succeeded is not run again (so an
+interrupted table goes on where it stopped, and the README's MuJoCo table grows run by run);
+--merge adds the rows of other result files; --table-only prints the tables of --out.
+
+    python bench/imitation_table.py --demos /work/scratch/mj/sb3 \
+        --tasks Hopper-v5,HalfCheetah-v5,Walker2d-v5,Swimmer-v5,Ant-v5 --algos bc,gail,airl \
+        --trajectories 4,11,25 --seeds 0,1,2 --irl target/release/irl \
+        --out bench/results/mujoco_imitation.json
+
+Needs numpy, gymnasium, safetensors (and seals for the seals/ ids).
 """
 import argparse
 import json
 import shlex
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -93,10 +105,21 @@ def safe(task):
     return task.replace("/", "_")
 
 
+def n_traj_of(summary, task):
+    """How many trajectories DEMOS/<task>.npz holds."""
+    return len(summary[task]["episode_lengths"])
+
+
+def key(row, summary):
+    """What makes two rows the same run (a row without a count used the whole file)."""
+    k = row.get("n_traj") or n_traj_of(summary, row["env"])
+    return (row["env"], row["algo"], row["seed"], k, row.get("steps"), row.get("extra", ""))
+
+
 def demos_of(a, task, n_traj):
     """DEMOS/<task>.npz, or its first `n_traj` trajectories (written once beside the policies)."""
     full = a.demos / f"{safe(task)}.npz"
-    if n_traj is None:
+    if n_traj is None or n_traj == n_traj_of(a.summary, task):
         return full
     path = a.policies / f"{safe(task)}_{n_traj}traj.npz"
     if not path.exists():
@@ -167,7 +190,8 @@ def one_run(a, summary, task, algo, seed, n_traj=None):
     cmd = command(a, task, algo, seed, policy, n_traj)
     row = dict(task=task if n_traj is None else f"{task} ({n_traj} traj)", env=task, algo=algo,
                seed=seed, n_traj=n_traj,
-               steps=None if algo in ("bc", "dagger") else a.steps[task], cmd=shlex.join(cmd))
+               steps=None if algo in ("bc", "dagger") else a.steps[task], extra=a.extra,
+               cmd=shlex.join(cmd))
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     row["seconds"] = round(time.perf_counter() - t0, 2)
@@ -220,6 +244,41 @@ def table(rows, summary):
     return "\n".join(out)
 
 
+def paper_table(rows, summary, algos=("bc", "gail", "airl")):
+    """The GAIL paper's layout: a row per task and trajectory count, a column per algo, each
+    cell the mean scaled return over seeds with the seeds' values (seed order) after it."""
+    ok = [r for r in rows if "scaled" in r and r["algo"] in algos]
+    order = list(STEPS)
+    head = "| task | trajectories | " + " | ".join(algos) + " |"
+    out = [head, "|" + " --- |" * (2 + len(algos))]
+    cells = {}
+    for r in ok:
+        cells.setdefault((r["env"], r.get("n_traj") or n_traj_of(summary, r["env"]), r["algo"]),
+                         []).append(r)
+    for env, k in sorted({c[:2] for c in cells}, key=lambda c: (order.index(c[0]) if c[0] in order
+                                                                 else len(order), c)):
+        line = []
+        for algo in algos:
+            rs = sorted(cells.get((env, k, algo), []), key=lambda r: r["seed"])
+            if not rs:
+                line.append("")
+                continue
+            seeds = ", ".join(f"{r['scaled']:.2f}" for r in rs)
+            line.append(f"{np.mean([r['scaled'] for r in rs]):.2f} ({seeds})")
+        out.append(f"| {env} | {k} | " + " | ".join(line) + " |")
+    return "\n".join(out)
+
+
+def write(a, rows, summary):
+    """--out and its tables, each to a temporary file renamed over the last."""
+    for path, text in ((a.out, json.dumps(rows, indent=1) + "\n"),
+                       (a.out.with_suffix(".md"), table(rows, summary) + "\n\n"
+                        + paper_table(rows, summary) + "\n")):
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(text)
+        tmp.rename(path)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--demos", type=Path, required=True, help="tools/make_sb3_demos.py's --out")
@@ -246,6 +305,10 @@ def main():
     p.add_argument("--out", type=Path, default=Path("results.json"))
     p.add_argument("--policies", type=Path, default=None,
                    help="where policies go (default: OUT without suffix + _policies/)")
+    p.add_argument("--merge", type=Path, nargs="*", default=[],
+                   help="other result files whose rows join --out's (a run already there wins)")
+    p.add_argument("--rerun", action="store_true", help="run again what --out already has")
+    p.add_argument("--table-only", action="store_true", help="print --out's tables, run nothing")
     a = p.parse_args()
     a.demos = a.demos.resolve()
     a.steps = {**STEPS, **{k: int(float(v)) for k, v in (s.split("=", 1) for s in a.steps)}}
@@ -255,7 +318,24 @@ def main():
     for x in algos:
         if x not in ("gail", "airl", "bc", "dagger", "const+1", "const-1"):
             sys.exit(f"unknown algo {x!r}")
-    summary = json.loads((a.demos / "summary.json").read_text())
+    summary = a.summary = json.loads((a.demos / "summary.json").read_text())
+    rows = json.loads(a.out.read_text()) if a.out.exists() else []
+    for other in a.merge:
+        rows += json.loads(other.read_text())
+    done = {}
+    for r in rows:  # the first successful row of each run stays
+        if not r.get("n_traj"):  # the whole file
+            r["n_traj"] = n_traj_of(summary, r["env"])
+            r["task"] = f"{r['env']} ({r['n_traj']} traj)"
+        k = key(r, summary)
+        if k not in done or ("scaled" in r and "scaled" not in done[k]):
+            done[k] = r
+    rows = list(done.values())
+    if a.merge:
+        write(a, rows, summary)
+    if a.table_only:
+        print(table(rows, summary) + "\n\n" + paper_table(rows, summary))
+        return
     for t in tasks:
         if t not in summary or t not in a.steps:
             sys.exit(f"{t}: not in {a.demos / 'summary.json'} or has no default --steps")
@@ -268,12 +348,26 @@ def main():
             expert_of(a, t)
     counts = [int(k) for k in a.trajectories.split(",") if k] or [None]
     runs = [(t, x, s, k) for t in tasks for k in counts for x in algos for s in seeds]
+    lock = threading.Lock()
+
+    def todo(run):
+        t, x, s, k = run
+        probe = dict(env=t, algo=x, seed=s, n_traj=k,
+                     steps=None if x in ("bc", "dagger") else a.steps[t], extra=a.extra)
+        old = done.get(key(probe, summary))
+        return a.rerun or old is None or "scaled" not in old
+
+    def go(run):
+        new = runs_of(a, summary, *run)
+        with lock:
+            for r in new:
+                done[key(r, summary)] = r
+            write(a, list(done.values()), summary)
+
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
-        rows = [r for rs in pool.map(lambda r: runs_of(a, summary, *r), runs) for r in rs]
-    a.out.write_text(json.dumps(rows, indent=1) + "\n")
-    md = table(rows, summary)
-    a.out.with_suffix(".md").write_text(md + "\n")
-    print(md)
+        list(pool.map(go, [r for r in runs if todo(r)]))
+    write(a, list(done.values()), summary)
+    print(table(list(done.values()), summary) + "\n\n" + paper_table(list(done.values()), summary))
 
 
 if __name__ == "__main__":

@@ -114,7 +114,7 @@ fn expert_and_learner_samples_get_the_same_absorbing_rows() {
     let len = [0, 2, 0, 4, 0, 0];
     let remaining = Some((AbsorbingWeight::Remaining, 500));
     let t = Transitions::new(&norm, obs.view(), obs.view(), &terminated, &len, remaining);
-    assert_eq!((t.len(), t.abs_mass), (n, 498.0));
+    assert_eq!((t.len(), t.occupancy.absorbing), (n, 498.0));
     let abs5 = [0.0, 0.0, 0.0, 0.0, 1.0];
     assert_eq!(t.s_next.row(1).to_vec(), abs5);
     assert_ne!(t.s_next.row(3).to_vec(), abs5, "a truncation goes on");
@@ -124,13 +124,13 @@ fn expert_and_learner_samples_get_the_same_absorbing_rows() {
     );
     let one = Some((AbsorbingWeight::One, 500));
     let t1 = Transitions::new(&norm, obs.view(), obs.view(), &terminated, &len, one);
-    assert_eq!(t1.abs_mass, 1.0);
+    assert_eq!(t1.occupancy.absorbing, 1.0);
     let te = Transitions::of_demos(&norm, &expert, Some(AbsorbingWeight::Remaining));
-    assert_eq!((te.len(), te.abs_mass), (520, 480.0));
+    assert_eq!((te.len(), te.occupancy.absorbing), (520, 480.0));
     assert_eq!(te.s_next.row(19).to_vec(), abs5);
     assert_eq!(te.s_next.row(519).slice(s![4]).into_scalar(), &0.0);
     let none = Transitions::of_demos(&norm, &expert, None);
-    assert_eq!((none.s.ncols(), none.abs_mass), (4, 0.0));
+    assert_eq!((none.s.ncols(), none.occupancy.absorbing), (4, 0.0));
     assert!(
         none.terminal[19] && !none.terminal[519],
         "without: h(s') = 0 at termination"

@@ -150,7 +150,7 @@ fn gail_reward_is_standardised() {
     let m = out.iter().sum::<f64>() / n as f64;
     let v = out.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n as f64;
     assert!(m.abs() < 1e-3 && (v - 1.0).abs() < 1e-2, "mean {m} var {v}");
-    assert!(src.last.0.is_finite());
+    assert!(src.last().0.is_finite());
 }
 
 /// A small budget (40k steps, TRPO generator) already lifts the return well above a random

@@ -467,7 +467,7 @@ fn run_adversarial(
                 ck.as_ref(),
                 &bar,
             )?;
-            (fit.trained, fit.reward.last, fit.reward.learned(env_id))
+            (fit.trained, fit.reward.last(), fit.reward.learned(env_id))
         }
         Learner::Airl(cfg) => {
             let fit = train_airl(
@@ -480,7 +480,7 @@ fn run_adversarial(
                 &bar,
             )?;
             let learned = fit.reward.learned(env_id, &env.action_space());
-            (fit.trained, fit.reward.last, learned)
+            (fit.trained, fit.reward.last(), learned)
         }
     };
     bar.finish();

@@ -14,6 +14,10 @@
 
 use ndarray::{Array2, ArrayView2, s};
 
+use irl::Result;
+
+use crate::checkpoint::{State, Stateful};
+
 /// The discriminator inputs `x` (whose last column is the absorbing indicator, 0 on every
 /// row) followed by `n` absorbing rows (all 0 but the indicator).
 pub fn with_absorbing_rows(x: ArrayView2<'_, f64>, n: usize) -> Array2<f64> {
@@ -69,15 +73,60 @@ pub fn absorbing_mass(
         .sum()
 }
 
+/// One side's occupancy, in transitions, over what it has seen: the absorbing state's
+/// ([`absorbing_mass`]) and the other states'.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Occupancy {
+    /// The absorbing state's occupancy.
+    pub absorbing: f64,
+    /// The other transitions.
+    pub others: f64,
+}
+
+impl Occupancy {
+    /// `others` transitions, whose rows that `terminated` (of episodes of `episode_len` steps,
+    /// under the time limit `time_limit`) lead to the absorbing state weighted by `weight`.
+    pub fn of(
+        weight: AbsorbingWeight,
+        terminated: &[bool],
+        episode_len: &[usize],
+        time_limit: usize,
+        others: usize,
+    ) -> Self {
+        Occupancy {
+            absorbing: absorbing_mass(weight, terminated, episode_len, time_limit),
+            others: others as f64,
+        }
+    }
+}
+
+impl std::ops::AddAssign for Occupancy {
+    fn add_assign(&mut self, o: Occupancy) {
+        self.absorbing += o.absorbing;
+        self.others += o.others;
+    }
+}
+
+impl Stateful for Occupancy {
+    fn save_state(&self, key: &str, s: &mut State) {
+        s.put(key, &[self.absorbing, self.others]);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        let v = s.finite(key, 2)?;
+        (self.absorbing, self.others) = (v[0], v[1]);
+        Ok(())
+    }
+}
+
 /// The optimal discriminator's f at the absorbing state, ln(ρ_T(s_a) / ρ_L(s_a)), from each
-/// side's absorbing occupancy and number of other transitions; each share is smoothed by half
-/// a transition (Jeffreys' prior), so a side that never terminates gives a finite value.
-/// Without a termination on either side there is no evidence, and it is 0.
-pub fn absorbing_log_ratio(teacher: (f64, f64), learner: (f64, f64)) -> f64 {
-    if teacher.0 == 0.0 && learner.0 == 0.0 {
+/// side's [`Occupancy`]; each share is smoothed by half a transition (Jeffreys' prior), so a
+/// side that never terminates gives a finite value. Without a termination on either side
+/// there is no evidence, and it is 0.
+pub fn absorbing_log_ratio(teacher: Occupancy, learner: Occupancy) -> f64 {
+    if teacher.absorbing == 0.0 && learner.absorbing == 0.0 {
         return 0.0;
     }
-    let share = |(mass, n): (f64, f64)| (mass + 0.5) / (mass + n + 1.0);
+    let share = |o: Occupancy| (o.absorbing + 0.5) / (o.absorbing + o.others + 1.0);
     (share(teacher) / share(learner)).ln()
 }
 
@@ -94,10 +143,9 @@ mod tests {
     /// teacher weigh it p_L and p_T: −p_L ln σ(z) − p_T ln σ(−z) with z = −f (log π = 0).
     #[test]
     fn absorbing_log_ratio_is_the_optimal_discriminator() {
-        let (teacher, learner) = ((900.0, 1100.0), (40.0, 3000.0));
-        let f = absorbing_log_ratio(teacher, learner);
-        let share = |(m, n): (f64, f64)| (m + 0.5) / (m + n + 1.0);
-        let (pt, pl) = (share(teacher), share(learner));
+        let occ = |absorbing, others| Occupancy { absorbing, others };
+        let f = absorbing_log_ratio(occ(900.0, 1100.0), occ(40.0, 3000.0));
+        let (pt, pl) = (900.5 / 2001.0, 40.5 / 3041.0);
         let loss = |f: f64| {
             -pl * crate::adversarial::log_sigmoid(-f) - pt * crate::adversarial::log_sigmoid(f)
         };
@@ -107,9 +155,9 @@ mod tests {
             .unwrap();
         assert!((best - f).abs() < 1.1e-3, "grid {best} vs {f}");
         // A teacher that never terminates: very negative, finite.
-        let never = absorbing_log_ratio((0.0, 5000.0), (5e5, 3e5));
+        let never = absorbing_log_ratio(occ(0.0, 5000.0), occ(5e5, 3e5));
         assert!(never < -8.0 && never.is_finite(), "{never}");
-        assert_eq!(absorbing_log_ratio((0.0, 5000.0), (0.0, 1e6)), 0.0);
+        assert_eq!(absorbing_log_ratio(occ(0.0, 5000.0), occ(0.0, 1e6)), 0.0);
     }
 
     #[test]

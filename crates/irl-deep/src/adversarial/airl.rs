@@ -41,12 +41,12 @@ use rand_chacha::ChaCha8Rng;
 use irl::{Progress, Result};
 
 pub use crate::adversarial::absorbing::absorbing_log_ratio;
-use crate::adversarial::absorbing::{AbsorbingWeight, absorbing_input, absorbing_mass};
+use crate::adversarial::absorbing::{AbsorbingWeight, Occupancy, absorbing_input};
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    Generator, InputNorm, InputStats, RewardForm, RewardNorm, discriminator_loss, interpolates,
-    load_source, save_source, side_accuracies, state_inputs,
+    Generator, InputNorm, InputStats, RewardForm, RewardNorm, SourceState, discriminator_loss,
+    interpolates, side_accuracies, state_inputs,
 };
 use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::expert::ExpertData;
@@ -408,19 +408,12 @@ pub struct AirlReward {
     pub cfg: AirlConfig,
     /// The shaped discriminator f = g(s) + γ·h(s') − h(s).
     pub disc: ShapedDiscriminator,
-    /// Discriminator input normaliser.
-    inputs: InputStats,
     /// The demonstrations as discriminator transitions (absorbing ones appended).
     pub expert: Transitions,
     demos: ExpertData,
     policy: Option<(Policy, Option<ObsNormalizer>)>,
-    rng: ChaCha8Rng,
-    reward_norm: RewardNorm,
-    r_abs: Option<f64>,
-    /// The learner's absorbing occupancy and other transitions, over every rollout so far.
-    learner_abs: (f64, f64),
-    /// (loss, accuracy) of the last discriminator step.
-    pub last: (f64, f64),
+    /// Normalisers, stream, the learner's absorbing occupancy, the last step.
+    state: SourceState,
 }
 
 /// Transitions as the shaped discriminator's inputs: normalised s and s' (with the absorbing
@@ -434,8 +427,8 @@ pub struct Transitions {
     pub s_next: Array2<f64>,
     /// Where h(s') is pinned at 0: a termination without absorbing states.
     pub terminal: Vec<bool>,
-    /// The (s_a, s_a) transition's occupancy, in transitions ([`absorbing_mass`]).
-    pub abs_mass: f64,
+    /// The absorbing state's occupancy and the other transitions'.
+    pub occupancy: Occupancy,
 }
 
 /// One batch of owned discriminator inputs (see [`ShapedBatch`]).
@@ -460,7 +453,8 @@ impl OwnedBatch {
 impl Transitions {
     /// From raw observations, the observations reached, their termination flags and episode
     /// lengths. With `absorbing` = (weight, time limit): a terminated step leads to s_a, whose
-    /// occupancy is [`absorbing_mass`]; without: h(s') = 0 at termination.
+    /// occupancy is [`absorbing_mass`](crate::adversarial::absorbing::absorbing_mass); without:
+    /// h(s') = 0 at termination.
     pub fn new(
         norm: &ObsNormalizer,
         obs: ArrayView2<'_, f64>,
@@ -474,10 +468,13 @@ impl Transitions {
         let mut s_next = state_inputs(norm, next_obs, on);
         let Some((weight, time_limit)) = absorbing else {
             return Transitions {
+                occupancy: Occupancy {
+                    absorbing: 0.0,
+                    others: s.nrows() as f64,
+                },
                 s,
                 s_next,
                 terminal: terminated.to_vec(),
-                abs_mass: 0.0,
             };
         };
         let abs = absorbing_input(s.ncols());
@@ -485,10 +482,10 @@ impl Transitions {
             s_next.row_mut(i).assign(&abs.row(0));
         }
         Transitions {
+            occupancy: Occupancy::of(weight, terminated, episode_len, time_limit, s.nrows()),
             terminal: vec![false; s.nrows()],
             s,
             s_next,
-            abs_mass: absorbing_mass(weight, terminated, episode_len, time_limit),
         }
     }
 
@@ -642,23 +639,27 @@ impl AirlReward {
         let disc =
             ShapedDiscriminator::new(transitions.s.ncols(), &cfg, cfg.generator.gamma(), &mut rng);
         AirlReward {
-            reward_norm: RewardNorm::new(cfg.reward_clip, cfg.center_reward),
+            state: SourceState::new(
+                inputs,
+                RewardNorm::new(cfg.reward_clip, cfg.center_reward),
+                rng,
+            ),
             expert: transitions,
             demos: expert.clone(),
             policy: None,
             cfg,
             disc,
-            inputs,
-            rng,
-            r_abs: None,
-            learner_abs: (0.0, 0.0),
-            last: (f64::NAN, f64::NAN),
         }
+    }
+
+    /// (loss, accuracy) of the last discriminator step.
+    pub fn last(&self) -> (f64, f64) {
+        self.state.last
     }
 
     /// The learned state-only reward g(s) on raw observations.
     pub fn state_reward(&mut self, obs: ArrayView2<'_, f64>) -> Vec<f64> {
-        let x = state_inputs(self.inputs.norm(), obs, self.cfg.absorbing);
+        let x = state_inputs(self.state.inputs.norm(), obs, self.cfg.absorbing);
         self.disc.g.predict(x.view()).column(0).to_vec()
     }
 }
@@ -673,7 +674,7 @@ impl AirlReward {
                 h: self.disc.h.clone(),
                 g_abs: self.cfg.absorbing.then_some(self.disc.g_abs),
             },
-            norm: self.inputs.norm().clone(),
+            norm: self.state.inputs.norm().clone(),
             n_actions: act_space.n(),
             act_dim: act_space.dim(),
             absorbing: self.cfg.absorbing,
@@ -695,12 +696,12 @@ impl RewardSource for AirlReward {
             .as_ref()
             .expect("AirlReward: set_policy before each rollout");
         let absorbing = self.cfg.absorbing;
-        if self.inputs.update(self.demos.obs.view(), batch.obs) {
-            self.expert =
-                Transitions::of_demos(self.inputs.norm(), &self.demos, self.cfg.absorbing_use());
+        if self.state.inputs.update(self.demos.obs.view(), batch.obs) {
+            let norm = self.state.inputs.norm();
+            self.expert = Transitions::of_demos(norm, &self.demos, self.cfg.absorbing_use());
         }
         let learner = Transitions::new(
-            self.inputs.norm(),
+            self.state.inputs.norm(),
             batch.obs,
             batch.next_obs,
             batch.terminated,
@@ -714,21 +715,20 @@ impl RewardSource for AirlReward {
             self.demos.obs.view(),
             self.demos.acts.view(),
         );
-        self.learner_abs.0 += learner.abs_mass;
-        self.learner_abs.1 += learner.len() as f64;
-        let teacher_abs = (self.expert.abs_mass, self.expert.len() as f64);
-        self.disc.g_abs = absorbing_log_ratio(teacher_abs, self.learner_abs);
+        self.state.learner += learner.occupancy;
+        self.disc.g_abs = absorbing_log_ratio(self.expert.occupancy, self.state.learner);
         let m = self.cfg.demo_batch_size;
         let mut pool = Vec::new();
         for _ in 0..self.cfg.n_disc_updates_per_round {
-            let il = sample_indices(&mut self.rng, learner.len(), m, &mut pool);
-            let it = sample_indices(&mut self.rng, self.expert.len(), m, &mut pool);
+            let rng = &mut self.state.rng;
+            let il = sample_indices(rng, learner.len(), m, &mut pool);
+            let it = sample_indices(rng, self.expert.len(), m, &mut pool);
             let (lb, tb) = (learner.batch(&lp_l, &il), self.expert.batch(&lp_t, &it));
-            let s_hat = (self.disc.grad_penalty > 0.0)
-                .then(|| interpolates(lb.s.view(), tb.s.view(), &mut self.rng));
-            self.last = self
-                .disc
-                .step(&lb.view(), &tb.view(), s_hat.as_ref().map(|x| x.view()));
+            let s_hat =
+                (self.disc.grad_penalty > 0.0).then(|| interpolates(lb.s.view(), tb.s.view(), rng));
+            self.state.last =
+                self.disc
+                    .step(&lb.view(), &tb.view(), s_hat.as_ref().map(|x| x.view()));
         }
         // The reward of the logit z = w·log π − f (`logit`: f − w·log π, with w = 1 log D_T −
         // log(1 − D_T)), on the rollout's rows and, last, on the absorbing transition.
@@ -753,45 +753,36 @@ impl RewardSource for AirlReward {
             };
             form.reward(-self.disc.f(&one)[0])
         });
-        self.r_abs = self
+        self.state.r_abs = self
+            .state
             .reward_norm
             .finish(self.cfg.normalize_reward, out, r_abs);
     }
 
     fn absorbing_reward(&self) -> Option<f64> {
-        self.r_abs
+        self.state.r_abs
     }
     fn set_policy(&mut self, policy: &Policy, inputs: Option<&ObsNormalizer>) {
         self.policy = Some((policy.clone(), inputs.cloned()));
     }
     fn status(&self) -> String {
-        format!("D loss {:.3} acc {:.2}", self.last.0, self.last.1)
+        let (loss, acc) = self.state.last;
+        format!("D loss {loss:.3} acc {acc:.2}")
     }
     fn disc_stats(&self) -> Option<(f64, f64, f64)> {
         let (l, t) = self.disc.last_accuracies;
-        Some((self.last.0, l, t))
+        Some((self.state.last.0, l, t))
     }
     fn save_state(&self, key: &str, s: &mut State) {
-        let parts = (
-            &self.disc as &dyn Stateful,
-            &self.inputs,
-            &self.reward_norm,
-            &self.rng,
-        );
-        save_source(key, s, parts, self.r_abs, self.learner_abs, self.last);
+        self.disc.save_state(&format!("{key}.disc"), s);
+        self.state.save_state(key, s);
     }
     fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
-        (self.r_abs, self.learner_abs, self.last) = load_source(
-            key,
-            s,
-            &mut self.disc,
-            &mut self.inputs,
-            &mut self.reward_norm,
-            &mut self.rng,
-        )?;
+        self.disc.load_state(&format!("{key}.disc"), s)?;
+        self.state.load_state(key, s)?;
         // The demonstrations' transitions under the restored normaliser.
-        self.expert =
-            Transitions::of_demos(self.inputs.norm(), &self.demos, self.cfg.absorbing_use());
+        let norm = self.state.inputs.norm();
+        self.expert = Transitions::of_demos(norm, &self.demos, self.cfg.absorbing_use());
         Ok(())
     }
 }

@@ -26,13 +26,13 @@ use irl::{Progress, Result};
 use irl_gym::Space;
 
 use crate::adversarial::absorbing::{
-    AbsorbingWeight, absorbing_log_ratio, absorbing_mass, count, with_absorbing_rows,
+    AbsorbingWeight, Occupancy, absorbing_log_ratio, count, with_absorbing_rows,
 };
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    Generator, InputNorm, InputStats, RewardForm, RewardNorm, interpolates, load_source,
-    save_source, state_action_inputs,
+    Generator, InputNorm, InputStats, RewardForm, RewardNorm, SourceState, interpolates,
+    state_action_inputs,
 };
 use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::expert::ExpertData;
@@ -146,25 +146,19 @@ pub struct GailReward {
     pub cfg: GailConfig,
     /// The discriminator D_φ = σ(z_φ).
     pub disc: Discriminator,
-    inputs: InputStats,
     n_actions: Option<usize>,
     act_dim: usize,
     /// The demonstrations' discriminator inputs, then one absorbing row per terminated
     /// trajectory (with `absorbing`).
     pub expert_x: Array2<f64>,
     expert: ExpertData,
-    rng: ChaCha8Rng,
-    reward_norm: RewardNorm,
     /// The last rollout's inputs, then one absorbing row per terminated step (with `absorbing`).
     pub learner_x: Array2<f64>,
-    /// The absorbing state's reward after the last rollout (generator units).
-    r_abs: Option<f64>,
-    /// Absorbing occupancy and other transitions: the demonstrations', and the learner's over
-    /// every rollout so far (the fixed-horizon occupancy, [`AbsorbingWeight::Remaining`]).
-    teacher_abs: (f64, f64),
-    learner_abs: (f64, f64),
-    /// (loss, accuracy) of the last discriminator step.
-    pub last: (f64, f64),
+    /// The demonstrations' absorbing occupancy (the fixed-horizon occupancy,
+    /// [`AbsorbingWeight::Remaining`], as the learner's in `state`).
+    teacher_abs: Occupancy,
+    /// Normalisers, stream, the learner's absorbing occupancy, the last step.
+    state: SourceState,
 }
 
 impl GailReward {
@@ -184,29 +178,31 @@ impl GailReward {
         );
         disc.grad_penalty = cfg.grad_penalty;
         GailReward {
-            reward_norm: RewardNorm::new(cfg.reward_clip, cfg.center_reward),
+            state: SourceState::new(
+                inputs,
+                RewardNorm::new(cfg.reward_clip, cfg.center_reward),
+                rng,
+            ),
             cfg,
             disc,
-            inputs,
             n_actions,
             act_dim: act_space.dim(),
             expert_x,
             expert: expert.clone(),
-            rng,
             learner_x: Array2::zeros((0, 0)),
-            r_abs: None,
-            teacher_abs: (
-                absorbing_mass(
-                    AbsorbingWeight::Remaining,
-                    &expert.terminal,
-                    &expert.episode_len,
-                    expert.time_limit,
-                ),
-                expert.terminal.len() as f64,
+            teacher_abs: Occupancy::of(
+                AbsorbingWeight::Remaining,
+                &expert.terminal,
+                &expert.episode_len,
+                expert.time_limit,
+                expert.terminal.len(),
             ),
-            learner_abs: (0.0, 0.0),
-            last: (f64::NAN, f64::NAN),
         }
+    }
+
+    /// (loss, accuracy) of the last discriminator step.
+    pub fn last(&self) -> (f64, f64) {
+        self.state.last
     }
 
     /// The absorbing state's raw reward: the reward form at the optimal discriminator's
@@ -215,7 +211,7 @@ impl GailReward {
     /// once per termination, it stayed less sure of the learner than the falling states
     /// around it, and on Hopper-v5 the bootstrapped r(s_a)/(1 − γ) paid the generator to fall.
     fn absorbing_raw_reward(&self) -> f64 {
-        let z = -absorbing_log_ratio(self.teacher_abs, self.learner_abs);
+        let z = -absorbing_log_ratio(self.teacher_abs, self.state.learner);
         self.cfg.reward_form.reward(z)
     }
 
@@ -240,7 +236,7 @@ impl GailReward {
                 form: self.cfg.reward_form,
                 r_abs: self.cfg.absorbing.then(|| self.absorbing_raw_reward()),
             },
-            norm: self.inputs.norm().clone(),
+            norm: self.state.inputs.norm().clone(),
             n_actions: self.n_actions,
             act_dim: self.act_dim,
             absorbing: self.cfg.absorbing,
@@ -304,13 +300,13 @@ pub(crate) fn sample_indices(
 impl RewardSource for GailReward {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
         let absorbing = self.cfg.absorbing;
-        if self.inputs.update(self.expert.obs.view(), batch.obs) {
-            let norm = self.inputs.norm();
+        if self.state.inputs.update(self.expert.obs.view(), batch.obs) {
+            let norm = self.state.inputs.norm();
             self.expert_x = expert_inputs(norm, &self.expert, self.n_actions, absorbing);
         }
         let mut x = std::mem::take(&mut self.learner_x);
         state_action_inputs(
-            self.inputs.norm(),
+            self.state.inputs.norm(),
             batch.obs,
             batch.acts,
             self.n_actions,
@@ -325,65 +321,57 @@ impl RewardSource for GailReward {
         let mut bl = Array2::zeros((0, 0));
         let mut bt = Array2::zeros((0, 0));
         for _ in 0..self.cfg.n_disc_updates_per_round {
-            let il = sample_indices(&mut self.rng, x.nrows(), m, &mut pool);
-            let it = sample_indices(&mut self.rng, self.expert_x.nrows(), m, &mut pool);
+            let rng = &mut self.state.rng;
+            let il = sample_indices(rng, x.nrows(), m, &mut pool);
+            let it = sample_indices(rng, self.expert_x.nrows(), m, &mut pool);
             gather(&x, &il, &mut bl);
             gather(&self.expert_x, &it, &mut bt);
-            let x_hat = (self.disc.grad_penalty > 0.0)
-                .then(|| interpolates(bl.view(), bt.view(), &mut self.rng));
-            self.last = self
-                .disc
-                .step(bl.view(), bt.view(), x_hat.as_ref().map(|x| x.view()));
+            let x_hat =
+                (self.disc.grad_penalty > 0.0).then(|| interpolates(bl.view(), bt.view(), rng));
+            self.state.last =
+                self.disc
+                    .step(bl.view(), bt.view(), x_hat.as_ref().map(|x| x.view()));
         }
         let r = self.raw_reward(x.slice(ndarray::s![..out.len(), ..]));
         out.copy_from_slice(&r);
         if absorbing {
-            self.learner_abs.0 += absorbing_mass(
+            self.state.learner += Occupancy::of(
                 AbsorbingWeight::Remaining,
                 batch.terminated,
                 batch.episode_len,
                 self.expert.time_limit,
+                out.len(),
             );
-            self.learner_abs.1 += out.len() as f64;
         }
         let r_abs = absorbing.then(|| self.absorbing_raw_reward());
-        self.r_abs = self
+        self.state.r_abs = self
+            .state
             .reward_norm
             .finish(self.cfg.normalize_reward, out, r_abs);
         self.learner_x = x;
     }
 
     fn absorbing_reward(&self) -> Option<f64> {
-        self.r_abs
+        self.state.r_abs
     }
     fn status(&self) -> String {
-        format!("D loss {:.3} acc {:.2}", self.last.0, self.last.1)
+        let (loss, acc) = self.state.last;
+        format!("D loss {loss:.3} acc {acc:.2}")
     }
     fn disc_stats(&self) -> Option<(f64, f64, f64)> {
         let (l, t) = self.disc.last_accuracies;
-        Some((self.last.0, l, t))
+        Some((self.state.last.0, l, t))
     }
     fn save_state(&self, key: &str, s: &mut State) {
-        let parts = (
-            &self.disc as &dyn Stateful,
-            &self.inputs,
-            &self.reward_norm,
-            &self.rng,
-        );
-        save_source(key, s, parts, self.r_abs, self.learner_abs, self.last);
+        self.disc.save_state(&format!("{key}.disc"), s);
+        self.state.save_state(key, s);
     }
     fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
-        (self.r_abs, self.learner_abs, self.last) = load_source(
-            key,
-            s,
-            &mut self.disc,
-            &mut self.inputs,
-            &mut self.reward_norm,
-            &mut self.rng,
-        )?;
+        self.disc.load_state(&format!("{key}.disc"), s)?;
+        self.state.load_state(key, s)?;
         // The demonstrations' inputs under the restored normaliser.
         self.expert_x = expert_inputs(
-            self.inputs.norm(),
+            self.state.inputs.norm(),
             &self.expert,
             self.n_actions,
             self.cfg.absorbing,

@@ -31,6 +31,7 @@ use ndarray::{Array2, ArrayView2};
 
 use irl::Result;
 
+use crate::adversarial::absorbing::Occupancy;
 use crate::checkpoint::{State, Stateful};
 use crate::expert::obs_normalizer_of;
 use crate::policy::{ObsNormalizer, RunningObsNorm};
@@ -300,52 +301,59 @@ impl Stateful for InputStats {
     }
 }
 
-/// What GAIL's and AIRL's reward sources keep besides their settings and data, under `key`:
-/// the discriminator, the input and reward normalisers, the stream, the absorbing state's last
-/// reward, the learner's absorbing tally and the last (loss, accuracy).
-pub(crate) fn save_source(
-    key: &str,
-    s: &mut State,
-    (disc, inputs, norm, rng): (
-        &dyn Stateful,
-        &InputStats,
-        &RewardNorm,
-        &rand_chacha::ChaCha8Rng,
-    ),
-    r_abs: Option<f64>,
-    learner_abs: (f64, f64),
-    last: (f64, f64),
-) {
-    disc.save_state(&format!("{key}.disc"), s);
-    inputs.save_state(&format!("{key}.inputs"), s);
-    norm.save_state(&format!("{key}.reward_norm"), s);
-    s.put_rng(&format!("{key}.rng"), rng);
-    s.put(&format!("{key}.r_abs"), &r_abs.map_or(vec![], |r| vec![r]));
-    s.put(
-        &format!("{key}.learner_abs"),
-        &[learner_abs.0, learner_abs.1],
-    );
-    s.put(&format!("{key}.last"), &[last.0, last.1]);
+/// What GAIL's and AIRL's reward sources keep alike beside their discriminators, saved as one
+/// part of a checkpoint.
+pub(crate) struct SourceState {
+    /// Discriminator input normaliser.
+    pub inputs: InputStats,
+    pub reward_norm: RewardNorm,
+    /// The discriminator's minibatches and interpolates.
+    pub rng: rand_chacha::ChaCha8Rng,
+    /// The absorbing state's reward after the last rollout (generator units).
+    pub r_abs: Option<f64>,
+    /// The learner's absorbing occupancy, over every rollout so far.
+    pub learner: Occupancy,
+    /// (loss, accuracy) of the last discriminator step.
+    pub last: (f64, f64),
 }
 
-/// [`save_source`]'s parts back; returns the absorbing reward, tally and last step.
-#[allow(clippy::type_complexity)]
-pub(crate) fn load_source(
-    key: &str,
-    s: &State,
-    disc: &mut dyn Stateful,
-    inputs: &mut InputStats,
-    norm: &mut RewardNorm,
-    rng: &mut rand_chacha::ChaCha8Rng,
-) -> Result<(Option<f64>, (f64, f64), (f64, f64))> {
-    disc.load_state(&format!("{key}.disc"), s)?;
-    inputs.load_state(&format!("{key}.inputs"), s)?;
-    norm.load_state(&format!("{key}.reward_norm"), s)?;
-    *rng = s.rng(&format!("{key}.rng"))?;
-    let r_abs = s.floats_any(&format!("{key}.r_abs"))?.first().copied();
-    let a = s.finite(&format!("{key}.learner_abs"), 2)?;
-    let l = s.floats(&format!("{key}.last"), 2)?;
-    Ok((r_abs, (a[0], a[1]), (l[0], l[1])))
+impl SourceState {
+    pub fn new(inputs: InputStats, reward_norm: RewardNorm, rng: rand_chacha::ChaCha8Rng) -> Self {
+        SourceState {
+            inputs,
+            reward_norm,
+            rng,
+            r_abs: None,
+            learner: Occupancy::default(),
+            last: (f64::NAN, f64::NAN),
+        }
+    }
+}
+
+impl Stateful for SourceState {
+    fn save_state(&self, key: &str, s: &mut State) {
+        self.inputs.save_state(&format!("{key}.inputs"), s);
+        self.reward_norm
+            .save_state(&format!("{key}.reward_norm"), s);
+        s.put_rng(&format!("{key}.rng"), &self.rng);
+        s.put(
+            &format!("{key}.r_abs"),
+            &self.r_abs.map_or(vec![], |r| vec![r]),
+        );
+        self.learner.save_state(&format!("{key}.learner_abs"), s);
+        s.put(&format!("{key}.last"), &[self.last.0, self.last.1]);
+    }
+    fn load_state(&mut self, key: &str, s: &State) -> Result<()> {
+        self.inputs.load_state(&format!("{key}.inputs"), s)?;
+        self.reward_norm
+            .load_state(&format!("{key}.reward_norm"), s)?;
+        self.rng = s.rng(&format!("{key}.rng"))?;
+        self.r_abs = s.floats_any(&format!("{key}.r_abs"))?.first().copied();
+        self.learner.load_state(&format!("{key}.learner_abs"), s)?;
+        let l = s.floats(&format!("{key}.last"), 2)?;
+        self.last = (l[0], l[1]);
+        Ok(())
+    }
 }
 
 impl Stateful for RewardNorm {
