@@ -146,7 +146,13 @@ TASKS.update({
                               max_grad_norm=1.0, vf_coef=0.871923),
     # The zoo's `mujoco-defaults`: SB3's PPO defaults with VecNormalize (Swimmer: γ 0.9999).
     "Swimmer-v5": zoo_mujoco(gamma=0.9999),
-    "Ant-v5": zoo_mujoco(),
+    # The zoo trains Ant with off-policy learners (sac.yml / td3.yml Ant-v3); its PPO
+    # `mujoco-defaults` gave 415.8 ± 282.2 here (15 of 25 episodes fell). sac.yml's Ant entry
+    # (SB3's SAC defaults, 10k random steps first) for 300k steps instead of its 1e6: SAC runs
+    # ~67 steps/s on one core here, so 1e6 steps would take over 4 hours. Still weak: 820.8 ±
+    # 644.4 (18 of 25 episodes fell; 6535 s with other jobs beside it).
+    "Ant-v5": dict(algo="sac", steps=300_000, n_envs=1, normalize=None, episodes=25,
+                   kwargs=dict(learning_starts=10_000)),
 })
 
 ALGOS = {"ppo": PPO, "dqn": DQN, "sac": SAC}
