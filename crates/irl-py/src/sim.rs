@@ -646,18 +646,15 @@ fn train<'py>(
                 Ok(e) => e,
                 Err(e) => irl::Error::invalid(format!("{e:#}")),
             })?;
-        // (the reward file is hashed only for a checkpointed run)
-        let made_by = ck
-            .is_some()
-            .then(|| irl_cli::cmd::train::reward_made_by(spec.as_deref(), reward_entropy))
-            .transpose()
-            .map_err(|e| irl::Error::invalid(format!("{e:#}")))?;
+        let ck =
+            irl_cli::cmd::train::checkpoint_made_by(ck.as_ref(), spec.as_deref(), reward_entropy)
+                .map_err(|e| irl::Error::invalid(format!("{e:#}")))?;
         p.set_len(steps);
         let algo = match &cfg {
             Cfg::Ppo(c) => OnPolicy::Ppo(c.clone()),
             Cfg::Trpo(c) => OnPolicy::Trpo(c.clone()),
         };
-        let ck = ck.as_ref().zip(made_by.as_deref());
+        let ck = ck.as_ref().map(|(c, m)| (*c, m.as_str()));
         irl_deep::rl::on_policy::train_with(sim, &algo, steps, seed, source.as_mut(), ck, p)
     })
     .map_err(|e| interrupted_or(&flag, e))?;

@@ -14,6 +14,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use irl_deep::adversarial::reward_file::{LearnedReward, LearnedRewardSource};
+use irl_deep::checkpoint::Checkpoint;
 use irl_deep::rl::on_policy::train_with;
 use irl_deep::rl::{
     ConstantReward, EnvReward, OnPolicy, PpoConfig, RewardSource, Trained, TrpoConfig,
@@ -134,10 +135,17 @@ pub fn reward_source(
     Ok(Box::new(LearnedRewardSource::new(learned)))
 }
 
-/// What else makes a training run, for its checkpoints: the reward it trains on (a learned
-/// reward file by a hash of its bytes, so that a copy or a temporary file of the same reward
-/// resumes) and the entropy weight.
-pub fn reward_made_by(spec: Option<&str>, entropy: Option<f64>) -> Result<String> {
+/// The checkpoint, if any, with what else makes a training run for it: the reward it trains
+/// on (a learned reward file by a hash of its bytes, so that a copy or a temporary file of
+/// the same reward resumes) and the entropy weight. Without a checkpoint the file is not read.
+pub fn checkpoint_made_by<'a>(
+    checkpoint: Option<&'a Checkpoint>,
+    spec: Option<&str>,
+    entropy: Option<f64>,
+) -> Result<Option<(&'a Checkpoint, String)>> {
+    let Some(checkpoint) = checkpoint else {
+        return Ok(None);
+    };
     let reward = match spec {
         None => "env".to_string(),
         Some(s) if s.starts_with("constant:") => s.to_string(),
@@ -151,7 +159,8 @@ pub fn reward_made_by(spec: Option<&str>, entropy: Option<f64>) -> Result<String
             format!("file {:016x}", irl_deep::checkpoint::fingerprint(words))
         }
     };
-    Ok(format!("reward {reward}\nreward entropy {entropy:?}"))
+    let made_by = format!("reward {reward}\nreward entropy {entropy:?}");
+    Ok(Some((checkpoint, made_by)))
 }
 
 /// `irl train`: train the policy, write it to `--out` and print the statistics line
@@ -190,11 +199,11 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     }
     let mut reward = reward_source(args.reward.as_deref(), args.reward_entropy, env)?;
     let checkpoint = args.checkpoint.get()?;
-    // (the reward file is hashed only for a checkpointed run)
-    let made_by = checkpoint
-        .is_some()
-        .then(|| reward_made_by(args.reward.as_deref(), args.reward_entropy))
-        .transpose()?;
+    let checkpoint = checkpoint_made_by(
+        checkpoint.as_ref(),
+        args.reward.as_deref(),
+        args.reward_entropy,
+    )?;
     let out = args.out.expect("clap requires --out");
     let start = Instant::now();
     let bar = ui.bar(args.steps, &format!("train {algo}"));
@@ -208,7 +217,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         args.steps,
         args.seed,
         reward.as_mut(),
-        checkpoint.as_ref().zip(made_by.as_deref()),
+        checkpoint.as_ref().map(|(c, m)| (*c, m.as_str())),
         &bar,
     )?;
     bar.finish();
