@@ -6,7 +6,8 @@ For every task × algo × seed it runs
     irl learn ALGO --env ID --demos DEMOS/ID.npz --seed S [--steps N] --out P.safetensors --quiet
 
 (bc takes no --steps; `/` in an id becomes `_` in file names; with --trajectories 4,11,25, also
-for each count k on the first k trajectories of the file), records the wall-clock seconds and
+for each count k on the first k trajectories of the file; a row's task names its count, the
+whole file's without --trajectories), records the wall-clock seconds and
 the JSON line the command prints, then runs the saved policy in Gymnasium itself with numpy
 alone (the loader of tools/eval_policy_gymnasium.py) for --episodes episodes from reset seeds
 --eval-seed, --eval-seed + 1, .... Returns are scaled by DEMOS/summary.json (written by
@@ -110,16 +111,16 @@ def n_traj_of(summary, task):
     return len(summary[task]["episode_lengths"])
 
 
-def key(row, summary):
-    """What makes two rows the same run (a row without a count used the whole file)."""
-    k = row.get("n_traj") or n_traj_of(summary, row["env"])
-    return (row["env"], row["algo"], row["seed"], k, row.get("steps"), row.get("extra", ""))
+def key(row):
+    """What makes two rows the same run."""
+    return (row["env"], row["algo"], row["seed"], row["n_traj"], row.get("steps"),
+            row.get("extra", ""))
 
 
 def demos_of(a, task, n_traj):
     """DEMOS/<task>.npz, or its first `n_traj` trajectories (written once beside the policies)."""
     full = a.demos / f"{safe(task)}.npz"
-    if n_traj is None or n_traj == n_traj_of(a.summary, task):
+    if n_traj == n_traj_of(a.summary, task):
         return full
     path = a.policies / f"{safe(task)}_{n_traj}traj.npz"
     if not path.exists():
@@ -137,7 +138,7 @@ def demos_of(a, task, n_traj):
     return path
 
 
-def command(a, task, algo, seed, policy, n_traj=None):
+def command(a, task, algo, seed, policy, n_traj):
     if algo.endswith("→ppo"):
         reward = policy.with_name(policy.stem.replace("→ppo", "") + ".reward.safetensors")
         cmd = [a.irl, "train", "ppo", "--env", task, "--reward", str(reward)]
@@ -176,7 +177,7 @@ def steps_to(curve_csv, threshold):
     return None
 
 
-def runs_of(a, summary, task, algo, seed, n_traj=None):
+def runs_of(a, summary, task, algo, seed, n_traj):
     """The run, then (with --reoptimise, for gail / airl) its learned reward re-optimised."""
     rows = [one_run(a, summary, task, algo, seed, n_traj)]
     if a.reoptimise and algo in ("gail", "airl") and rows[0]["rc"] == 0:
@@ -184,12 +185,10 @@ def runs_of(a, summary, task, algo, seed, n_traj=None):
     return rows
 
 
-def one_run(a, summary, task, algo, seed, n_traj=None):
-    k = "" if n_traj is None else f"_{n_traj}traj"
-    policy = a.policies / f"{safe(task)}{k}_{algo}_s{seed}.safetensors"
+def one_run(a, summary, task, algo, seed, n_traj):
+    policy = a.policies / f"{safe(task)}_{n_traj}traj_{algo}_s{seed}.safetensors"
     cmd = command(a, task, algo, seed, policy, n_traj)
-    row = dict(task=task if n_traj is None else f"{task} ({n_traj} traj)", env=task, algo=algo,
-               seed=seed, n_traj=n_traj,
+    row = dict(task=f"{task} ({n_traj} traj)", env=task, algo=algo, seed=seed, n_traj=n_traj,
                steps=None if algo in ("bc", "dagger") else a.steps[task], extra=a.extra,
                cmd=shlex.join(cmd))
     t0 = time.perf_counter()
@@ -253,8 +252,7 @@ def paper_table(rows, summary, algos=("bc", "gail", "airl")):
     out = [head, "|" + " --- |" * (2 + len(algos))]
     cells = {}
     for r in ok:
-        cells.setdefault((r["env"], r.get("n_traj") or n_traj_of(summary, r["env"]), r["algo"]),
-                         []).append(r)
+        cells.setdefault((r["env"], r["n_traj"], r["algo"]), []).append(r)
     for env, k in sorted({c[:2] for c in cells}, key=lambda c: (order.index(c[0]) if c[0] in order
                                                                  else len(order), c)):
         line = []
@@ -324,10 +322,10 @@ def main():
         rows += json.loads(other.read_text())
     done = {}
     for r in rows:  # the first successful row of each run stays
-        if not r.get("n_traj"):  # the whole file
+        if not r.get("n_traj"):  # the whole file, in rows written before counts were recorded
             r["n_traj"] = n_traj_of(summary, r["env"])
             r["task"] = f"{r['env']} ({r['n_traj']} traj)"
-        k = key(r, summary)
+        k = key(r)
         if k not in done or ("scaled" in r and "scaled" not in done[k]):
             done[k] = r
     rows = list(done.values())
@@ -346,22 +344,23 @@ def main():
     if "dagger" in algos:
         for t in tasks:  # once per task, before the runs share them
             expert_of(a, t)
-    counts = [int(k) for k in a.trajectories.split(",") if k] or [None]
-    runs = [(t, x, s, k) for t in tasks for k in counts for x in algos for s in seeds]
+    counts = [int(k) for k in a.trajectories.split(",") if k] or [None]  # None: the whole file
+    runs = [(t, x, s, k or n_traj_of(summary, t))
+            for t in tasks for k in counts for x in algos for s in seeds]
     lock = threading.Lock()
 
     def todo(run):
         t, x, s, k = run
         probe = dict(env=t, algo=x, seed=s, n_traj=k,
                      steps=None if x in ("bc", "dagger") else a.steps[t], extra=a.extra)
-        old = done.get(key(probe, summary))
+        old = done.get(key(probe))
         return a.rerun or old is None or "scaled" not in old
 
     def go(run):
         new = runs_of(a, summary, *run)
         with lock:
             for r in new:
-                done[key(r, summary)] = r
+                done[key(r)] = r
             write(a, list(done.values()), summary)
 
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
