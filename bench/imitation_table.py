@@ -34,11 +34,15 @@ reward, optimise it again".
         [--extra "--generator ppo"] [--irl target/release/irl] [--reoptimise] [--out results.json]
 
 Writes --out (a JSON list of rows, one per run) after every run, and markdown tables beside it
-(.md): one row per task and algo, and the GAIL paper's layout (a row per task and trajectory
-count, a column per algo). An existing --out is extended: a run whose task, algo, seed,
-trajectory count, steps and --extra already have a row that succeeded is not run again (so an
-interrupted table goes on where it stopped, and the README's MuJoCo table grows run by run);
---merge adds the rows of other result files; --table-only prints the tables of --out.
+(.md): one row per task and algo, and the GAIL paper's layout (a row per task, demonstrations
+file and trajectory count, a column per algo). Each row names its demonstrations file by the
+first 12 hex digits of its SHA-256 (`demos`; rows written before files were hashed have none:
+"unrecorded") and the expert's and random policy's returns that scaled it: SB3 trains a
+different expert from the same seed on another machine, and its rows are other runs. An
+existing --out is extended: a run whose task, algo, seed, trajectory count, steps, --extra and
+demonstrations file already have a row that succeeded is not run again (so an interrupted
+table goes on where it stopped, and the README's MuJoCo table grows run by run); --merge adds
+the rows of other result files; --table-only prints the tables of --out.
 
     python bench/imitation_table.py --demos /work/scratch/mj/sb3 \
         --tasks Hopper-v5,HalfCheetah-v5,Walker2d-v5,Swimmer-v5,Ant-v5 --algos bc,gail,airl \
@@ -48,6 +52,7 @@ interrupted table goes on where it stopped, and the README's MuJoCo table grows 
 Needs numpy, gymnasium, safetensors (and seals for the seals/ ids).
 """
 import argparse
+import hashlib
 import json
 import shlex
 import subprocess
@@ -112,9 +117,18 @@ def n_traj_of(summary, task):
 
 
 def key(row):
-    """What makes two rows the same run."""
+    """What makes two rows the same run: the demonstrations file too (rows written before files
+    were hashed have none), since an expert trained again elsewhere is another expert."""
     return (row["env"], row["algo"], row["seed"], row["n_traj"], row.get("steps"),
-            row.get("extra", ""))
+            row.get("extra", ""), row.get("demos"))
+
+
+def demos_id(a, task):
+    """The first 12 hex digits of DEMOS/<task>.npz's SHA-256 (the whole file, of which the
+    trajectory counts take the first k)."""
+    if task not in a.ids:
+        a.ids[task] = hashlib.sha256((a.demos / f"{safe(task)}.npz").read_bytes()).hexdigest()[:12]
+    return a.ids[task]
 
 
 def demos_of(a, task, n_traj):
@@ -190,7 +204,8 @@ def one_run(a, summary, task, algo, seed, n_traj):
     cmd = command(a, task, algo, seed, policy, n_traj)
     row = dict(task=f"{task} ({n_traj} traj)", env=task, algo=algo, seed=seed, n_traj=n_traj,
                steps=None if algo in ("bc", "dagger") else a.steps[task], extra=a.extra,
-               cmd=shlex.join(cmd))
+               demos=demos_id(a, task), expert_return=summary[task]["expert_mean_return"],
+               random_return=summary[task]["random_mean_return"], cmd=shlex.join(cmd))
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     row["seconds"] = round(time.perf_counter() - t0, 2)
@@ -222,48 +237,56 @@ def one_run(a, summary, task, algo, seed, n_traj):
 
 
 def table(rows, summary):
-    out = ["| task | algo | scaled return (mean) | per seed | return (mean) | expert / random | seconds (mean) | steps / seconds to 0.9 (per seed) |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-    keys = list(dict.fromkeys((r["task"], r["algo"]) for r in rows))
-    for task, algo in keys:
-        rs = [r for r in rows if r["task"] == task and r["algo"] == algo]
+    out = ["| task | algo | demonstrations | scaled return (mean) | per seed | return (mean) | expert / random | seconds (mean) | steps / seconds to 0.9 (per seed) |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    keys = list(dict.fromkeys((r["task"], r["algo"], r.get("demos")) for r in rows))
+    for task, algo, demos in keys:
+        rs = [r for r in rows if (r["task"], r["algo"], r.get("demos")) == (task, algo, demos)]
         ok = [r for r in rs if "scaled" in r]
         per_seed = ", ".join(f"{r['scaled']:.2f}" if "scaled" in r else "failed" for r in rs)
         scaled = f"{np.mean([r['scaled'] for r in ok]):.2f}" if ok else "—"
         ret = f"{np.mean([r['mean_return'] for r in ok]):.1f}" if ok else "—"
-        s = summary[rs[0].get("env", task)]
-        ref = f"{s['expert_mean_return']:.1f} / {s['random_mean_return']:.1f}"
+        r0 = rs[0]
+        if "expert_return" in r0:
+            hi, lo = r0["expert_return"], r0["random_return"]
+        else:
+            s = summary[r0.get("env", task)]
+            hi, lo = s["expert_mean_return"], s["random_mean_return"]
+        ref = f"{hi:.1f} / {lo:.1f}"
         secs = f"{np.mean([r['seconds'] for r in rs]):.2f}"
         to = ", ".join(
             "—" if r.get("steps_to_0.9") is None else f"{r['steps_to_0.9'] // 1000}k / {r['seconds_to_0.9']:.0f} s"
             for r in rs) if algo not in ("bc", "dagger") else ""
         if algo == "dagger":
             to = f"expert (irl train): {rs[0].get('expert_scaled', float('nan')):.2f}"
-        out.append(f"| {task} | {algo} | {scaled} | {per_seed} | {ret} | {ref} | {secs} | {to} |")
+        out.append(f"| {task} | {algo} | {demos or 'unrecorded'} | {scaled} | {per_seed} | {ret} | {ref} | {secs} | {to} |")
     return "\n".join(out)
 
 
 def paper_table(rows, summary, algos=("bc", "gail", "airl")):
-    """The GAIL paper's layout: a row per task and trajectory count, a column per algo, each
-    cell the mean scaled return over seeds with the seeds' values (seed order) after it."""
+    """The GAIL paper's layout: a row per task, demonstrations file and trajectory count, a
+    column per algo, each cell the mean scaled return over seeds with the seeds' values (seed
+    order) after it."""
     ok = [r for r in rows if "scaled" in r and r["algo"] in algos]
     order = list(STEPS)
-    head = "| task | trajectories | " + " | ".join(algos) + " |"
-    out = [head, "|" + " --- |" * (2 + len(algos))]
+    head = "| task | demonstrations | trajectories | " + " | ".join(algos) + " |"
+    out = [head, "|" + " --- |" * (3 + len(algos))]
     cells = {}
     for r in ok:
-        cells.setdefault((r["env"], r["n_traj"], r["algo"]), []).append(r)
-    for env, k in sorted({c[:2] for c in cells}, key=lambda c: (order.index(c[0]) if c[0] in order
-                                                                 else len(order), c)):
+        label = f"{r.get('demos') or 'unrecorded'}, expert {r['expert_return']:.1f}"
+        cells.setdefault((r["env"], label, r["n_traj"], r["algo"]), []).append(r)
+    for env, demos, k in sorted({c[:3] for c in cells},
+                                key=lambda c: (order.index(c[0]) if c[0] in order else len(order),
+                                               c)):
         line = []
         for algo in algos:
-            rs = sorted(cells.get((env, k, algo), []), key=lambda r: r["seed"])
+            rs = sorted(cells.get((env, demos, k, algo), []), key=lambda r: r["seed"])
             if not rs:
                 line.append("")
                 continue
             seeds = ", ".join(f"{r['scaled']:.2f}" for r in rs)
             line.append(f"{np.mean([r['scaled'] for r in rs]):.2f} ({seeds})")
-        out.append(f"| {env} | {k} | " + " | ".join(line) + " |")
+        out.append(f"| {env} | {demos} | {k} | " + " | ".join(line) + " |")
     return "\n".join(out)
 
 
@@ -309,6 +332,7 @@ def main():
     p.add_argument("--table-only", action="store_true", help="print --out's tables, run nothing")
     a = p.parse_args()
     a.demos = a.demos.resolve()
+    a.ids = {}
     a.steps = {**STEPS, **{k: int(float(v)) for k, v in (s.split("=", 1) for s in a.steps)}}
     tasks = [t for t in a.tasks.split(",") if t]
     algos = [x for x in a.algos.split(",") if x]
@@ -352,7 +376,8 @@ def main():
     def todo(run):
         t, x, s, k = run
         probe = dict(env=t, algo=x, seed=s, n_traj=k,
-                     steps=None if x in ("bc", "dagger") else a.steps[t], extra=a.extra)
+                     steps=None if x in ("bc", "dagger") else a.steps[t], extra=a.extra,
+                     demos=demos_id(a, t))
         old = done.get(key(probe))
         return a.rerun or old is None or "scaled" not in old
 
