@@ -207,3 +207,80 @@ fn gail_learns_acrobot_where_ending_is_success() {
     let (mean, _) = eps.mean_std_return();
     assert!(mean > -150.0, "mean return {mean}");
 }
+
+/// AIRL with continuous actions: s_a's g is the optimal discriminator's ln(ρ_T/ρ_L) plus the
+/// learner's mean log π over the rollout (the level of log π that f carries alive), and its
+/// reward (logit form, before scaling) is g(s_a) − w·log π(s_a) = ln(ρ_T/ρ_L) + (1 − w)·log π;
+/// with discrete actions log π(s_a) = 0.
+#[test]
+fn airl_absorbing_reward_carries_the_level_of_log_pi() {
+    use irl_deep::adversarial::absorbing::Occupancy;
+    use irl_deep::adversarial::airl::{AirlConfig, AirlReward, absorbing_log_ratio};
+    use irl_deep::expert::ExpertData;
+    use irl_deep::policy::ActionSpace;
+    // Two demonstrations of MountainCarContinuous-v0 (time limit 999): 3 steps ending in a
+    // termination, then 2 steps truncated.
+    let obs = Array2::from_shape_fn((5, 2), |(i, j)| 0.1 * i as f64 - 0.05 * j as f64);
+    let expert = ExpertData {
+        obs: obs.clone(),
+        acts: Array2::from_shape_fn((5, 1), |(i, _)| 0.2 * i as f64 - 0.3),
+        next_obs: obs.mapv(|v| v + 0.01),
+        terminal: vec![false, false, true, false, false],
+        episode_len: vec![0, 0, 3, 0, 0],
+        time_limit: 999,
+        n_traj: 2,
+    };
+    let boxed = ActionSpace::Continuous {
+        low: vec![-1.0],
+        high: vec![1.0],
+    };
+    let n = 6;
+    let l_obs = Array2::from_shape_fn((n, 2), |(i, j)| 0.03 * (i + j) as f64);
+    let acts = Array2::from_shape_fn((n, 1), |(i, _)| 0.15 * i as f64 - 0.4);
+    let zeros = vec![0.0; n];
+    let terminated = [false, true, false, false, false, true];
+    let batch = TransitionBatch {
+        obs: l_obs.view(),
+        acts: acts.view(),
+        next_obs: l_obs.view(),
+        env_rewards: &zeros,
+        terminated: &terminated,
+        truncated: &[false; 6],
+        episode_len: &[0, 2, 0, 0, 0, 4],
+    };
+    let occ = |absorbing, others| Occupancy { absorbing, others };
+    let ratio = absorbing_log_ratio(occ(996.0, 5.0), occ(997.0 + 995.0, 6.0));
+    for space in [boxed, ActionSpace::Discrete(2)] {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let policy = Policy::new(2, space.clone(), &[4], -0.5, &mut rng);
+        let cfg = AirlConfig {
+            normalize_reward: false,
+            ..AirlConfig::trpo("MountainCarContinuous-v0")
+        };
+        let w = cfg.entropy_weight;
+        let mut airl = AirlReward::new(cfg, &expert, 0);
+        airl.set_policy(&policy, None);
+        let mut out = vec![0.0; n];
+        airl.rewards(&batch, &mut out);
+        let lp_abs = match space {
+            ActionSpace::Discrete(_) => 0.0,
+            _ => {
+                let mut ws = policy.workspace();
+                let lp = policy
+                    .logp_entropy(l_obs.view(), acts.view(), &mut ws)
+                    .0
+                    .to_vec();
+                assert!(lp.iter().all(|l| *l < 0.0), "{lp:?}");
+                lp.iter().sum::<f64>() / n as f64
+            }
+        };
+        let g_abs = airl.disc.g_abs;
+        assert!(
+            (g_abs - (ratio + lp_abs)).abs() < 1e-12,
+            "{space:?}: {g_abs}"
+        );
+        let r_abs = airl.absorbing_reward().unwrap();
+        let want = (ratio + (1.0 - w) * lp_abs).clamp(-10.0, 10.0);
+        assert!((r_abs - want).abs() < 1e-12, "{space:?}: {r_abs} vs {want}");
+    }
+}

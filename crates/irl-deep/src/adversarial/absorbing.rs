@@ -17,6 +17,7 @@ use ndarray::{Array2, ArrayView2, s};
 use irl::Result;
 
 use crate::checkpoint::{State, Stateful};
+use crate::policy::ActionSpace;
 
 /// The discriminator inputs `x` (whose last column is the absorbing indicator, 0 on every
 /// row) followed by `n` absorbing rows (all 0 but the indicator).
@@ -130,6 +131,26 @@ pub fn absorbing_log_ratio(teacher: Occupancy, learner: Occupancy) -> f64 {
     (share(teacher) / share(learner)).ln()
 }
 
+/// The acting policy's log π in the absorbing state, from its log π over the rollout's
+/// actions `lp`: for discrete actions 0, s_a's single action (as in the tabular MDP); for
+/// continuous ones their mean, as if the policy went on acting in s_a with its usual spread.
+///
+/// Why: a density's log π has no zero: scaling d action units by c moves it by −d·ln c, and
+/// at σ ≈ 1 on 6 actions it is ≈ −7.5. AIRL's discriminator puts that level into f (its logit
+/// is log π − f, so f ≈ ln(ρ_T/ρ_L) + log π), and the generator's reward f − w·log π then
+/// carries (1 − w)·log π on every step alive. With log π(s_a) = 0, s_a's reward does not, and
+/// the action units decide whether ending the episode pays: on Walker2d-v5, whose expert
+/// falls in 10 of 25 episodes, AIRL's learner fell at once by 150k steps. With the learner's
+/// log π in s_a, f(s_a) = ln(ρ_T(s_a)/ρ_L(s_a)) + log π(s_a) and both carry the same level.
+pub fn absorbing_log_prob(space: &ActionSpace, lp: &[f64]) -> f64 {
+    match space {
+        ActionSpace::Continuous { .. } if !lp.is_empty() => {
+            lp.iter().sum::<f64>() / lp.len() as f64
+        }
+        _ => 0.0,
+    }
+}
+
 /// Number of `true` flags.
 pub fn count(flags: &[bool]) -> usize {
     flags.iter().filter(|f| **f).count()
@@ -158,6 +179,41 @@ mod tests {
         let never = absorbing_log_ratio(occ(0.0, 5000.0), occ(5e5, 3e5));
         assert!(never < -8.0 && never.is_finite(), "{never}");
         assert_eq!(absorbing_log_ratio(occ(0.0, 5000.0), occ(0.0, 1e6)), 0.0);
+    }
+
+    /// For a Gaussian policy the mean log π over its own samples is −H (here 6 actions at
+    /// σ = 0.1, H = 6·(½ln 2πe + ln 0.1)); for discrete actions s_a's single action, 0.
+    #[test]
+    fn absorbing_log_prob_is_the_policys_mean_log_likelihood() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (d, log_std) = (6, 0.1f64.ln());
+        let ln_2pi = (2.0 * std::f64::consts::PI).ln();
+        let lp: Vec<f64> = (0..200_000)
+            .map(|_| {
+                (0..d)
+                    .map(|_| {
+                        let z: f64 = StandardNormal.sample(&mut rng);
+                        -0.5 * z * z - log_std - 0.5 * ln_2pi
+                    })
+                    .sum()
+            })
+            .collect();
+        let h = d as f64 * (0.5 * (ln_2pi + 1.0) + log_std);
+        assert!(h < -5.0);
+        let boxed = ActionSpace::Continuous {
+            low: vec![-1.0; d],
+            high: vec![1.0; d],
+        };
+        let got = absorbing_log_prob(&boxed, &lp);
+        assert!((got + h).abs() < 0.02, "{got} vs {}", -h);
+        assert_eq!(absorbing_log_prob(&boxed, &[-1.0, -3.0]), -2.0);
+        assert_eq!(absorbing_log_prob(&boxed, &[]), 0.0);
+        assert_eq!(
+            absorbing_log_prob(&ActionSpace::Discrete(2), &[-0.7, -0.6]),
+            0.0
+        );
     }
 
     #[test]

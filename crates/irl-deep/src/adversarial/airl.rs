@@ -20,13 +20,15 @@
 //!
 //! Absorbing states (the default, see [`crate::adversarial::absorbing`]): g and h see the
 //! absorbing indicator as one more input; a terminated step's s' is the absorbing state s_a,
-//! and each termination adds one (s_a, s_a) transition with log π = 0 (s_a has a single
-//! action), for the demonstrations and the rollouts alike. Two choices make the exported
-//! g rank ending against going on, so that it can be optimised again:
+//! and each termination adds one (s_a, s_a) transition, for the demonstrations and the
+//! rollouts alike, where the learner's log π is [`absorbing_log_prob`] (0 for discrete
+//! actions, s_a's single action; for continuous ones the rollout's mean log π, so that s_a's
+//! reward carries the level of log π that f carries on the states alive). Two choices make
+//! the exported g rank ending against going on, so that it can be optimised again:
 //! - h(s_a) = 0, as a terminal state's potential is without absorbing states: a learned
 //!   h(s_a) makes f(s_a, s_a) = g(s_a) − (1 − γ)h(s_a) and leaves g(s_a) free;
 //! - g(s_a) is not g's network's but the optimal discriminator's at that single point,
-//!   g(s_a) = f(s_a, s_a) = ln(ρ_T(s_a) / ρ_L(s_a)) ([`absorbing_log_ratio`]), with ρ(s_a) the
+//!   g(s_a) = f(s_a, s_a) = ln(ρ_T(s_a) / ρ_L(s_a)) + log π(s_a) ([`absorbing_log_ratio`]), with ρ(s_a) the
 //!   absorbing state's share of each side's occupancy ([`AbsorbingWeight`]), the learner's
 //!   pooled over every rollout so far. Computed by the network (whose inputs at s_a are the
 //!   demonstrations' mean state plus the indicator), it followed the demonstrations' rising g
@@ -41,7 +43,9 @@ use rand_chacha::ChaCha8Rng;
 use irl::{Progress, Result};
 
 pub use crate::adversarial::absorbing::absorbing_log_ratio;
-use crate::adversarial::absorbing::{AbsorbingWeight, Occupancy, absorbing_input};
+use crate::adversarial::absorbing::{
+    AbsorbingWeight, Occupancy, absorbing_input, absorbing_log_prob,
+};
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
@@ -716,7 +720,8 @@ impl RewardSource for AirlReward {
             self.demos.acts.view(),
         );
         self.state.learner += learner.occupancy;
-        self.disc.g_abs = absorbing_log_ratio(self.expert.occupancy, self.state.learner);
+        let lp_abs = absorbing_log_prob(policy.space(), &lp_l);
+        self.disc.g_abs = absorbing_log_ratio(self.expert.occupancy, self.state.learner) + lp_abs;
         let m = self.cfg.demo_batch_size;
         let mut pool = Vec::new();
         for _ in 0..self.cfg.n_disc_updates_per_round {
@@ -749,9 +754,9 @@ impl RewardSource for AirlReward {
                 s: abs.view(),
                 s_next: abs.view(),
                 terminal: &[false],
-                logp: &[0.0],
+                logp: &[lp_abs],
             };
-            form.reward(-self.disc.f(&one)[0])
+            form.reward(w * lp_abs - self.disc.f(&one)[0])
         });
         self.state.r_abs = self
             .state

@@ -10,7 +10,8 @@
 //!
 //! Layout (interfaces §5b): tensors `reward.{i}.weight` / `reward.{i}.bias` (the logit net or
 //! g), `potential.{i}.*` (AIRL's h), `absorbing_reward` (1,) (with absorbing states: AIRL's
-//! g(s_a), GAIL's form of the optimal discriminator's logit at s_a; older files without it
+//! g(s_a), which for continuous actions holds the level of log π that g holds, see
+//! [`absorbing_log_prob`]; GAIL's form of the optimal discriminator's logit at s_a; older files without it
 //! take the network at s_a's input), `obs_mean` / `obs_std` (the inputs are
 //! clip((obs − mean)/std, −10, 10), then for GAIL the action, one-hot when discrete, then, with
 //! absorbing states, a 0 column: the absorbing state's input is that column alone set to 1).
@@ -30,7 +31,7 @@ use ndarray::{Array2, ArrayView2};
 
 use irl::{Error, Result};
 
-use crate::adversarial::absorbing::absorbing_input;
+use crate::adversarial::absorbing::{absorbing_input, absorbing_log_prob};
 use crate::adversarial::airl::log_probs;
 use crate::adversarial::{RewardForm, RewardNorm, state_action_inputs, state_inputs};
 use crate::netfile::{
@@ -352,8 +353,8 @@ impl LearnedReward {
 
 /// A learned reward as an RL reward source: the file's raw reward minus w·log π(a|s) of the
 /// acting policy (`entropy_weight`, see the module doc), scaled by its running root mean
-/// square and clipped (as during adversarial training), the absorbing state's reward (where
-/// log π = 0: s_a has one action) scaled alike.
+/// square and clipped (as during adversarial training); the absorbing state's reward minus
+/// w·log π(s_a) ([`absorbing_log_prob`] of the rollout), scaled alike.
 pub struct LearnedRewardSource {
     /// The learned reward.
     pub reward: LearnedReward,
@@ -379,6 +380,7 @@ impl RewardSource for LearnedRewardSource {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
         out.copy_from_slice(&self.reward.reward(batch.obs, batch.acts));
         let w = self.reward.entropy_weight;
+        let mut lp_abs = 0.0;
         if w > 0.0 {
             let (policy, inputs) = self
                 .policy
@@ -388,8 +390,9 @@ impl RewardSource for LearnedRewardSource {
             for (o, lp) in out.iter_mut().zip(&lp) {
                 *o -= w * lp;
             }
+            lp_abs = absorbing_log_prob(policy.space(), &lp);
         }
-        let r_abs = self.reward.absorbing_reward();
+        let r_abs = self.reward.absorbing_reward().map(|r| r - w * lp_abs);
         self.r_abs = self.norm.finish(true, out, r_abs);
     }
     fn absorbing_reward(&self) -> Option<f64> {
@@ -428,42 +431,56 @@ mod tests {
     }
 
     /// Re-optimised, AIRL's g gets its soft problem's bonus: the source's rewards are
-    /// g − w·log π(a|s) of the acting policy, then scaled as any learned reward; w = 0 is g.
+    /// g − w·log π(a|s) of the acting policy, and g(s_a) − w·log π(s_a) in s_a (0 for
+    /// discrete actions, the batch's mean log π for continuous ones), then scaled as any
+    /// learned reward; w = 0 is g.
     #[test]
     fn learned_reward_source_adds_the_entropy_bonus() {
         use crate::policy::ActionSpace;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let policy = Policy::new(4, ActionSpace::Discrete(2), &[8], 0.0, &mut rng);
         let obs = Array2::from_shape_fn((6, 4), |(i, j)| (i as f64 - 2.5) * 0.3 + j as f64 * 0.1);
-        let acts = Array2::from_shape_fn((6, 1), |(i, _)| (i % 2) as f64);
         let zeros = [false; 6];
-        let batch = TransitionBatch {
-            obs: obs.view(),
-            acts: acts.view(),
-            next_obs: obs.view(),
-            env_rewards: &[0.0; 6],
-            terminated: &zeros,
-            truncated: &zeros,
-            episode_len: &[0; 6],
+        let boxed = ActionSpace::Continuous {
+            low: vec![-1.0],
+            high: vec![1.0],
         };
-        for w in [0.0, 0.5] {
-            let mut r = airl_reward(Some(-1.0));
-            r.entropy_weight = w;
-            let lp = log_probs(&policy, None, obs.view(), acts.view());
-            let mut want: Vec<f64> = r
-                .reward(obs.view(), acts.view())
-                .iter()
-                .zip(&lp)
-                .map(|(g, lp)| g - w * lp)
-                .collect();
-            RewardNorm::new(10.0, false).finish(true, &mut want, r.absorbing_reward());
-            let mut src = LearnedRewardSource::new(r);
-            src.set_policy(&policy, None);
-            let mut got = vec![0.0; 6];
-            src.rewards(&batch, &mut got);
-            assert_eq!(got, want, "w = {w}");
-            if w > 0.0 {
-                assert!(lp.iter().all(|l| *l < 0.0));
+        for space in [ActionSpace::Discrete(2), boxed] {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+            let policy = Policy::new(4, space.clone(), &[8], 0.0, &mut rng);
+            let acts = Array2::from_shape_fn((6, 1), |(i, _)| (i % 2) as f64 * 0.5);
+            let batch = TransitionBatch {
+                obs: obs.view(),
+                acts: acts.view(),
+                next_obs: obs.view(),
+                env_rewards: &[0.0; 6],
+                terminated: &zeros,
+                truncated: &zeros,
+                episode_len: &[0; 6],
+            };
+            for w in [0.0, 0.5] {
+                let mut r = airl_reward(Some(-1.0));
+                r.entropy_weight = w;
+                let lp = log_probs(&policy, None, obs.view(), acts.view());
+                let mut want: Vec<f64> = r
+                    .reward(obs.view(), acts.view())
+                    .iter()
+                    .zip(&lp)
+                    .map(|(g, lp)| g - w * lp)
+                    .collect();
+                let lp_abs = match space {
+                    ActionSpace::Discrete(_) => 0.0,
+                    _ => lp.iter().sum::<f64>() / 6.0,
+                };
+                let abs = Some(-1.0 - w * lp_abs);
+                let want_abs = RewardNorm::new(10.0, false).finish(true, &mut want, abs);
+                let mut src = LearnedRewardSource::new(r);
+                src.set_policy(&policy, None);
+                let mut got = vec![0.0; 6];
+                src.rewards(&batch, &mut got);
+                assert_eq!(got, want, "{space:?}, w = {w}");
+                assert_eq!(src.absorbing_reward(), want_abs, "{space:?}, w = {w}");
+                if w > 0.0 {
+                    assert!(lp.iter().all(|l| *l < 0.0));
+                }
             }
         }
     }
