@@ -28,9 +28,9 @@
 //! - h(s_a) = 0, as a terminal state's potential is without absorbing states: a learned
 //!   h(s_a) makes f(s_a, s_a) = g(s_a) − (1 − γ)h(s_a) and leaves g(s_a) free;
 //! - g(s_a) is not g's network's but the optimal discriminator's at that single point,
-//!   g(s_a) = f(s_a, s_a) = ln(ρ_T(s_a) / ρ_L(s_a)) + log π(s_a) ([`absorbing_log_ratio`]), with ρ(s_a) the
-//!   absorbing state's share of each side's occupancy ([`AbsorbingWeight`]), the learner's
-//!   pooled over every rollout so far. Computed by the network (whose inputs at s_a are the
+//!   g(s_a) = f(s_a, s_a) = ln(ρ_T(s_a) / ρ_L(s_a)) + log π(s_a) ([`absorbing_log_ratio`]),
+//!   with ρ(s_a) the absorbing state's share of each side's occupancy ([`AbsorbingWeight`]),
+//!   the learner's pooled over every rollout so far. Computed by the network (whose inputs at s_a are the
 //!   demonstrations' mean state plus the indicator), it followed the demonstrations' rising g
 //!   once the learner stopped terminating (CartPole-v1: −0.40, above the −1.15 of a random
 //!   policy's states), and a fresh policy re-optimising g learned to fall at once; a learned

@@ -11,8 +11,8 @@
 //! Layout (interfaces §5b): tensors `reward.{i}.weight` / `reward.{i}.bias` (the logit net or
 //! g), `potential.{i}.*` (AIRL's h), `absorbing_reward` (1,) (with absorbing states: AIRL's
 //! g(s_a), which for continuous actions holds the level of log π that g holds, see
-//! [`absorbing_log_prob`]; GAIL's form of the optimal discriminator's logit at s_a; older files without it
-//! take the network at s_a's input), `obs_mean` / `obs_std` (the inputs are
+//! [`absorbing_log_prob`]; GAIL's form of the optimal discriminator's logit at s_a; older
+//! files without it take the network at s_a's input), `obs_mean` / `obs_std` (the inputs are
 //! clip((obs − mean)/std, −10, 10), then for GAIL the action, one-hot when discrete, then, with
 //! absorbing states, a 0 column: the absorbing state's input is that column alone set to 1).
 //! Metadata: `format` `irl-reward/1`, `env`, `learner` (`gail` | `airl`), `reward_form`,
