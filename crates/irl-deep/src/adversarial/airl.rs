@@ -30,11 +30,11 @@
 //! - g(s_a) is not g's network's but the optimal discriminator's at that single point,
 //!   g(s_a) = f(s_a, s_a) = ln(ρ_T(s_a) / ρ_L(s_a)) + log π(s_a) ([`absorbing_log_ratio`]),
 //!   with ρ(s_a) the absorbing state's share of each side's occupancy ([`AbsorbingWeight`]),
-//!   the learner's pooled over every rollout so far. Computed by the network (whose inputs at s_a are the
-//!   demonstrations' mean state plus the indicator), it followed the demonstrations' rising g
-//!   once the learner stopped terminating (CartPole-v1: −0.40, above the −1.15 of a random
-//!   policy's states), and a fresh policy re-optimising g learned to fall at once; a learned
-//!   scalar moved too slowly (Adam's steps are at most its learning rate: −0.32 in 300k steps).
+//!   the learner's pooled over every rollout so far. Computed by the network (whose inputs
+//!   at s_a are the demonstrations' mean state plus the indicator), it followed the
+//!   demonstrations' rising g once the learner stopped terminating (CartPole-v1: −0.40,
+//!   above the −1.15 of a random policy's states), and a fresh policy re-optimising g
+//!   learned to fall at once; a learned scalar moved too slowly (Adam's steps are at most its learning rate: −0.32 in 300k steps).
 
 use ndarray::{Array1, Array2, ArrayView2};
 use rand::SeedableRng;
