@@ -42,9 +42,11 @@ different expert from the same seed on another machine, and its rows are other r
 existing --out is extended: a run whose task, algo, seed, trajectory count, steps, --extra and
 demonstrations file already have a row that succeeded is not run again (so an interrupted
 table goes on where it stopped, and the README's MuJoCo table grows run by run); --merge adds
-the rows of other result files; --table-only prints the tables of --out.
+the rows of other result files; --table-only prints the tables of --out. The MuJoCo
+demonstrations the README's table uses are committed in bench/demos (the default --demos; its
+README says how they were made).
 
-    python bench/imitation_table.py --demos /work/scratch/mj/sb3 \
+    python bench/imitation_table.py \
         --tasks Hopper-v5,HalfCheetah-v5,Walker2d-v5,Swimmer-v5,Ant-v5 --algos bc,gail,airl \
         --trajectories 4,11,25 --seeds 0,1,2 --irl target/release/irl \
         --out bench/results/mujoco_imitation.json
@@ -302,7 +304,8 @@ def write(a, rows, summary):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--demos", type=Path, required=True, help="tools/make_sb3_demos.py's --out")
+    p.add_argument("--demos", type=Path, default=Path("bench/demos"),
+                   help="tools/make_sb3_demos.py's --out (default: the committed MuJoCo files)")
     p.add_argument("--irl", default="target/release/irl")
     p.add_argument("--tasks", default=",".join(STEPS), help="comma-separated Gymnasium ids")
     p.add_argument("--algos", default="gail,airl,bc",
