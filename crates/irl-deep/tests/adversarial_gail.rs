@@ -201,3 +201,54 @@ fn gail_reaches_expert_return_on_cartpole() {
     let (mean, _) = eps.mean_std_return();
     assert!(mean >= 475.0, "mean return {mean}");
 }
+
+/// The discriminator compares executed actions: a learner's continuous action past the bound
+/// (Pendulum's ±2) enters as the bound, as the demonstrations' actions are (files with others
+/// are refused); the observation and absorbing columns are untouched.
+#[test]
+fn gail_discriminator_sees_executed_actions() {
+    use irl_deep::rl::{RewardSource, TransitionBatch};
+    let env = make("Pendulum-v1").unwrap();
+    let (steps, d) = (4, 3);
+    let obs = Array2::from_shape_fn((steps + 1, d), |(i, j)| 0.1 * (i + j) as f64);
+    let acts = Array2::from_shape_vec((steps, 1), vec![2.0, -2.0, 1.0, 2.0]).unwrap();
+    let demos = Trajectories::new(
+        Observations::Vectors(obs.clone()),
+        Actions::Continuous(acts),
+        &[steps],
+        vec![false],
+        None,
+    )
+    .unwrap();
+    let expert = expert_data(&demos, env.as_ref()).unwrap();
+    let mut gail = GailReward::new(
+        GailConfig::trpo("Pendulum-v1"),
+        &expert,
+        &env.action_space(),
+        0,
+    );
+    let l_obs = obs.slice(ndarray::s![..steps, ..]).to_owned();
+    let l_acts = Array2::from_shape_vec((steps, 1), vec![-7.0, 0.5, 2.5, -1.0]).unwrap();
+    let zeros = vec![0.0; steps];
+    let flags = vec![false; steps];
+    let batch = TransitionBatch {
+        obs: l_obs.view(),
+        acts: l_acts.view(),
+        next_obs: l_obs.view(),
+        env_rewards: &zeros,
+        terminated: &flags,
+        truncated: &flags,
+        episode_len: &[0; 4],
+    };
+    let mut out = vec![0.0; steps];
+    gail.rewards(&batch, &mut out);
+    // Columns: 3 observation, 1 action, the absorbing indicator.
+    let x = &gail.learner_x;
+    assert_eq!(x.column(d).to_vec(), vec![-2.0, 0.5, 2.0, -1.0]);
+    assert_eq!(x.column(d + 1).to_vec(), vec![0.0; steps]);
+    for i in 0..steps {
+        for j in 0..d {
+            assert_eq!(x[[i, j]], gail.expert_x[[i, j]], "observation ({i}, {j})");
+        }
+    }
+}

@@ -31,12 +31,13 @@ use crate::adversarial::absorbing::{
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
 use crate::adversarial::{
-    Generator, InputNorm, InputStats, RewardForm, RewardNorm, SourceState, interpolates,
-    state_action_inputs,
+    Generator, InputNorm, InputStats, RewardForm, RewardNorm, SourceState, clip_action_inputs,
+    interpolates, state_action_inputs,
 };
 use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::expert::ExpertData;
-use crate::policy::ObsNormalizer;
+use crate::policy::{ActionSpace, ObsNormalizer};
+use crate::rl::rollout::action_space_of;
 use crate::rl::{PpoConfig, RewardSource, Trained, TransitionBatch, TrpoConfig};
 
 /// GAIL's settings (imitation's `GAIL` / `BasicRewardNet` defaults where it has them).
@@ -148,6 +149,9 @@ pub struct GailReward {
     pub disc: Discriminator,
     n_actions: Option<usize>,
     act_dim: usize,
+    /// The action space: the learner's continuous actions are clipped to its box
+    /// ([`clip_action_inputs`]).
+    space: ActionSpace,
     /// The demonstrations' discriminator inputs, then one absorbing row per terminated
     /// trajectory (with `absorbing`).
     pub expert_x: Array2<f64>,
@@ -166,6 +170,7 @@ impl GailReward {
     pub fn new(cfg: GailConfig, expert: &ExpertData, act_space: &Space, seed: u64) -> Self {
         let inputs = InputStats::new(cfg.input_norm, expert.obs.view());
         let n_actions = act_space.n();
+        let space = action_space_of(act_space);
         let expert_x = expert_inputs(inputs.norm(), expert, n_actions, cfg.absorbing);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream((1 << 32) + 16);
@@ -187,6 +192,7 @@ impl GailReward {
             disc,
             n_actions,
             act_dim: act_space.dim(),
+            space,
             expert_x,
             expert: expert.clone(),
             learner_x: Array2::zeros((0, 0)),
@@ -247,7 +253,8 @@ impl GailReward {
 }
 
 /// The demonstrations' discriminator inputs under `norm`, then one absorbing row per
-/// terminated trajectory (with `absorbing`).
+/// terminated trajectory (with `absorbing`). Their actions are within the bounds already
+/// (`expert_data` refuses others).
 fn expert_inputs(
     norm: &ObsNormalizer,
     expert: &ExpertData,
@@ -313,6 +320,7 @@ impl RewardSource for GailReward {
             absorbing,
             &mut x,
         );
+        clip_action_inputs(&mut x, batch.obs.ncols(), &self.space);
         if absorbing {
             x = with_absorbing_rows(x.view(), count(batch.terminated));
         }

@@ -34,7 +34,7 @@ use irl::Result;
 use crate::adversarial::absorbing::Occupancy;
 use crate::checkpoint::{State, Stateful};
 use crate::expert::obs_normalizer_of;
-use crate::policy::{ObsNormalizer, RunningObsNorm};
+use crate::policy::{ActionSpace, ObsNormalizer, RunningObsNorm};
 
 /// The generator of GAIL and AIRL: an on-policy optimiser, run by the one loop
 /// ([`crate::rl::on_policy`]) on the discriminator's reward — TRPO as in Ho & Ermon, or PPO as
@@ -471,6 +471,24 @@ pub fn state_action_inputs(
             }
         }
         None => tail.assign(&acts),
+    }
+}
+
+/// The continuous action columns of discriminator inputs `x` (from [`state_action_inputs`]:
+/// after the observation's `d` columns) clipped to `space`'s box; discrete inputs unchanged.
+///
+/// Why: the discriminator is to compare what the simulator executed. A Gaussian sample past
+/// a bound is the bound to the simulator, and demonstrations hold executed actions (SB3's and
+/// imitation's rollouts record the clipped ones); with the samples as drawn, any component
+/// past a bound marked a transition as the learner's — at σ ≈ 1 most of Walker2d-v5's 6-d
+/// samples — and the reward paid for a narrower policy, not for the expert's behaviour.
+pub fn clip_action_inputs(x: &mut Array2<f64>, d: usize, space: &ActionSpace) {
+    if let ActionSpace::Continuous { low, high } = space {
+        for mut row in x.rows_mut() {
+            for (j, v) in row.iter_mut().skip(d).take(low.len()).enumerate() {
+                *v = v.max(low[j]).min(high[j]);
+            }
+        }
     }
 }
 

@@ -378,7 +378,18 @@ impl LearnedRewardSource {
 
 impl RewardSource for LearnedRewardSource {
     fn rewards(&mut self, batch: &TransitionBatch<'_>, out: &mut [f64]) {
-        out.copy_from_slice(&self.reward.reward(batch.obs, batch.acts));
+        // GAIL's discriminator saw executed actions (`clip_action_inputs`): clip the samples
+        // to the acting policy's bounds.
+        let executed = match (&self.reward.model, &self.policy) {
+            (RewardModel::Discriminator { .. }, Some((policy, _))) => {
+                let mut a = batch.acts.to_owned();
+                policy.clip_actions(&mut a);
+                Some(a)
+            }
+            _ => None,
+        };
+        let acts = executed.as_ref().map_or(batch.acts, |a| a.view());
+        out.copy_from_slice(&self.reward.reward(batch.obs, acts));
         let w = self.reward.entropy_weight;
         let mut lp_abs = 0.0;
         if w > 0.0 {
@@ -483,6 +494,61 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Re-optimised, GAIL's reward sees the actions executed: a sample past the acting
+    /// policy's bound scores as the bound (the discriminator was trained on clipped actions).
+    #[test]
+    fn learned_gail_reward_source_clips_the_samples() {
+        use crate::policy::ActionSpace;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let r = LearnedReward {
+            env: "Pendulum-v1".into(),
+            model: RewardModel::Discriminator {
+                net: Mlp::new(&[5, 4, 1], Init::Uniform, &mut rng),
+                form: RewardForm::NegLogD,
+                r_abs: None,
+            },
+            norm: ObsNormalizer {
+                mean: vec![0.0; 3],
+                std: vec![1.0; 3],
+            },
+            n_actions: None,
+            act_dim: 1,
+            absorbing: true,
+            gamma: 0.99,
+            entropy_weight: 0.0,
+        };
+        let space = ActionSpace::Continuous {
+            low: vec![-2.0],
+            high: vec![2.0],
+        };
+        let policy = Policy::new(3, space, &[8], 0.0, &mut rng);
+        let obs = Array2::from_shape_fn((4, 3), |(i, j)| 0.2 * i as f64 - 0.1 * j as f64);
+        let sampled = Array2::from_shape_vec((4, 1), vec![-7.0, 0.5, 2.5, 3.0]).unwrap();
+        let executed = Array2::from_shape_vec((4, 1), vec![-2.0, 0.5, 2.0, 2.0]).unwrap();
+        let flags = [false; 4];
+        let rewards = |acts: &Array2<f64>| {
+            let batch = TransitionBatch {
+                obs: obs.view(),
+                acts: acts.view(),
+                next_obs: obs.view(),
+                env_rewards: &[0.0; 4],
+                terminated: &flags,
+                truncated: &flags,
+                episode_len: &[0; 4],
+            };
+            let mut src = LearnedRewardSource::new(r.clone());
+            src.set_policy(&policy, None);
+            let mut out = vec![0.0; 4];
+            src.rewards(&batch, &mut out);
+            out
+        };
+        assert_eq!(rewards(&sampled), rewards(&executed));
+        assert_ne!(
+            r.reward(obs.view(), sampled.view()),
+            r.reward(obs.view(), executed.view())
+        );
     }
 
     /// AIRL's g(s_a) is written and read back as `absorbing_reward`; a file without it takes
