@@ -483,12 +483,8 @@ pub fn state_action_inputs(
 /// past a bound marked a transition as the learner's — at σ ≈ 1 most of Walker2d-v5's 6-d
 /// samples — and the reward paid for a narrower policy, not for the expert's behaviour.
 pub fn clip_action_inputs(x: &mut Array2<f64>, d: usize, space: &ActionSpace) {
-    if let ActionSpace::Continuous { low, high } = space {
-        for mut row in x.rows_mut() {
-            for (j, v) in row.iter_mut().skip(d).take(low.len()).enumerate() {
-                *v = v.max(low[j]).min(high[j]);
-            }
-        }
+    if let ActionSpace::Continuous { low, .. } = space {
+        space.clip(x.slice_mut(ndarray::s![.., d..d + low.len()]));
     }
 }
 

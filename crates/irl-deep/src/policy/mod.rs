@@ -189,13 +189,7 @@ impl Policy {
 
     /// Clip actions to the box (no-op for discrete): what the environment is given.
     pub fn clip_actions(&self, acts: &mut Array2<f64>) {
-        if let ActionSpace::Continuous { low, high } = &self.space {
-            for mut row in acts.rows_mut() {
-                for j in 0..row.len() {
-                    row[j] = row[j].max(low[j]).min(high[j]);
-                }
-            }
-        }
+        self.space.clip(acts.view_mut());
     }
 
     /// Deterministic actions for raw observations `(batch, obs_dim)`: argmax of the logits, or

@@ -34,4 +34,14 @@ impl ActionSpace {
     pub fn is_discrete(&self) -> bool {
         matches!(self, ActionSpace::Discrete(_))
     }
+    /// Clip each row of `acts` to the box (no-op for discrete): what the environment executes.
+    pub fn clip(&self, mut acts: ndarray::ArrayViewMut2<'_, f64>) {
+        if let ActionSpace::Continuous { low, high } = self {
+            for mut row in acts.rows_mut() {
+                for j in 0..row.len() {
+                    row[j] = row[j].max(low[j]).min(high[j]);
+                }
+            }
+        }
+    }
 }
