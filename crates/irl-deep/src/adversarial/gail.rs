@@ -147,10 +147,8 @@ pub struct GailReward {
     pub cfg: GailConfig,
     /// The discriminator D_φ = σ(z_φ).
     pub disc: Discriminator,
-    n_actions: Option<usize>,
-    act_dim: usize,
-    /// The action space: the learner's continuous actions are clipped to its box
-    /// ([`clip_action_inputs`]).
+    /// The action space: discrete actions enter one-hot, the learner's continuous ones clipped
+    /// to the box ([`clip_action_inputs`]).
     space: ActionSpace,
     /// The demonstrations' discriminator inputs, then one absorbing row per terminated
     /// trajectory (with `absorbing`).
@@ -169,9 +167,7 @@ impl GailReward {
     /// A fresh discriminator for `expert` on an environment with `act_space`.
     pub fn new(cfg: GailConfig, expert: &ExpertData, act_space: &Space, seed: u64) -> Self {
         let inputs = InputStats::new(cfg.input_norm, expert.obs.view());
-        let n_actions = act_space.n();
-        let space = action_space_of(act_space);
-        let expert_x = expert_inputs(inputs.norm(), expert, n_actions, cfg.absorbing);
+        let expert_x = expert_inputs(inputs.norm(), expert, act_space.n(), cfg.absorbing);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream((1 << 32) + 16);
         let mut disc = Discriminator::new(
@@ -190,9 +186,7 @@ impl GailReward {
             ),
             cfg,
             disc,
-            n_actions,
-            act_dim: act_space.dim(),
-            space,
+            space: action_space_of(act_space),
             expert_x,
             expert: expert.clone(),
             learner_x: Array2::zeros((0, 0)),
@@ -203,6 +197,14 @@ impl GailReward {
                 expert.time_limit,
                 expert.terminal.len(),
             ),
+        }
+    }
+
+    /// Number of discrete actions (one-hot inputs), `None` for continuous ones.
+    fn n_actions(&self) -> Option<usize> {
+        match self.space {
+            ActionSpace::Discrete(n) => Some(n),
+            ActionSpace::Continuous { .. } => None,
         }
     }
 
@@ -243,8 +245,8 @@ impl GailReward {
                 r_abs: self.cfg.absorbing.then(|| self.absorbing_raw_reward()),
             },
             norm: self.state.inputs.norm().clone(),
-            n_actions: self.n_actions,
-            act_dim: self.act_dim,
+            n_actions: self.n_actions(),
+            act_dim: self.space.act_dim(),
             absorbing: self.cfg.absorbing,
             gamma: self.cfg.generator.gamma(),
             entropy_weight: 0.0,
@@ -309,14 +311,14 @@ impl RewardSource for GailReward {
         let absorbing = self.cfg.absorbing;
         if self.state.inputs.update(self.expert.obs.view(), batch.obs) {
             let norm = self.state.inputs.norm();
-            self.expert_x = expert_inputs(norm, &self.expert, self.n_actions, absorbing);
+            self.expert_x = expert_inputs(norm, &self.expert, self.n_actions(), absorbing);
         }
         let mut x = std::mem::take(&mut self.learner_x);
         state_action_inputs(
             self.state.inputs.norm(),
             batch.obs,
             batch.acts,
-            self.n_actions,
+            self.n_actions(),
             absorbing,
             &mut x,
         );
@@ -381,7 +383,7 @@ impl RewardSource for GailReward {
         self.expert_x = expert_inputs(
             self.state.inputs.norm(),
             &self.expert,
-            self.n_actions,
+            self.n_actions(),
             self.cfg.absorbing,
         );
         Ok(())
