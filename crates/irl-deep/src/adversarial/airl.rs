@@ -34,7 +34,8 @@
 //!   at s_a are the demonstrations' mean state plus the indicator), it followed the
 //!   demonstrations' rising g once the learner stopped terminating (CartPole-v1: −0.40,
 //!   above the −1.15 of a random policy's states), and a fresh policy re-optimising g
-//!   learned to fall at once; a learned scalar moved too slowly (Adam's steps are at most its learning rate: −0.32 in 300k steps).
+//!   learned to fall at once; a learned scalar moved too slowly (Adam's steps are at most
+//!   its learning rate: −0.32 in 300k steps).
 
 use ndarray::{Array1, Array2, ArrayView2};
 use rand::SeedableRng;
