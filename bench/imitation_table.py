@@ -238,12 +238,18 @@ def one_run(a, summary, task, algo, seed, n_traj):
     return row
 
 
+def label(row):
+    """The algo as a table names it: with its --extra when the run had one (another setting,
+    another row or column)."""
+    return f"{row['algo']} {row['extra']}" if row.get("extra") else row["algo"]
+
+
 def table(rows, summary):
     out = ["| task | algo | demonstrations | scaled return (mean) | per seed | return (mean) | expert / random | seconds (mean) | steps / seconds to 0.9 (per seed) |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    keys = list(dict.fromkeys((r["task"], r["algo"], r.get("demos")) for r in rows))
+    keys = list(dict.fromkeys((r["task"], label(r), r.get("demos")) for r in rows))
     for task, algo, demos in keys:
-        rs = [r for r in rows if (r["task"], r["algo"], r.get("demos")) == (task, algo, demos)]
+        rs = [r for r in rows if (r["task"], label(r), r.get("demos")) == (task, algo, demos)]
         ok = [r for r in rs if "scaled" in r]
         per_seed = ", ".join(f"{r['scaled']:.2f}" if "scaled" in r else "failed" for r in rs)
         scaled = f"{np.mean([r['scaled'] for r in ok]):.2f}" if ok else "—"
@@ -258,8 +264,8 @@ def table(rows, summary):
         secs = f"{np.mean([r['seconds'] for r in rs]):.2f}"
         to = ", ".join(
             "—" if r.get("steps_to_0.9") is None else f"{r['steps_to_0.9'] // 1000}k / {r['seconds_to_0.9']:.0f} s"
-            for r in rs) if algo not in ("bc", "dagger") else ""
-        if algo == "dagger":
+            for r in rs) if rs[0]["algo"] not in ("bc", "dagger") else ""
+        if rs[0]["algo"] == "dagger":
             to = f"expert (irl train): {rs[0].get('expert_scaled', float('nan')):.2f}"
         out.append(f"| {task} | {algo} | {demos or 'unrecorded'} | {scaled} | {per_seed} | {ret} | {ref} | {secs} | {to} |")
     return "\n".join(out)
@@ -268,15 +274,17 @@ def table(rows, summary):
 def paper_table(rows, summary, algos=("bc", "gail", "airl")):
     """The GAIL paper's layout: a row per task, demonstrations file and trajectory count, a
     column per algo, each cell the mean scaled return over seeds with the seeds' values (seed
-    order) after it."""
+    order) after it. A run with --extra gets a column of its own after its algo's."""
     ok = [r for r in rows if "scaled" in r and r["algo"] in algos]
+    algos = [x for a in algos for x in dict.fromkeys(
+        [a] + [label(r) for r in ok if r["algo"] == a])]
     order = list(STEPS)
     head = "| task | demonstrations | trajectories | " + " | ".join(algos) + " |"
     out = [head, "|" + " --- |" * (3 + len(algos))]
     cells = {}
     for r in ok:
-        label = f"{r.get('demos') or 'unrecorded'}, expert {r['expert_return']:.1f}"
-        cells.setdefault((r["env"], label, r["n_traj"], r["algo"]), []).append(r)
+        demos = f"{r.get('demos') or 'unrecorded'}, expert {r['expert_return']:.1f}"
+        cells.setdefault((r["env"], demos, r["n_traj"], label(r)), []).append(r)
     for env, demos, k in sorted({c[:3] for c in cells},
                                 key=lambda c: (order.index(c[0]) if c[0] in order else len(order),
                                                c)):
