@@ -200,14 +200,6 @@ impl GailReward {
         }
     }
 
-    /// Number of discrete actions (one-hot inputs), `None` for continuous ones.
-    fn n_actions(&self) -> Option<usize> {
-        match self.space {
-            ActionSpace::Discrete(n) => Some(n),
-            ActionSpace::Continuous { .. } => None,
-        }
-    }
-
     /// (loss, accuracy) of the last discriminator step.
     pub fn last(&self) -> (f64, f64) {
         self.state.last
@@ -245,7 +237,7 @@ impl GailReward {
                 r_abs: self.cfg.absorbing.then(|| self.absorbing_raw_reward()),
             },
             norm: self.state.inputs.norm().clone(),
-            n_actions: self.n_actions(),
+            n_actions: self.space.n(),
             act_dim: self.space.act_dim(),
             absorbing: self.cfg.absorbing,
             gamma: self.cfg.generator.gamma(),
@@ -311,14 +303,14 @@ impl RewardSource for GailReward {
         let absorbing = self.cfg.absorbing;
         if self.state.inputs.update(self.expert.obs.view(), batch.obs) {
             let norm = self.state.inputs.norm();
-            self.expert_x = expert_inputs(norm, &self.expert, self.n_actions(), absorbing);
+            self.expert_x = expert_inputs(norm, &self.expert, self.space.n(), absorbing);
         }
         let mut x = std::mem::take(&mut self.learner_x);
         state_action_inputs(
             self.state.inputs.norm(),
             batch.obs,
             batch.acts,
-            self.n_actions(),
+            self.space.n(),
             absorbing,
             &mut x,
         );
@@ -383,7 +375,7 @@ impl RewardSource for GailReward {
         self.expert_x = expert_inputs(
             self.state.inputs.norm(),
             &self.expert,
-            self.n_actions(),
+            self.space.n(),
             self.cfg.absorbing,
         );
         Ok(())

@@ -30,6 +30,13 @@ impl ActionSpace {
             ActionSpace::Continuous { low, .. } => low.len(),
         }
     }
+    /// Number of discrete actions, `None` for a box (as `irl_gym::Space::n`).
+    pub fn n(&self) -> Option<usize> {
+        match self {
+            ActionSpace::Discrete(n) => Some(*n),
+            ActionSpace::Continuous { .. } => None,
+        }
+    }
     /// Whether this is a discrete space.
     pub fn is_discrete(&self) -> bool {
         matches!(self, ActionSpace::Discrete(_))
