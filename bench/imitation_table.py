@@ -81,6 +81,7 @@ STEPS = {
     "Acrobot-v1": 1_000_000,
     "MountainCar-v0": 1_000_000,
     "Pendulum-v1": 1_000_000,
+    "MountainCarContinuous-v0": 1_000_000,
     "seals/CartPole-v0": 300_000,
     "seals/MountainCar-v0": 1_000_000,
 }
@@ -133,25 +134,34 @@ def demos_id(a, task):
     return a.ids[task]
 
 
+SUBSETS = threading.Lock()  # runs in parallel (--jobs) share a subset file: one writes it
+
+
 def demos_of(a, task, n_traj):
     """DEMOS/<task>.npz, or its first `n_traj` trajectories (written once beside the policies)."""
     full = a.demos / f"{safe(task)}.npz"
     if n_traj == n_traj_of(a.summary, task):
         return full
     path = a.policies / f"{safe(task)}_{n_traj}traj.npz"
-    if not path.exists():
-        z = np.load(full)
-        ends = list(z["indices"]) + [len(z["acts"])]
-        if n_traj > len(ends):
-            sys.exit(f"{full}: {len(ends)} trajectories, fewer than {n_traj}")
-        n = int(ends[n_traj - 1])  # actions of the first n_traj trajectories
-        out = dict(obs=z["obs"][:n + n_traj], acts=z["acts"][:n],
-                   indices=np.asarray(ends[:n_traj - 1], dtype=np.int64),
-                   terminal=z["terminal"][:n_traj], rews=z["rews"][:n], infos=z["infos"][:n])
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez_compressed(tmp, **out)
-        tmp.rename(path)
+    with SUBSETS:
+        if not path.exists():
+            write_subset(full, path, n_traj)
     return path
+
+
+def write_subset(full, path, n_traj):
+    """Write the first `n_traj` trajectories of `full` to `path` (through a temporary file)."""
+    z = np.load(full)
+    ends = list(z["indices"]) + [len(z["acts"])]
+    if n_traj > len(ends):
+        sys.exit(f"{full}: {len(ends)} trajectories, fewer than {n_traj}")
+    n = int(ends[n_traj - 1])  # actions of the first n_traj trajectories
+    out = dict(obs=z["obs"][:n + n_traj], acts=z["acts"][:n],
+               indices=np.asarray(ends[:n_traj - 1], dtype=np.int64),
+               terminal=z["terminal"][:n_traj], rews=z["rews"][:n], infos=z["infos"][:n])
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(tmp, **out)
+    tmp.rename(path)
 
 
 def command(a, task, algo, seed, policy, n_traj):
@@ -377,6 +387,9 @@ def main():
     a.experts = a.experts or a.out.with_name(a.out.stem + "_experts")
     a.experts.mkdir(parents=True, exist_ok=True)
     if "dagger" in algos:
+        for t in tasks:
+            if t not in EXPERTS:
+                sys.exit(f"{t}: dagger has no `irl train` expert setting (EXPERTS)")
         for t in tasks:  # once per task, before the runs share them
             expert_of(a, t)
     counts = [int(k) for k in a.trajectories.split(",") if k] or [None]  # None: the whole file

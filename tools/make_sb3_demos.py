@@ -97,6 +97,13 @@ TASKS = {
         algo="sac", steps=20_000, n_envs=1, normalize=None,
         kwargs=dict(learning_rate=1e-3),
     ),
+    # zoo sac.yml MountainCarContinuous-v0 (gSDE; 32 gradient steps every 32 env steps).
+    "MountainCarContinuous-v0": dict(
+        algo="sac", steps=50_000, n_envs=1, normalize=None,
+        kwargs=dict(learning_rate=3e-4, buffer_size=50_000, batch_size=512, ent_coef=0.1,
+                    train_freq=32, gradient_steps=32, gamma=0.9999, tau=0.01, learning_starts=0,
+                    use_sde=True, policy_kwargs=dict(log_std_init=-3.67, net_arch=[64, 64])),
+    ),
     # HumanCompatibleAI/ppo-seals-CartPole-v0 (zoo-trained, the expert imitation uses).
     "seals/CartPole-v0": dict(
         algo="ppo", steps=100_000, n_envs=8, normalize=None,

@@ -90,7 +90,7 @@ pub struct AdversarialArgs {
     #[arg(long)]
     disc_lr: Option<f64>,
     /// Weight λ of the discriminator's gradient penalty (λ/2)·E‖∇_x z‖² at points between
-    /// learner and teacher samples (airl: on g and h) (`grad_penalty`).
+    /// learner and teacher samples (airl: on g and h) (`grad_penalty`; gail 0.1, airl 0).
     #[arg(long)]
     grad_penalty: Option<f64>,
     /// Use the raw discriminator reward (clipped) instead of scaling it (`normalize_reward`).

@@ -58,7 +58,12 @@ pub struct GailConfig {
     /// L2 weight decay of the discriminator.
     pub disc_weight_decay: f64,
     /// Weight λ of the discriminator's gradient penalty (λ/2)·E‖∇_x z‖² between learner and
-    /// teacher samples (see [`interpolates`]; 0 = none).
+    /// teacher samples (see [`interpolates`]; 0 = none). Default 0.1: without it, on tasks
+    /// whose experts can fall (Walker2d-v5), D separates the living states so well that falling
+    /// early, into the absorbing state, is where the learner looks most like the expert; λ ≥ 1
+    /// flattens D so much on the tasks where ending is success (MountainCar-v0) that the
+    /// reward no longer leads to the goal, and even 0.1 slows them (MountainCar-v0: 0.9 after
+    /// 400k–940k steps instead of 230k–300k). The README has the measurements.
     pub grad_penalty: f64,
     /// Standardise the reward by its running mean / std.
     pub normalize_reward: bool,
@@ -101,7 +106,7 @@ impl GailConfig {
             n_disc_updates_per_round: 4,
             demo_batch_size: 1024,
             disc_weight_decay: 0.0,
-            grad_penalty: 0.0,
+            grad_penalty: 0.1,
             normalize_reward: true,
             center_reward: false,
             reward_clip: 10.0,
