@@ -284,6 +284,7 @@ def imitate(
     checkpoint: Union[str, "os.PathLike[str]", None] = None,
     checkpoint_every: int = 10,
     resume: bool = False,
+    demo_terminal: Optional[str] = None,
     **settings: Any,
 ):
     """Imitation, as `irl learn gail|airl|bc|dagger`.
@@ -294,7 +295,10 @@ def imitate(
     imitation's trajectories. `generator` ("trpo" or "ppo") and `generator_settings` set the
     adversarial learners' policy optimiser; `expert` is dagger's teacher. The policy's
     `.info` holds the training log. `checkpoint`, `checkpoint_every` (rollouts; bc: epochs;
-    dagger: rounds) and `resume` as in `train`.
+    dagger: rounds) and `resume` as in `train`. `demo_terminal` says, for a user's environment
+    (which has no termination test) and demonstrations without the `terminated` key, which of
+    their ends were terminations: "flags" (every `terminal` flag) or "never"; the built-in
+    tasks test the last observation.
     """
     env, limit = _env_arg(env, max_episode_steps)
     if isinstance(demos, (list, tuple)):
@@ -316,6 +320,7 @@ def imitate(
         None if checkpoint is None else str(checkpoint),
         int(checkpoint_every),
         bool(resume),
+        demo_terminal,
     )
     policy.info = info
     if algo in ("gail", "airl"):

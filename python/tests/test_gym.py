@@ -133,6 +133,10 @@ def test_gail_and_bc_learn_cartpole(expert_demos):
     assert np.mean(returns) > 400, returns
     policy, reward = irl.imitate("gail", "CartPole-v1", demos, steps=150_000, seed=0)
     assert isinstance(reward, irl.LearnedReward)
+    # 20 evaluations, the last after the last update: what the policy does, deterministic.
+    evals = policy.info["evaluations"]
+    assert len(evals) == 20 and evals[-1][0] == policy.info["steps"]
+    assert policy.info["eval_mean_return"] == evals[-1][1]
     assert mean_return(policy, "CartPole-v1") > 0.9 * np.mean(returns)
     bc = irl.imitate("bc", "CartPole-v1", demos, seed=0)
     assert mean_return(bc, "CartPole-v1") > 0.9 * np.mean(returns)
@@ -239,6 +243,14 @@ def test_gail_learns_on_a_user_defined_gymnasium_env(expert_demos):
     demos = expert_demos
     venv = python_cartpole_vec(2)
     # the command line's budget (300k): seeds 0, 1, 2 all reach 500 (at 150k: 497, 333, 167)
+    # A user's environment has no termination test: the demonstrations must say how they
+    # ended (here every one at the time limit) or the caller which rule holds.
+    with pytest.raises(ValueError, match="terminated"):
+        irl.imitate("gail", venv, demos, steps=100, tuned_for="CartPole-v1", max_episode_steps=500)
+    n = len(demos)
+    demos = irl.Trajectories([demos.obs(i) for i in range(n)], [demos.acts(i) for i in range(n)],
+                             demos.terminal, terminated=[False] * n)
+    assert demos.terminated == [False] * n
     policy, reward = irl.imitate("gail", venv, demos, steps=300_000, seed=0, tuned_for="CartPole-v1", max_episode_steps=500)
     assert policy.info["steps"] >= 300_000
     assert mean_return(policy, "CartPole-v1") > 475

@@ -648,12 +648,17 @@ fn learning_curves_are_csv_files_that_plot() {
         );
         match name {
             "gail" => {
-                assert!(lines[0].ends_with("disc_loss,disc_acc_learner,disc_acc_expert"));
+                assert!(lines[0].ends_with(
+                    "disc_loss,disc_acc_learner,disc_acc_expert,eval_mean_return,eval_std_return"
+                ));
                 assert_eq!(lines.len(), 1 + 3, "3 rounds of 1024 steps");
                 let last: Vec<&str> = lines[3].split(',').collect();
                 assert_eq!(last[0], "3072");
-                let acc: f64 = last[width - 1].parse().unwrap();
+                let acc: f64 = last[width - 3].parse().unwrap();
                 assert!((0.0..=1.0).contains(&acc));
+                // 20 evaluations over 3 updates: one after each, the last after the last.
+                let eval: f64 = last[width - 2].parse().unwrap();
+                assert!((1.0..=500.0).contains(&eval), "{eval}");
             }
             "bc" => assert_eq!(lines.len(), 1 + 3),
             _ => assert!(lines.len() >= 2),

@@ -320,3 +320,66 @@ fn show_config_merges_file_and_flags() {
     assert_eq!(v["n_envs"].as_integer(), Some(8));
     assert_eq!(v["norm_obs"].as_bool(), Some(true)); // Acrobot's default kept
 }
+
+/// The result line says what the written file does: the log's last evaluation and the file's
+/// own (read back, the same episodes) are one number; with `keep_best` the file is the
+/// best-evaluated policy, and `irl evaluate` on the evaluation seed gives its return again.
+#[test]
+fn the_result_line_evaluates_the_written_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &[&str]| -> serde_json::Value {
+        let pol = dir.path().join(name);
+        let mut a = vec![
+            "train",
+            "ppo",
+            "--env",
+            "CartPole-v1",
+            "--steps",
+            "20000",
+            "--seed",
+            "1",
+            "--out",
+            s(&pol),
+            "--quiet",
+            "--set",
+            "evaluations=5",
+        ];
+        a.extend_from_slice(extra);
+        serde_json::from_str(ok(&a).trim()).unwrap()
+    };
+    let last = run("last.safetensors", &[]);
+    assert_eq!(last["saved_eval_mean_return"], last["eval_mean_return"]);
+    assert_eq!(last["saved_eval_std_return"], last["eval_std_return"]);
+    assert!(last.get("best_eval_steps").is_none());
+    let best = run("best.safetensors", &["--set", "keep_best=true"]);
+    let b = best["best_eval_mean_return"].as_f64().unwrap();
+    assert_eq!(best["saved_eval_mean_return"].as_f64().unwrap(), b);
+    assert!(b >= last["eval_mean_return"].as_f64().unwrap());
+    // Evaluation episodes are seeded `seed ^ 0xe7a1000000000000`: `irl evaluate` reproduces.
+    let seed = (1u64 ^ 0xe7a1_0000_0000_0000).to_string();
+    let pol = dir.path().join("best.safetensors");
+    let e: serde_json::Value = serde_json::from_str(
+        ok(&[
+            "evaluate",
+            "--policy",
+            s(&pol),
+            "--episodes",
+            "10",
+            "--seed",
+            &seed,
+        ])
+        .trim(),
+    )
+    .unwrap();
+    assert_eq!(e["mean_return"].as_f64().unwrap(), b);
+    // Evaluations change no training output: the same policy tensors without them.
+    let none = run("none.safetensors", &["--set", "evaluations=0"]);
+    assert!(none.get("eval_mean_return").is_none());
+    let tensors = |p: &str| {
+        irl_deep::policy::Policy::load(&dir.path().join(p))
+            .unwrap()
+            .0
+            .params()
+    };
+    assert_eq!(tensors("none.safetensors"), tensors("last.safetensors"));
+}

@@ -379,6 +379,7 @@ mod tests {
             episode_len: vec![0; n],
             time_limit: 100,
             n_traj: 3,
+            termination_rule: "test",
         };
         let cfg = BcConfig {
             epochs: 12,

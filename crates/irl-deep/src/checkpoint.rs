@@ -87,6 +87,11 @@ impl State {
         Error::invalid(format!("{file}: key `{key}`: {msg}"))
     }
 
+    /// Whether floats are stored under `key`.
+    pub fn has(&self, key: &str) -> bool {
+        self.floats.contains_key(key)
+    }
+
     /// The floats under `key`, of any length.
     pub fn floats_any(&self, key: &str) -> Result<&[f64]> {
         self.floats

@@ -29,6 +29,28 @@ pub struct ExpertData {
     pub time_limit: usize,
     /// Number of trajectories.
     pub n_traj: usize,
+    /// How the terminations were told from the other ends (see [`TerminalTest`]).
+    pub termination_rule: &'static str,
+}
+
+/// How a demonstration's end is known to be a termination (a fall, a goal) rather than a
+/// time limit or a cut, which get no absorbing state.
+///
+/// imitation's and Stable-Baselines3's `terminal` (their `done`) flags every end, and a length
+/// short of the time limit does not tell either: a file cut to its first 200 steps ends short
+/// of it everywhere without one fall. So the file's own `terminated` key decides when it has
+/// one; else the task's termination test on the last observation; an environment without such
+/// a test needs the caller to say which rule holds.
+#[derive(Clone, Copy)]
+pub enum TerminalTest<'a> {
+    /// The environment's test on an observation (the built-in simulators).
+    Observation(&'a dyn Fn(&[f64]) -> bool),
+    /// No test: every trajectory flagged `terminal` terminated.
+    Flags,
+    /// No test: none terminated.
+    Never,
+    /// No test and no rule given: only a file with the `terminated` key is taken.
+    Unknown,
 }
 
 impl ExpertData {
@@ -90,30 +112,29 @@ pub fn obs_normalizer_of(obs: ArrayView2<'_, f64>) -> ObsNormalizer {
 /// observation space (width) and action space (kind, width, range). Errors are
 /// [`Error::Invalid`] naming the file, the key and the first offending row.
 ///
-/// Terminations: imitation (like Stable-Baselines3's `done`) flags `terminal` on every episode
-/// that ended, time-limit ends included, while `irl rollout` flags only true terminations. A
-/// flagged trajectory counts as terminated when it is shorter than the environment's time
-/// limit or its final observation satisfies the environment's termination test
-/// ([`Env::terminates_at`]); otherwise it was truncated, and it gets no absorbing state.
+/// Terminations ([`TerminalTest`]): the file's `terminated` key when it has one (a trajectory
+/// it marks terminated must end in a terminal observation); else a trajectory flagged
+/// `terminal` terminated when its last observation satisfies the environment's termination
+/// test ([`Env::terminates_at`]). The others were truncated, and get no absorbing state.
 pub fn expert_data(demos: &Trajectories, env: &dyn Env) -> Result<ExpertData> {
     expert_data_for(
         demos,
         &env.observation_space(),
         &env.action_space(),
         env.max_episode_steps(),
-        &|o| env.terminates_at(o),
+        TerminalTest::Observation(&|o| env.terminates_at(o)),
     )
 }
 
-/// [`expert_data`] for an environment known by its spaces, time limit and termination test
-/// (a user's Gymnasium environment: `|_| false`, so a flagged trajectory counts as terminated
-/// when it is shorter than the time limit).
+/// [`expert_data`] for an environment known by its spaces, time limit and [`TerminalTest`]
+/// (a user's Gymnasium environment has no test: [`TerminalTest::Flags`],
+/// [`TerminalTest::Never`] or [`TerminalTest::Unknown`]).
 pub fn expert_data_for(
     demos: &Trajectories,
     obs_space: &Space,
     act_space: &Space,
     time_limit: usize,
-    terminates_at: &dyn Fn(&[f64]) -> bool,
+    test: TerminalTest<'_>,
 ) -> Result<ExpertData> {
     let src = demos.source();
     let obs_dim = obs_space.dim();
@@ -167,6 +188,7 @@ pub fn expert_data_for(
             )));
         }
     }
+    let (ended, termination_rule) = terminations(demos, test)?;
     let n: usize = demos.n_actions_total();
     let mut obs = Array2::zeros((n, obs_dim));
     let mut next_obs = Array2::zeros((n, obs_dim));
@@ -174,7 +196,7 @@ pub fn expert_data_for(
     let mut terminal = vec![false; n];
     let mut episode_len = vec![0; n];
     let mut k = 0;
-    for i in 0..demos.n_traj() {
+    for (i, &ends_terminated) in ended.iter().enumerate() {
         let o = demos.obs_rows(i).expect("vector observations");
         let t = demos.len_of(i);
         obs.slice_mut(ndarray::s![k..k + t, ..])
@@ -192,7 +214,7 @@ pub fn expert_data_for(
                 .slice_mut(ndarray::s![k..k + t, ..])
                 .assign(&demos.act_rows(i).expect("continuous actions")),
         }
-        if t > 0 && demos.terminal()[i] && (t < time_limit || terminates_at(&o.row(t).to_vec())) {
+        if t > 0 && ends_terminated {
             terminal[k + t - 1] = true;
             episode_len[k + t - 1] = t;
         }
@@ -211,5 +233,42 @@ pub fn expert_data_for(
         episode_len,
         time_limit,
         n_traj: demos.n_traj(),
+        termination_rule,
+    })
+}
+
+/// Per trajectory, whether it ended by termination, and the rule that said so (see
+/// [`TerminalTest`]).
+fn terminations(demos: &Trajectories, test: TerminalTest<'_>) -> Result<(Vec<bool>, &'static str)> {
+    let src = demos.source();
+    let last = |i: usize| -> Vec<f64> {
+        let o = demos.obs_rows(i).expect("vector observations");
+        o.row(o.nrows() - 1).to_vec()
+    };
+    if let Some(e) = demos.ends() {
+        if let TerminalTest::Observation(at) = test
+            && let Some(i) = (0..demos.n_traj()).find(|&i| e.terminated[i] && !at(&last(i)))
+        {
+            return Err(Error::invalid(format!(
+                "{src}: key `terminated`: index {i}: trajectory {i} is marked terminated, but its last observation does not satisfy the environment's termination test"
+            )));
+        }
+        return Ok((e.terminated.clone(), "the file's `terminated` key"));
+    }
+    let flags = demos.terminal();
+    Ok(match test {
+        TerminalTest::Observation(at) => (
+            (0..demos.n_traj())
+                .map(|i| flags[i] && at(&last(i)))
+                .collect(),
+            "`terminal` and the termination test on the last observation",
+        ),
+        TerminalTest::Flags => (flags.to_vec(), "every `terminal` flag"),
+        TerminalTest::Never => (vec![false; flags.len()], "none terminated"),
+        TerminalTest::Unknown => {
+            return Err(Error::invalid(format!(
+                "{src}: key `terminated`: missing, and the environment has no termination test to tell a fall from a time limit or a cut in `terminal`: add the key (one bool per trajectory), or say which rule holds (every `terminal` flag a termination, or none)"
+            )));
+        }
     })
 }

@@ -38,9 +38,9 @@ fn cartpole_demos(lengths: &[usize], terminal: &[bool], last_theta: &[f64]) -> T
     .unwrap()
 }
 
-/// Terminated: flagged and shorter than the time limit (500), or flagged and ending in a state
-/// where the pole has fallen. Truncated: flagged at the time limit with the pole up (imitation's
-/// `terminal` for a time-limit end), or not flagged at all.
+/// Terminated: flagged and ending in a state where the pole has fallen. Truncated: flagged at
+/// the time limit with the pole up (imitation's `terminal` for a time-limit end), or not
+/// flagged at all.
 #[test]
 fn truncation_is_not_termination() {
     let env = make("CartPole-v1").unwrap();
@@ -53,6 +53,42 @@ fn truncation_is_not_termination() {
     let ends: Vec<usize> = (0..e.len()).filter(|&k| e.terminal[k]).collect();
     assert_eq!(ends, vec![500 + 30 - 1, 500 + 30 + 500 - 1]);
     assert_eq!(e.n_terminated(), 2);
+}
+
+/// A trajectory cut short with the pole up (imitation's files cut to their first steps flag
+/// every end) is a truncation, whatever its length; the file's own `terminated` key decides
+/// when present, and one that calls a trajectory terminated where the task's test says the
+/// episode goes on is refused, naming the key and the index.
+#[test]
+fn a_cut_is_not_a_fall_and_the_files_key_decides() {
+    use irl::demos::Ends;
+    let env = make("CartPole-v1").unwrap();
+    let demos = cartpole_demos(&[30, 40], &[true, true], &[0.01, 0.25]);
+    let e = expert_data(&demos, env.as_ref()).unwrap();
+    assert_eq!(e.n_terminated(), 1);
+    assert!(e.terminal[30 + 40 - 1]);
+    assert!(e.termination_rule.contains("termination test"));
+    let keyed = demos
+        .clone()
+        .with_ends(Ends {
+            terminated: vec![false, false],
+            truncated: vec![true, true],
+        })
+        .unwrap();
+    let e = expert_data(&keyed, env.as_ref()).unwrap();
+    assert_eq!(e.n_terminated(), 0);
+    assert!(e.termination_rule.contains("`terminated`"));
+    let wrong = demos
+        .with_ends(Ends {
+            terminated: vec![true, true],
+            truncated: vec![false, false],
+        })
+        .unwrap();
+    let err = expert_data(&wrong, env.as_ref()).unwrap_err().to_string();
+    assert!(
+        err.contains("key `terminated`: index 0") && err.contains("termination test"),
+        "{err}"
+    );
 }
 
 /// The learner's batch and the demonstrations get the same treatment: one absorbing row (all
@@ -208,6 +244,81 @@ fn gail_learns_acrobot_where_ending_is_success() {
     assert!(mean > -150.0, "mean return {mean}");
 }
 
+/// Ten deterministic CartPole-v1 episodes of a PPO policy trained for 8k steps: each falls,
+/// after 125–171 steps (147.3 on average).
+fn falling_cartpole_demos() -> irl_deep::expert::ExpertData {
+    use irl_deep::rl::{PpoConfig, train_ppo};
+    let cfg = PpoConfig {
+        evaluations: 0,
+        ..PpoConfig::for_env("CartPole-v1")
+    };
+    let mut env_reward = irl_deep::rl::EnvReward;
+    let t = train_ppo(
+        "CartPole-v1",
+        &cfg,
+        8000,
+        0,
+        &mut env_reward,
+        &irl::NoProgress,
+    )
+    .unwrap();
+    let eps = run_episodes(&t.policy, "CartPole-v1", 10, 0, true).unwrap();
+    assert!(eps.terminal.iter().all(|t| *t), "the demonstrator falls");
+    let demos = eps.to_trajectories(true).unwrap();
+    expert_data(&demos, make("CartPole-v1").unwrap().as_ref()).unwrap()
+}
+
+/// Mean deterministic episode length of `policy` on CartPole-v1 (its return).
+fn cartpole_length(policy: &Policy) -> f64 {
+    run_episodes(policy, "CartPole-v1", 20, 7, true)
+        .unwrap()
+        .mean_std_return()
+        .0
+}
+
+/// A demonstrator that falls, but not at once: the learner must not learn to fall at once.
+/// The absorbing state, which such a teacher occupies, is rated in the fixed-horizon measure
+/// and the live states in the discriminator's (live-conditional) one unless the live logits
+/// are shifted by ln(L_T/L_L); unshifted, GAIL (seed 3) ended its episodes after 23 steps and
+/// AIRL (seed 0) after 9, against the teacher's 147.
+#[test]
+fn adversarial_learners_do_not_fall_at_once_where_the_teacher_falls_later() {
+    use irl_deep::adversarial::airl::{AirlConfig, train_airl};
+    let expert = falling_cartpole_demos();
+    let teacher = expert.len() as f64 / expert.n_traj as f64;
+    assert!((100.0..200.0).contains(&teacher), "{teacher}");
+    let gail = train_gail(
+        "CartPole-v1",
+        &expert,
+        &GailConfig::trpo("CartPole-v1"),
+        150_000,
+        3,
+        None,
+        &irl::NoProgress,
+    )
+    .unwrap();
+    let l = cartpole_length(&gail.trained.policy);
+    assert!(
+        l > 0.6 * teacher,
+        "GAIL: episodes of {l} steps, teacher {teacher}"
+    );
+    let airl = train_airl(
+        "CartPole-v1",
+        &expert,
+        &AirlConfig::trpo("CartPole-v1"),
+        150_000,
+        0,
+        None,
+        &irl::NoProgress,
+    )
+    .unwrap();
+    let l = cartpole_length(&airl.trained.policy);
+    assert!(
+        l > 0.4 * teacher,
+        "AIRL: episodes of {l} steps, teacher {teacher}"
+    );
+}
+
 /// AIRL with continuous actions: s_a's g is the optimal discriminator's ln(ρ_T/ρ_L) plus the
 /// learner's mean log π over the rollout (the level of log π that f carries alive), and its
 /// reward (logit form, before scaling) is g(s_a) − w·log π(s_a) = ln(ρ_T/ρ_L) + (1 − w)·log π;
@@ -229,6 +340,7 @@ fn airl_absorbing_reward_carries_the_level_of_log_pi() {
         episode_len: vec![0, 0, 3, 0, 0],
         time_limit: 999,
         n_traj: 2,
+        termination_rule: "test",
     };
     let boxed = ActionSpace::Continuous {
         low: vec![-1.0],

@@ -92,6 +92,7 @@ fn originals(dir: &Path) -> Vec<(Vec<u8>, Reader)> {
         absorbing: true,
         gamma: 0.99,
         entropy_weight: 0.5,
+        live_shift: 0.0,
     };
     let gail = LearnedReward {
         env: "CartPole-v1".into(),
@@ -106,6 +107,7 @@ fn originals(dir: &Path) -> Vec<(Vec<u8>, Reader)> {
         absorbing: true,
         gamma: 0.99,
         entropy_weight: 0.0,
+        live_shift: 0.0,
     };
     for (i, r) in [airl, gail].iter().enumerate() {
         let f = dir.join(format!("r{i}.safetensors"));

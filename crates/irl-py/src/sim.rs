@@ -20,7 +20,7 @@ use irl_deep::adversarial::reward_file::LearnedReward;
 use irl_deep::bc::{BcConfig, train_bc};
 use irl_deep::checkpoint::Checkpoint;
 use irl_deep::dagger::{DaggerConfig, train_dagger};
-use irl_deep::expert::{expert_data, expert_data_for};
+use irl_deep::expert::{TerminalTest, expert_data, expert_data_for};
 use irl_deep::policy::Policy;
 use irl_deep::rl::rollout::action_space_of;
 use irl_deep::rl::{OnPolicy, PpoConfig, Trained, TrpoConfig};
@@ -469,6 +469,21 @@ fn info_of<'py>(py: Python<'py>, t: &Trained, seconds: f64) -> PyResult<Bound<'p
     )?;
     d.set_item("episode_returns", r.clone().into_pyarray(py))?;
     d.set_item("curve", t.curve.clone())?;
+    // The evaluations of the policy (interfaces §7b): (steps, mean, std) per evaluation.
+    let evals: Vec<(u64, f64, f64)> = t
+        .log
+        .iter()
+        .filter_map(|r| r.eval.map(|(m, s)| (r.steps, m, s)))
+        .collect();
+    if let Some(&(_, m, s)) = evals.last() {
+        d.set_item("eval_mean_return", m)?;
+        d.set_item("eval_std_return", s)?;
+    }
+    if let Some((steps, m)) = t.best {
+        d.set_item("best_eval_steps", steps)?;
+        d.set_item("best_eval_mean_return", m)?;
+    }
+    d.set_item("evaluations", evals)?;
     d.set_item("seconds", seconds)?;
     Ok(d)
 }
@@ -701,7 +716,7 @@ impl PyLearnedReward {
 
 /// Imitation on a simulator: `(policy, learned reward or None, info)`.
 #[pyfunction]
-#[pyo3(signature = (algo, env, demos, steps=300_000, seed=0, settings_json="{}", generator="trpo", expert=None, time_limit=None, tuned_for=None, quiet=true, checkpoint=None, checkpoint_every=10, resume=false))]
+#[pyo3(signature = (algo, env, demos, steps=300_000, seed=0, settings_json="{}", generator="trpo", expert=None, time_limit=None, tuned_for=None, quiet=true, checkpoint=None, checkpoint_every=10, resume=false, demo_terminal=None))]
 #[allow(clippy::too_many_arguments)]
 fn imitate<'py>(
     py: Python<'py>,
@@ -719,7 +734,20 @@ fn imitate<'py>(
     checkpoint: Option<PathBuf>,
     checkpoint_every: u64,
     resume: bool,
+    demo_terminal: Option<&str>,
 ) -> PyResult<(PyPolicy, Option<PyLearnedReward>, Bound<'py, PyDict>)> {
+    // A user's environment has no termination test: the demonstrations' `terminated` key, or
+    // the rule the caller names, tells a fall from a time limit (see `TerminalTest`).
+    let rule = match demo_terminal {
+        None => TerminalTest::Unknown,
+        Some("flags") => TerminalTest::Flags,
+        Some("never") => TerminalTest::Never,
+        Some(o) => {
+            return Err(bad(format!(
+                "demo_terminal={o:?}: expected \"flags\" (every `terminal` flag a termination) or \"never\""
+            )));
+        }
+    };
     let ck = checkpoint_of(checkpoint, checkpoint_every, resume)?;
     let ck = ck.as_ref();
     let target = Target::of(env, time_limit, seed)?;
@@ -734,7 +762,7 @@ fn imitate<'py>(
                 expert_data(&d.inner, e.as_ref()).map_err(py_err)
             }
             Target::Custom(_) => {
-                expert_data_for(&d.inner, &obs_space, &act_space, limit, &|_| false).map_err(py_err)
+                expert_data_for(&d.inner, &obs_space, &act_space, limit, rule).map_err(py_err)
             }
         }
     };

@@ -368,14 +368,18 @@ fn float_rows(x: &Bound<'_, PyAny>, what: &str, i: usize) -> PyResult<Array2<f64
 impl PyTrajectories {
     /// From per-trajectory arrays: `obs[i]` has T_i + 1 entries (state indices, or rows of
     /// an observation vector), `acts[i]` T_i (action indices, or rows), `terminal[i]`
-    /// whether trajectory i ended in a terminal state, `rews[i]` T_i rewards.
+    /// whether trajectory i ended in a terminal state, `rews[i]` T_i rewards; `terminated[i]`
+    /// / `truncated[i]` how it ended (a termination, or a time limit or cut: the file's
+    /// `terminated` / `truncated` keys, interfaces §3; `truncated` defaults to the others).
     #[new]
-    #[pyo3(signature = (obs, acts, terminal=None, rews=None))]
+    #[pyo3(signature = (obs, acts, terminal=None, rews=None, terminated=None, truncated=None))]
     fn new(
         obs: &Bound<'_, PyList>,
         acts: &Bound<'_, PyList>,
         terminal: Option<Vec<bool>>,
         rews: Option<&Bound<'_, PyList>>,
+        terminated: Option<Vec<bool>>,
+        truncated: Option<Vec<bool>>,
     ) -> PyResult<Self> {
         let n = obs.len();
         if acts.len() != n {
@@ -451,9 +455,23 @@ impl PyTrajectories {
                 Some(all)
             }
         };
-        Ok(PyTrajectories {
-            inner: Demos::new(observations, actions, &lengths, terminal, rews).map_err(py_err)?,
-        })
+        let mut inner =
+            Demos::new(observations, actions, &lengths, terminal, rews).map_err(py_err)?;
+        match (terminated, truncated) {
+            (Some(terminated), truncated) => {
+                let truncated =
+                    truncated.unwrap_or_else(|| terminated.iter().map(|t| !t).collect());
+                inner = inner
+                    .with_ends(irl::demos::Ends {
+                        terminated,
+                        truncated,
+                    })
+                    .map_err(py_err)?;
+            }
+            (None, Some(_)) => return Err(bad("truncated needs terminated beside it")),
+            (None, None) => {}
+        }
+        Ok(PyTrajectories { inner })
     }
 
     /// Read a demonstrations file (`.npz`, imitation's layout).
@@ -490,7 +508,14 @@ impl PyTrajectories {
                 _ => all_rews = false,
             }
         }
-        PyTrajectories::new(&obs, &acts, Some(terminal), all_rews.then_some(&rews))
+        PyTrajectories::new(
+            &obs,
+            &acts,
+            Some(terminal),
+            all_rews.then_some(&rews),
+            None,
+            None,
+        )
     }
 
     /// Write the demonstrations file, atomically.
@@ -556,6 +581,12 @@ impl PyTrajectories {
     #[getter]
     fn terminal(&self) -> Vec<bool> {
         self.inner.terminal().to_vec()
+    }
+
+    /// Whether each trajectory ended by termination, when recorded (the `terminated` key).
+    #[getter]
+    fn terminated(&self) -> Option<Vec<bool>> {
+        self.inner.ends().map(|e| e.terminated.clone())
     }
 
     fn __repr__(&self) -> String {

@@ -12,6 +12,9 @@
 //! one flag per trajectory, optional `rews` (one per action), and `infos`, which we write as an
 //! int64 zero per action (imitation's loader needs the key and splits it like `acts`) and
 //! never read (imitation writes it as a pickled object array, which `ndarray-npy` cannot read).
+//! Our own extension, optional: `terminated` and `truncated`, one bool per trajectory, how each
+//! ended (imitation's reader ignores them). imitation's `terminal` marks every episode that
+//! ended, a time-limit end or a cut as much as a fall, so it cannot tell them apart.
 //!
 //! Sampling is reproducible regardless of the number of threads: episode `e` draws from its
 //! own ChaCha8 stream `e` of the seed.
@@ -76,6 +79,16 @@ impl Actions {
     }
 }
 
+/// How each trajectory of a dataset ended: by the task's termination (`terminated`), by a time
+/// limit or a cut (`truncated`), or neither (it was still going: an episode in progress).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ends {
+    /// Per trajectory: it ended in a terminal state.
+    pub terminated: Vec<bool>,
+    /// Per trajectory: it was cut short of a terminal state.
+    pub truncated: Vec<bool>,
+}
+
 /// A set of trajectories (demonstrations).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trajectories {
@@ -85,6 +98,8 @@ pub struct Trajectories {
     /// `starts[i] + i ..= starts[i + 1] + i`.
     starts: Vec<usize>,
     terminal: Vec<bool>,
+    /// How each trajectory ended, when recorded (keys `terminated`, `truncated`).
+    ends: Option<Ends>,
     rews: Option<Vec<f64>>,
     /// Where the data came from (a path), for error messages.
     source: String,
@@ -111,6 +126,7 @@ impl Trajectories {
             acts,
             starts,
             terminal,
+            ends: None,
             rews,
             source: "demonstrations".into(),
         };
@@ -158,6 +174,22 @@ impl Trajectories {
                     self.terminal.len()
                 ),
             ));
+        }
+        if let Some(e) = &self.ends {
+            for (key, v) in [("terminated", &e.terminated), ("truncated", &e.truncated)] {
+                if v.len() != n {
+                    return Err(self.err(
+                        key,
+                        format!("{} flags, expected one per trajectory ({n})", v.len()),
+                    ));
+                }
+            }
+            if let Some(i) = (0..n).find(|&i| e.terminated[i] && e.truncated[i]) {
+                return Err(self.err(
+                    "truncated",
+                    format!("index {i}: trajectory {i} is both terminated and truncated"),
+                ));
+            }
         }
         if let Some(r) = &self.rews {
             if r.len() != n_acts {
@@ -226,6 +258,10 @@ impl Trajectories {
             .map(|r| rows.iter().map(|&k| r[k]).collect());
         let mut t = Trajectories::new(obs, acts, &lengths, terminal, rews)?;
         t.source = self.source.clone();
+        t.ends = self.ends.as_ref().map(|e| Ends {
+            terminated: idx.iter().map(|&i| e.terminated[i]).collect(),
+            truncated: idx.iter().map(|&i| e.truncated[i]).collect(),
+        });
         Ok(t)
     }
 
@@ -265,6 +301,19 @@ impl Trajectories {
     /// Per-trajectory terminal flags.
     pub fn terminal(&self) -> &[bool] {
         &self.terminal
+    }
+
+    /// How each trajectory ended, when the file records it (`terminated`, `truncated`).
+    pub fn ends(&self) -> Option<&Ends> {
+        self.ends.as_ref()
+    }
+
+    /// The same trajectories with how each ended recorded (checked: one flag per trajectory,
+    /// none both terminated and truncated).
+    pub fn with_ends(mut self, ends: Ends) -> Result<Self> {
+        self.ends = Some(ends);
+        self.check_shapes()?;
+        Ok(self)
     }
 
     /// Per-action rewards, when recorded.
@@ -347,11 +396,26 @@ impl Trajectories {
         } else {
             None
         };
+        let ends = if f.has("terminated") {
+            let terminated = f.bool_array::<Ix1>("terminated")?.to_vec();
+            let truncated = if f.has("truncated") {
+                f.bool_array::<Ix1>("truncated")?.to_vec()
+            } else {
+                terminated.iter().map(|t| !t).collect()
+            };
+            Some(Ends {
+                terminated,
+                truncated,
+            })
+        } else {
+            None
+        };
         let mut t = Trajectories {
             obs,
             acts,
             starts: Vec::new(),
             terminal,
+            ends,
             rews,
             source: path.display().to_string(),
         };
@@ -383,6 +447,10 @@ impl Trajectories {
             }
             o.add("indices", &indices)?;
             o.add("terminal", &Array1::from(self.terminal.clone()))?;
+            if let Some(e) = &self.ends {
+                o.add("terminated", &Array1::from(e.terminated.clone()))?;
+                o.add("truncated", &Array1::from(e.truncated.clone()))?;
+            }
             if let Some(r) = &self.rews {
                 o.add("rews", &Array1::from(r.clone()))?;
             }

@@ -302,7 +302,8 @@ fn run_metadata<'a>(
     meta
 }
 
-/// Write the policy (with the run's metadata) and print the JSON line.
+/// Write the policy (with the run's metadata) and print the JSON line; an on-policy run's
+/// line gets its evaluations (the saved file's among them: [`super::eval_fields`]).
 fn finish(
     policy: &Policy,
     common: &Common,
@@ -310,10 +311,14 @@ fn finish(
     extra: Vec<(&str, String)>,
     mut line: serde_json::Value,
     start: Instant,
+    on_policy: Option<(&irl_deep::rl::Trained, &Generator)>,
 ) -> Result<()> {
     let out = common.out.as_ref().expect("clap requires --out");
     let seed = common.seed.to_string();
     policy.save(out, &common.env, &run_metadata(algo, &seed, &extra))?;
+    if let Some((trained, generator)) = on_policy {
+        super::eval_fields(&mut line, trained, generator, out, &common.env, common.seed)?;
+    }
     line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
     line["out"] = serde_json::json!(out.display().to_string());
     println!("{line}");
@@ -507,6 +512,7 @@ fn run_adversarial(
         "demo_trajectories": expert.n_traj,
         "demo_transitions": expert.len(),
         "demo_terminated": expert.n_terminated(),
+        "demo_termination_rule": expert.termination_rule,
         "demo_mean_return": finite(demo_return),
         "steps": trained.steps,
         "episodes": trained.episode_returns.len(),
@@ -522,7 +528,19 @@ fn run_adversarial(
         learned.save(path, &run_metadata(name, &seed, &meta))?;
         line["reward_out"] = serde_json::json!(path.display().to_string());
     }
-    finish(&trained.policy, &a.common, name, meta, line, start)
+    let generator = match &learner {
+        Learner::Gail(c) => &c.generator,
+        Learner::Airl(c) => &c.generator,
+    };
+    finish(
+        &trained.policy,
+        &a.common,
+        name,
+        meta,
+        line,
+        start,
+        Some((&trained, generator)),
+    )
 }
 
 /// `irl learn bc`: train the policy, write it to `--out` and print the statistics line
@@ -577,7 +595,7 @@ pub fn run_bc(args: BcArgs, ui: &Ui) -> Result<()> {
         ("epochs", cfg.epochs.to_string()),
         ("config", toml::to_string(&cfg)?),
     ];
-    finish(&fit.policy, &args.common, "bc", meta, line, start)
+    finish(&fit.policy, &args.common, "bc", meta, line, start, None)
 }
 
 /// `irl learn dagger`: train the policy, write it to `--out` and print the statistics line
@@ -662,5 +680,5 @@ pub fn run_dagger(args: DaggerArgs, ui: &Ui) -> Result<()> {
         ("steps", fit.steps.to_string()),
         ("config", toml::to_string(&cfg)?),
     ];
-    finish(&fit.policy, &args.common, "dagger", meta, line, start)
+    finish(&fit.policy, &args.common, "dagger", meta, line, start, None)
 }

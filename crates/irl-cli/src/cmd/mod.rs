@@ -34,6 +34,38 @@ pub fn write_csv(path: &std::path::Path, header: &str, rows: &[String]) -> anyho
     Ok(())
 }
 
+/// The result line's evaluation fields of an on-policy run that evaluated its policy:
+/// `eval_mean_return` / `eval_std_return` (the log's last evaluation), with `keep_best`
+/// `best_eval_steps` / `best_eval_mean_return` (the policy kept), and
+/// `saved_eval_mean_return` / `saved_eval_std_return`: the file written to `out`, read back and
+/// run on the same episodes, so the line says what the file does.
+pub fn eval_fields(
+    line: &mut serde_json::Value,
+    trained: &irl_deep::rl::Trained,
+    algo: &irl_deep::rl::OnPolicy,
+    out: &std::path::Path,
+    env: &str,
+    seed: u64,
+) -> anyhow::Result<()> {
+    let Some(episodes) = algo.eval_episodes() else {
+        return Ok(());
+    };
+    let json = |x: f64| x.is_finite().then_some(x);
+    if let Some((m, s)) = trained.log.iter().rev().find_map(|r| r.eval) {
+        line["eval_mean_return"] = serde_json::json!(json(m));
+        line["eval_std_return"] = serde_json::json!(json(s));
+    }
+    if let Some((steps, m)) = trained.best {
+        line["best_eval_steps"] = serde_json::json!(steps);
+        line["best_eval_mean_return"] = serde_json::json!(json(m));
+    }
+    let (policy, _) = irl_deep::policy::Policy::load(out)?;
+    let (m, s) = irl_deep::rl::evaluation::evaluate(&policy, env, episodes, seed)?;
+    line["saved_eval_mean_return"] = serde_json::json!(json(m));
+    line["saved_eval_std_return"] = serde_json::json!(json(s));
+    Ok(())
+}
+
 /// `--checkpoint DIR`, `--checkpoint-every N`, `--resume`: what the long learners take.
 #[derive(clap::Args, Debug, Clone)]
 pub struct CheckpointArgs {

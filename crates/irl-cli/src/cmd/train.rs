@@ -247,16 +247,17 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
             serde_json::json!(tail.iter().sum::<f64>() / tail.len() as f64)
         }
     };
-    let line = serde_json::json!({
+    let mut line = serde_json::json!({
         "algo": algo,
         "env": env,
         "reward": args.reward.as_deref().unwrap_or("env"),
         "steps": trained.steps,
         "episodes": trained.episode_returns.len(),
         "train_mean_return_last100": last100,
-        "seconds": (start.elapsed().as_secs_f64() * 100.0).round() / 100.0,
-        "out": out.display().to_string(),
     });
+    super::eval_fields(&mut line, &trained, &algo_settings, &out, env, args.seed)?;
+    line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
+    line["out"] = serde_json::json!(out.display().to_string());
     println!("{line}");
     Ok(())
 }

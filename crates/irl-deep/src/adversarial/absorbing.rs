@@ -131,6 +131,25 @@ pub fn absorbing_log_ratio(teacher: Occupancy, learner: Occupancy) -> f64 {
     (share(teacher) / share(learner)).ln()
 }
 
+/// ln(L_T / L_L), L each side's share of its fixed-horizon occupancy outside the absorbing
+/// state (smoothed as in [`absorbing_log_ratio`]): what turns the discriminator network's
+/// log-ratio on the states alive into the fixed-horizon one, f(s) = f_net(s) + ln(L_T/L_L).
+///
+/// Why: the network is trained on balanced batches of rows, nearly all of them alive, so it
+/// learns ln(p_T(s | alive) / p_L(s | alive)); the absorbing state's log-ratio
+/// ([`absorbing_log_ratio`]) is over the whole fixed-horizon occupancy. Compared unshifted, a
+/// learner that falls at once (L_L ≈ 0) finds its few live states rated by their conditional
+/// ratio, as unlike the teacher's as ever, and the absorbing state, which a teacher that falls
+/// often occupies, rated near the teacher's: falling pays. 0 without a termination on either
+/// side.
+pub fn live_log_ratio(teacher: Occupancy, learner: Occupancy) -> f64 {
+    if teacher.absorbing == 0.0 && learner.absorbing == 0.0 {
+        return 0.0;
+    }
+    let share = |o: Occupancy| (o.others + 0.5) / (o.absorbing + o.others + 1.0);
+    (share(teacher) / share(learner)).ln()
+}
+
 /// The acting policy's log π in the absorbing state, from its log π over the rollout's
 /// actions `lp`: for discrete actions 0, s_a's single action (as in the tabular MDP); for
 /// continuous ones their mean, as if the policy went on acting in s_a with its usual spread.
@@ -179,6 +198,23 @@ mod tests {
         let never = absorbing_log_ratio(occ(0.0, 5000.0), occ(5e5, 3e5));
         assert!(never < -8.0 && never.is_finite(), "{never}");
         assert_eq!(absorbing_log_ratio(occ(0.0, 5000.0), occ(0.0, 1e6)), 0.0);
+    }
+
+    /// The network's log-ratio on a live state, learnt on live rows, plus ln(L_T/L_L) is
+    /// the fixed-horizon one: a teacher alive 100 of 1000 fixed-horizon steps and a learner 10,
+    /// both in the one state A, give ln(p_T(A | alive)/p_L(A | alive)) = 0 and ρ_T(A)/ρ_L(A) =
+    /// 10; without terminations there is nothing to shift.
+    #[test]
+    fn live_log_ratio_turns_conditional_ratios_into_fixed_horizon_ones() {
+        let occ = |absorbing, others| Occupancy { absorbing, others };
+        let c = live_log_ratio(occ(900.0, 100.0), occ(990.0, 10.0));
+        assert!((c - (100.5f64 / 10.5).ln()).abs() < 1e-12, "{c}");
+        assert!((c - 10f64.ln()).abs() < 0.05);
+        // Both shares and the absorbing state's log-ratio describe one occupancy: the teacher's
+        // fixed-horizon odds of s_a against A, over the learner's.
+        let f_abs = absorbing_log_ratio(occ(900.0, 100.0), occ(990.0, 10.0));
+        assert!(f_abs < 0.0 && c > 0.0);
+        assert_eq!(live_log_ratio(occ(0.0, 5000.0), occ(0.0, 70.0)), 0.0);
     }
 
     /// For a Gaussian policy the mean log π over its own samples is −H (here 6 actions at

@@ -45,7 +45,7 @@ use irl::{Progress, Result};
 
 pub use crate::adversarial::absorbing::absorbing_log_ratio;
 use crate::adversarial::absorbing::{
-    AbsorbingWeight, Occupancy, absorbing_input, absorbing_log_prob,
+    AbsorbingWeight, Occupancy, absorbing_input, absorbing_log_prob, live_log_ratio,
 };
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
@@ -97,6 +97,9 @@ pub struct AirlConfig {
     /// `logit` form: f − w·log π, an entropy bonus of weight w); the discriminator keeps
     /// w = 1. See the module doc.
     pub entropy_weight: f64,
+    /// With `absorbing`: f on the states alive is put in the fixed-horizon measure of
+    /// g(s_a), f + ln(L_T/L_L) ([`live_log_ratio`]).
+    pub live_shift: bool,
 }
 
 impl AirlConfig {
@@ -144,6 +147,7 @@ impl AirlConfig {
             input_norm: InputNorm::Demos,
             grad_penalty: 0.0,
             entropy_weight: 0.5,
+            live_shift: true,
         }
     }
 
@@ -662,6 +666,16 @@ impl AirlReward {
         self.state.last
     }
 
+    /// What is added to f on the states alive: ln(L_T/L_L) ([`live_log_ratio`]) with
+    /// absorbing states and `live_shift`, else 0.
+    fn live_shift(&self) -> f64 {
+        if self.cfg.absorbing && self.cfg.live_shift {
+            live_log_ratio(self.expert.occupancy, self.state.learner)
+        } else {
+            0.0
+        }
+    }
+
     /// The learned state-only reward g(s) on raw observations.
     pub fn state_reward(&mut self, obs: ArrayView2<'_, f64>) -> Vec<f64> {
         let x = state_inputs(self.state.inputs.norm(), obs, self.cfg.absorbing);
@@ -690,6 +704,7 @@ impl AirlReward {
                 RewardForm::Logit => self.cfg.entropy_weight,
                 _ => 0.0,
             },
+            live_shift: self.live_shift(),
         }
     }
 }
@@ -745,9 +760,13 @@ impl RewardSource for AirlReward {
             logp: &lp_l,
         };
         let f = self.disc.f(&all);
-        let (form, w) = (self.cfg.reward_form, self.cfg.entropy_weight);
+        let (form, w, c) = (
+            self.cfg.reward_form,
+            self.cfg.entropy_weight,
+            self.live_shift(),
+        );
         for ((o, f), lp) in out.iter_mut().zip(&f).zip(&lp_l) {
-            *o = form.reward(w * lp - f);
+            *o = form.reward(w * lp - f - c);
         }
         let r_abs = absorbing.then(|| {
             let abs = absorbing_input(learner.s.ncols());

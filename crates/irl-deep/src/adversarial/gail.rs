@@ -26,7 +26,7 @@ use irl::{Progress, Result};
 use irl_gym::Space;
 
 use crate::adversarial::absorbing::{
-    AbsorbingWeight, Occupancy, absorbing_log_ratio, count, with_absorbing_rows,
+    AbsorbingWeight, Occupancy, absorbing_log_ratio, count, live_log_ratio, with_absorbing_rows,
 };
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
@@ -79,6 +79,9 @@ pub struct GailConfig {
     pub absorbing: bool,
     /// How the discriminator's observation inputs are standardised (see [`InputNorm`]).
     pub input_norm: InputNorm,
+    /// With `absorbing`: the live states' logits are put in the fixed-horizon measure of the
+    /// absorbing state's, f(s) = f_net(s) + ln(L_T/L_L) ([`live_log_ratio`]).
+    pub live_shift: bool,
 }
 
 impl GailConfig {
@@ -113,6 +116,7 @@ impl GailConfig {
             reward_form: RewardForm::NegLogD,
             absorbing: true,
             input_norm: InputNorm::FirstRollout,
+            live_shift: true,
         }
     }
 
@@ -220,13 +224,24 @@ impl GailReward {
         self.cfg.reward_form.reward(z)
     }
 
+    /// What is subtracted from the network's logit on the states alive: ln(L_T/L_L) (see
+    /// [`live_log_ratio`]) with absorbing states and `live_shift`, else 0.
+    fn logit_shift(&self) -> f64 {
+        if self.cfg.absorbing && self.cfg.live_shift {
+            live_log_ratio(self.teacher_abs, self.state.learner)
+        } else {
+            0.0
+        }
+    }
+
     /// The unnormalised reward (its [`RewardForm`] of the logit) of discriminator inputs `x`.
     pub fn raw_reward(&mut self, x: ndarray::ArrayView2<'_, f64>) -> Vec<f64> {
         let form = self.cfg.reward_form;
+        let c = self.logit_shift();
         self.disc
             .logits(x)
             .into_iter()
-            .map(|z| form.reward(z))
+            .map(|z| form.reward(z - c))
             .collect()
     }
 }
@@ -247,6 +262,7 @@ impl GailReward {
             absorbing: self.cfg.absorbing,
             gamma: self.cfg.generator.gamma(),
             entropy_weight: 0.0,
+            live_shift: self.logit_shift(),
         }
     }
 }
@@ -339,8 +355,6 @@ impl RewardSource for GailReward {
                 self.disc
                     .step(bl.view(), bt.view(), x_hat.as_ref().map(|x| x.view()));
         }
-        let r = self.raw_reward(x.slice(ndarray::s![..out.len(), ..]));
-        out.copy_from_slice(&r);
         if absorbing {
             self.state.learner += Occupancy::of(
                 AbsorbingWeight::Remaining,
@@ -350,6 +364,8 @@ impl RewardSource for GailReward {
                 out.len(),
             );
         }
+        let r = self.raw_reward(x.slice(ndarray::s![..out.len(), ..]));
+        out.copy_from_slice(&r);
         let r_abs = absorbing.then(|| self.absorbing_raw_reward());
         self.state.r_abs = self
             .state

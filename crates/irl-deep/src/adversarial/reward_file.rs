@@ -15,6 +15,10 @@
 //! files without it take the network at s_a's input), `obs_mean` / `obs_std` (the inputs are
 //! clip((obs − mean)/std, −10, 10), then for GAIL the action, one-hot when discrete, then, with
 //! absorbing states, a 0 column: the absorbing state's input is that column alone set to 1).
+//! With absorbing states also `live_shift` (1,): c = ln(L_T/L_L), what puts the network's
+//! log-ratio on the states alive in the absorbing state's fixed-horizon measure (see
+//! [`crate::adversarial::absorbing::live_log_ratio`]): GAIL's reward there is the form of
+//! z − c, AIRL's g + c (files without it: 0).
 //! Metadata: `format` `irl-reward/1`, `env`, `learner` (`gail` | `airl`), `reward_form`,
 //! `absorbing` (`true` | `false`), `gamma`, `obs_dim`, `n_actions` or `act_dim`, and
 //! `entropy_weight` (AIRL's w; absent in older files: 0).
@@ -41,6 +45,32 @@ use crate::netfile::{
 use crate::nn::Mlp;
 use crate::policy::{ObsNormalizer, Policy};
 use crate::rl::{RewardSource, TransitionBatch};
+
+/// An optional (1,) tensor `name` of a file with absorbing states (`absorbing_reward`,
+/// `live_shift`): absent is `None`; present, it must be one value, and only where the file has
+/// absorbing states.
+fn absorbing_scalar(
+    st: &safetensors::SafeTensors<'_>,
+    name: &str,
+    absorbing: bool,
+    p: &str,
+) -> Result<Option<f64>> {
+    match read_tensor(st, name, p)? {
+        None => Ok(None),
+        // (read_tensor refuses non-finite values)
+        Some((shape, v)) if absorbing && shape == [1] => Ok(Some(v[0])),
+        Some((shape, _)) => {
+            let want = if absorbing {
+                "shape (1,)"
+            } else {
+                "none without absorbing states"
+            };
+            Err(Error::invalid(format!(
+                "{p}: tensor `{name}` has shape {shape:?}, expected {want}"
+            )))
+        }
+    }
+}
 
 /// The network a learned reward is computed from.
 #[derive(Clone, Debug)]
@@ -88,6 +118,9 @@ pub struct LearnedReward {
     /// generator maximised g-shaped f − w·log π, so g is the reward of E\[g\] + w·H(π), and is
     /// re-optimised with the same bonus (0: GAIL, whose reward carries none).
     pub entropy_weight: f64,
+    /// c = ln(L_T/L_L), added to the network's log-ratio on the states alive (GAIL: the
+    /// reward is the form of z − c; AIRL: g + c); 0 without absorbing states.
+    pub live_shift: f64,
 }
 
 impl LearnedReward {
@@ -104,15 +137,21 @@ impl LearnedReward {
                     self.absorbing,
                     &mut x,
                 );
+                let c = self.live_shift;
                 net.predict(x.view())
                     .column(0)
                     .iter()
-                    .map(|&z| form.reward(z))
+                    .map(|&z| form.reward(z - c))
                     .collect()
             }
             RewardModel::Shaped { g, .. } => {
                 let x = state_inputs(&self.norm, obs, self.absorbing);
-                g.predict(x.view()).column(0).to_vec()
+                let c = self.live_shift;
+                g.predict(x.view())
+                    .column(0)
+                    .iter()
+                    .map(|&v| v + c)
+                    .collect()
             }
         }
     }
@@ -160,6 +199,9 @@ impl LearnedReward {
                 "g"
             }
         };
+        if self.absorbing {
+            blobs.push(vector_blob("live_shift", &[self.live_shift]));
+        }
         meta.insert("format".into(), "irl-reward/1".into());
         meta.insert("env".into(), self.env.clone());
         meta.insert("learner".into(), self.learner().into());
@@ -251,20 +293,8 @@ impl LearnedReward {
         })?;
         let reward = read_mlp(&st, "reward", &p)?;
         let extra = usize::from(absorbing);
-        let r_abs = match read_tensor(&st, "absorbing_reward", &p)? {
-            None => None,
-            Some((shape, v)) if absorbing && shape == [1] => Some(v[0]),
-            Some((shape, _)) => {
-                let want = if absorbing {
-                    "shape (1,)"
-                } else {
-                    "none without absorbing states"
-                };
-                return Err(Error::invalid(format!(
-                    "{p}: tensor `absorbing_reward` has shape {shape:?}, expected {want}"
-                )));
-            }
-        };
+        let r_abs = absorbing_scalar(&st, "absorbing_reward", absorbing, &p)?;
+        let live_shift = absorbing_scalar(&st, "live_shift", absorbing, &p)?.unwrap_or(0.0);
         let (model, width) = match key("learner")?.as_str() {
             "gail" => {
                 let form: RewardForm = key("reward_form")?
@@ -324,6 +354,7 @@ impl LearnedReward {
             absorbing,
             gamma,
             entropy_weight,
+            live_shift,
         })
     }
 
@@ -438,6 +469,7 @@ mod tests {
             absorbing: true,
             gamma: 0.99,
             entropy_weight: 0.5,
+            live_shift: 0.0,
         }
     }
 
@@ -518,6 +550,7 @@ mod tests {
             absorbing: true,
             gamma: 0.99,
             entropy_weight: 0.0,
+            live_shift: 0.0,
         };
         let space = ActionSpace::Continuous {
             low: vec![-2.0],
@@ -600,9 +633,65 @@ mod tests {
         ] {
             meta.insert(k.into(), v.into());
         }
-        write_file(&path, blobs, &meta).unwrap();
+        write_file(&path, blobs.clone(), &meta).unwrap();
         let err = LearnedReward::load(&path).unwrap_err().to_string();
         assert!(err.contains("`absorbing_reward` has shape [2]"), "{err}");
+        // `live_shift` likewise: one finite value.
+        blobs.pop();
+        blobs.push(vector_blob("live_shift", &[f64::NAN]));
+        write_file(&path, blobs, &meta).unwrap();
+        let err = LearnedReward::load(&path).unwrap_err().to_string();
+        assert!(err.contains("`live_shift` entry 0"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The live states' shift c is written as `live_shift` and read back: AIRL's reward there
+    /// is g + c, GAIL's the form of z − c; files without it have c = 0.
+    #[test]
+    fn live_shift_round_trips_and_shifts_the_live_reward() {
+        let dir = std::env::temp_dir().join(format!("irl-shift-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.safetensors");
+        let obs = Array2::from_shape_fn((3, 4), |(i, j)| (i + j) as f64 * 0.1);
+        let acts = Array2::zeros((3, 1));
+        let plain = airl_reward(Some(-1.0));
+        let shifted = LearnedReward {
+            live_shift: 0.75,
+            ..plain.clone()
+        };
+        shifted.save(&path, &[]).unwrap();
+        let back = LearnedReward::load(&path).unwrap();
+        assert_eq!(back.live_shift, 0.75);
+        for (a, b) in back
+            .reward(obs.view(), acts.view())
+            .iter()
+            .zip(plain.reward(obs.view(), acts.view()))
+        {
+            assert!((a - (b + 0.75)).abs() < 1e-12);
+        }
+        assert_eq!(
+            back.absorbing_reward(),
+            Some(-1.0),
+            "s_a's reward is not shifted"
+        );
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let net = Mlp::new(&[7, 4, 1], Init::Uniform, &mut rng);
+        let gail = |c: f64| LearnedReward {
+            model: RewardModel::Discriminator {
+                net: net.clone(),
+                form: RewardForm::NegLogD,
+                r_abs: Some(0.1),
+            },
+            live_shift: c,
+            ..plain.clone()
+        };
+        let mut x = Array2::zeros((0, 0));
+        state_action_inputs(&plain.norm, obs.view(), acts.view(), Some(2), true, &mut x);
+        let z = net.predict(x.view());
+        let got = gail(0.75).reward(obs.view(), acts.view());
+        for (r, z) in got.iter().zip(z.column(0)) {
+            assert!((r - RewardForm::NegLogD.reward(z - 0.75)).abs() < 1e-12);
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -15,6 +15,18 @@ fn mujoco_log_std_init(id: &str) -> f64 {
     if id == "Ant-v5" { -1.0 } else { 0.0 }
 }
 
+/// The evaluation settings of either optimiser: episodes to run when evaluating, and a best
+/// policy only where there are evaluations.
+fn check_eval(evaluations: usize, episodes: usize, keep_best: bool) -> Result<(), String> {
+    if evaluations > 0 && episodes == 0 {
+        return Err("`eval_episodes` must be at least 1 when `evaluations` is".into());
+    }
+    if keep_best && evaluations == 0 {
+        return Err("`keep_best` needs `evaluations` of at least 1".into());
+    }
+    Ok(())
+}
+
 /// PPO (Schulman et al. 2017) as in CleanRL / SB3.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -61,6 +73,14 @@ pub struct PpoConfig {
     pub hidden: Vec<usize>,
     /// Initial log standard deviation of a Gaussian policy.
     pub log_std_init: f64,
+    /// Evaluations of the current policy over the run, evenly spaced, the last after the last
+    /// update (deterministic episodes on their own seeds, as SB3's `EvalCallback`; 0: none;
+    /// only on the built-in simulators).
+    pub evaluations: usize,
+    /// Episodes per evaluation.
+    pub eval_episodes: usize,
+    /// Return the best-evaluated policy instead of the last one.
+    pub keep_best: bool,
 }
 
 impl Default for PpoConfig {
@@ -88,6 +108,9 @@ impl Default for PpoConfig {
             target_kl: None,
             hidden: vec![64, 64],
             log_std_init: 0.0,
+            evaluations: 20,
+            eval_episodes: 10,
+            keep_best: false,
         }
     }
 }
@@ -202,6 +225,7 @@ impl PpoConfig {
             self.gae_lambda,
             &self.hidden,
         )?;
+        check_eval(self.evaluations, self.eval_episodes, self.keep_best)?;
         if !(self.clip_range > 0.0 && self.clip_range.is_finite()) {
             return Err(format!(
                 "`clip_range` must be positive, got {}",
@@ -277,6 +301,14 @@ pub struct TrpoConfig {
     pub hidden: Vec<usize>,
     /// Initial log standard deviation of a Gaussian policy.
     pub log_std_init: f64,
+    /// Evaluations of the current policy over the run, evenly spaced, the last after the last
+    /// update (deterministic episodes on their own seeds, as SB3's `EvalCallback`; 0: none;
+    /// only on the built-in simulators).
+    pub evaluations: usize,
+    /// Episodes per evaluation.
+    pub eval_episodes: usize,
+    /// Return the best-evaluated policy instead of the last one.
+    pub keep_best: bool,
 }
 
 impl Default for TrpoConfig {
@@ -301,6 +333,9 @@ impl Default for TrpoConfig {
             norm_reward: false,
             hidden: vec![64, 64],
             log_std_init: 0.0,
+            evaluations: 20,
+            eval_episodes: 10,
+            keep_best: false,
         }
     }
 }
@@ -396,6 +431,7 @@ impl TrpoConfig {
             self.gae_lambda,
             &self.hidden,
         )?;
+        check_eval(self.evaluations, self.eval_episodes, self.keep_best)?;
         if !(self.max_kl > 0.0 && self.max_kl.is_finite()) {
             return Err(format!("`max_kl` must be positive, got {}", self.max_kl));
         }

@@ -32,7 +32,8 @@ pub struct EpisodeSet {
 
 impl EpisodeSet {
     /// The episodes as demonstrations (imitation's layout: `terminal` marks true
-    /// terminations, `rews` the rewards); `discrete` when the actions are indices.
+    /// terminations, `rews` the rewards; and how each ended, `terminated` / `truncated`);
+    /// `discrete` when the actions are indices.
     pub fn to_trajectories(&self, discrete: bool) -> Result<irl::demos::Trajectories> {
         use irl::demos::{Actions, Observations, Trajectories};
         use ndarray::{Axis, concatenate};
@@ -61,7 +62,11 @@ impl EpisodeSet {
             &lengths,
             self.terminal.clone(),
             Some(rews),
-        )
+        )?
+        .with_ends(irl::demos::Ends {
+            terminated: self.terminal.clone(),
+            truncated: self.terminal.iter().map(|t| !t).collect(),
+        })
     }
 
     /// Undiscounted return of each episode.

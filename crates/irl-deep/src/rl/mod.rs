@@ -18,6 +18,7 @@
 pub mod cg;
 pub mod config;
 pub mod episodes;
+pub mod evaluation;
 pub mod gae;
 pub mod linesearch;
 pub mod normalize;
@@ -104,6 +105,9 @@ pub struct Trained {
     pub last: UpdateStats,
     /// The learning curve: one row per update.
     pub log: Vec<LogRow>,
+    /// With `keep_best`: the environment steps at which the returned policy was evaluated
+    /// best, and that evaluation's mean return.
+    pub best: Option<(u64, f64)>,
 }
 
 /// One row of a learning curve, after an update: what `--log FILE.csv` writes.
@@ -120,11 +124,14 @@ pub struct LogRow {
     /// The discriminator's (adversarial learners): loss, accuracy on the learner's samples and
     /// on the demonstrations'.
     pub disc: Option<(f64, f64, f64)>,
+    /// The evaluation after this update, if one was due: mean and standard deviation of the
+    /// deterministic episodes' returns ([`evaluation`]).
+    pub eval: Option<(f64, f64)>,
 }
 
 impl LogRow {
     /// The CSV header of [`LogRow::csv`].
-    pub const HEADER: &'static str = "steps,episodes,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,step_fraction,disc_loss,disc_acc_learner,disc_acc_expert";
+    pub const HEADER: &'static str = "steps,episodes,mean_return,policy_loss,value_loss,entropy,approx_kl,clip_fraction,step_fraction,disc_loss,disc_acc_learner,disc_acc_expert,eval_mean_return,eval_std_return";
 
     /// The row as CSV (empty fields for what does not apply).
     pub fn csv(&self) -> String {
@@ -140,8 +147,11 @@ impl LogRow {
             (String::new(), String::new(), String::new()),
             |(a, b, c)| (f(a), f(b), f(c)),
         );
+        let (em, es) = self
+            .eval
+            .map_or((String::new(), String::new()), |(m, s)| (f(m), f(s)));
         format!(
-            "{},{},{},{},{},{},{},{},{},{dl},{da},{de}",
+            "{},{},{},{},{},{},{},{},{},{dl},{da},{de},{em},{es}",
             self.steps,
             self.episodes,
             f(self.mean_return),
@@ -191,12 +201,16 @@ pub(crate) fn gym_err(e: irl_gym::Error) -> Error {
     Error::invalid(e.to_string())
 }
 
+/// What an update adds to its [`LogRow`]: its statistics, the discriminator's, the
+/// evaluation's.
+pub(crate) type RowParts = (UpdateStats, Option<(f64, f64, f64)>, Option<(f64, f64)>);
+
 /// Record the learning curve (and its log row) and advance the progress bar by one update.
 pub(crate) fn report(
     collector: &Collector,
     curve: &mut Vec<(u64, f64)>,
     log: &mut Vec<LogRow>,
-    row: (UpdateStats, Option<(f64, f64, f64)>),
+    row: RowParts,
     status: &str,
     progress: &dyn Progress,
     per: u64,
@@ -214,11 +228,17 @@ pub(crate) fn report(
         },
         update: row.0,
         disc: row.1,
+        eval: row.2,
     });
     let mean = collector.recent_mean_return(100);
     if let Some(m) = mean {
         curve.push((collector.steps, m));
-        progress.message(&format!("mean return {m:.1} {status}"));
+        let eval = log
+            .iter()
+            .rev()
+            .find_map(|r| r.eval)
+            .map_or(String::new(), |(e, _)| format!(" eval {e:.1}"));
+        progress.message(&format!("mean return {m:.1}{eval} {status}"));
     }
     progress.inc(per);
 }

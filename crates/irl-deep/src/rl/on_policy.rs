@@ -55,6 +55,9 @@ struct LoopSettings {
     lambda: f64,
     hidden: Vec<usize>,
     log_std_init: f64,
+    evaluations: usize,
+    eval_episodes: usize,
+    keep_best: bool,
 }
 
 impl OnPolicy {
@@ -67,6 +70,12 @@ impl OnPolicy {
     /// Discount γ.
     pub fn gamma(&self) -> f64 {
         self.settings().gamma
+    }
+
+    /// Episodes per evaluation when the run evaluates its policy (`evaluations` > 0).
+    pub fn eval_episodes(&self) -> Option<usize> {
+        let s = self.settings();
+        (s.evaluations > 0).then_some(s.eval_episodes)
     }
 
     /// The optimiser's name, as in messages.
@@ -108,6 +117,9 @@ impl OnPolicy {
                     lambda: $c.gae_lambda,
                     hidden: $c.hidden.clone(),
                     log_std_init: $c.log_std_init,
+                    evaluations: $c.evaluations,
+                    eval_episodes: $c.eval_episodes,
+                    keep_best: $c.keep_best,
                 }
             };
         }
@@ -197,6 +209,11 @@ pub fn train_with<'a>(
         ),
     )?;
     let sim_name = sim.name().to_string();
+    // Evaluations need a simulator to make afresh: the built-in ones.
+    let eval_env = match &sim {
+        Simulator::Id(id) if s.evaluations > 0 => Some(id.to_string()),
+        _ => None,
+    };
     let mut collector = match sim {
         Simulator::Id(env_id) => Collector::new(
             env_id,
@@ -231,6 +248,8 @@ pub fn train_with<'a>(
     let mut curve = Vec::with_capacity(cap);
     let mut log = Vec::with_capacity(cap);
     let mut last = UpdateStats::default();
+    // With `keep_best`: the best-evaluated policy (its normaliser set), its steps and mean.
+    let mut best: Option<(Policy, u64, f64)> = None;
     // The checkpoint with the whole of what makes this run.
     let checkpoint = checkpoint.map(|(ck, other)| {
         let made_by = format!(
@@ -254,6 +273,9 @@ pub fn train_with<'a>(
             curve = load_curve(&st)?;
             check_log(&log, &curve, start, collector.episode_returns.len())?;
             last = log.last().map_or(UpdateStats::default(), |r| r.update);
+            if s.keep_best {
+                best = load_best(&st, learner.policy())?;
+            }
             progress.inc(start * per);
         }
     }
@@ -282,7 +304,20 @@ pub fn train_with<'a>(
                 algo.name()
             )));
         }
-        let row = (last, reward.disc_stats());
+        // 3. The evaluation, when one is due: the policy as a save now would write it.
+        let eval = match &eval_env {
+            Some(id) if crate::rl::evaluation::is_due(k, n_updates, s.evaluations) => {
+                let mut p = learner.policy().clone();
+                p.set_normalizer(collector.obs_norm.as_ref().map(|r| r.frozen()));
+                let e = crate::rl::evaluation::evaluate(&p, id, s.eval_episodes, seed)?;
+                if s.keep_best && best.as_ref().is_none_or(|b| e.0 > b.2) {
+                    best = Some((p, collector.steps, e.0));
+                }
+                Some(e)
+            }
+            _ => None,
+        };
+        let row = (last, reward.disc_stats(), eval);
         report(
             &collector,
             &mut curve,
@@ -301,6 +336,9 @@ pub fn train_with<'a>(
             collector.save_state("collector", &mut st);
             reward.save_state("reward", &mut st);
             save_log(&log, &curve, &mut st);
+            if let Some(b) = &best {
+                save_best(b, &mut st);
+            }
             ck.save(st, made_by)?;
         }
         progress.check()?;
@@ -310,6 +348,10 @@ pub fn train_with<'a>(
         Learner::Ppo(p) => (p.policy, p.value),
     };
     policy.set_normalizer(collector.obs_norm.as_ref().map(|r| r.frozen()));
+    let kept = best.map(|(p, steps, mean)| {
+        policy = p;
+        (steps, mean)
+    });
     Ok(Trained {
         policy,
         value,
@@ -318,14 +360,50 @@ pub fn train_with<'a>(
         steps: collector.steps,
         last,
         log,
+        best: kept,
     })
+}
+
+/// The best-evaluated policy (`keep_best`) into a checkpoint: its parameters, normaliser,
+/// steps and mean return.
+fn save_best(b: &(Policy, u64, f64), s: &mut State) {
+    let (p, steps, mean) = b;
+    p.save_state("loop.best.policy", s);
+    if let Some(n) = p.normalizer() {
+        s.put("loop.best.obs_mean", &n.mean);
+        s.put("loop.best.obs_std", &n.std);
+    }
+    s.put_count("loop.best.steps", *steps);
+    s.put("loop.best.mean", &[*mean]);
+}
+
+/// [`save_best`]'s policy back (`None` when none had been evaluated), shaped as `like`.
+fn load_best(s: &State, like: &Policy) -> Result<Option<(Policy, u64, f64)>> {
+    if !s.has("loop.best.mean") {
+        return Ok(None);
+    }
+    let mut p = like.clone();
+    p.load_state("loop.best.policy", s)?;
+    let d = p.obs_dim();
+    let norm = if s.has("loop.best.obs_mean") {
+        Some(crate::policy::ObsNormalizer {
+            mean: s.finite("loop.best.obs_mean", d)?.to_vec(),
+            std: s.finite("loop.best.obs_std", d)?.to_vec(),
+        })
+    } else {
+        None
+    };
+    p.set_normalizer(norm);
+    let steps = s.count("loop.best.steps", u64::MAX)?;
+    let mean = s.floats("loop.best.mean", 1)?[0];
+    Ok(Some((p, steps, mean)))
 }
 
 // Checkpoints of the loop's own state: the log and the learning curve.
 
-/// Fields of a [`LogRow`] as floats, in order (the discriminator's three last, NaN when
-/// absent, with a flag before them).
-const LOG_FIELDS: usize = 16;
+/// Fields of a [`LogRow`] as floats, in order (the discriminator's three, then the
+/// evaluation's two, NaN when absent, each group with a flag before it).
+const LOG_FIELDS: usize = 19;
 
 /// The learning curve and its log into a checkpoint.
 fn save_log(log: &[LogRow], curve: &[(u64, f64)], s: &mut State) {
@@ -352,6 +430,9 @@ fn save_log(log: &[LogRow], curve: &[(u64, f64)], s: &mut State) {
             d.0,
             d.1,
             d.2,
+            f64::from(u8::from(r.eval.is_some())),
+            r.eval.map_or(f64::NAN, |e| e.0),
+            r.eval.map_or(f64::NAN, |e| e.1),
         ]);
     }
     s.put("loop.log", &rows);
@@ -392,6 +473,7 @@ fn load_log(s: &State) -> Result<Vec<LogRow>> {
                 samples: r[11] as usize,
             },
             disc: (r[12] != 0.0).then_some((r[13], r[14], r[15])),
+            eval: (r[16] != 0.0).then_some((r[17], r[18])),
         })
         .collect())
 }
