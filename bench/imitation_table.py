@@ -114,6 +114,13 @@ def safe(task):
     return task.replace("/", "_")
 
 
+def env_of(a, name):
+    """The Gymnasium id of a demonstrations name: a task id, or another demonstrator's file
+    of the same task (tools/make_sb3_demos.py's TASK:NAME variants, tools/cut_demos.py's
+    files), whose DEMOS/summary.json entry names its `task`."""
+    return a.summary.get(name, {}).get("task", name)
+
+
 def n_traj_of(summary, task):
     """How many trajectories DEMOS/<task>.npz holds."""
     return len(summary[task]["episode_lengths"])
@@ -167,21 +174,24 @@ def write_subset(full, path, n_traj):
 def command(a, task, algo, seed, policy, n_traj):
     if algo.endswith("→ppo"):
         reward = policy.with_name(policy.stem.replace("→ppo", "") + ".reward.safetensors")
-        cmd = [a.irl, "train", "ppo", "--env", task, "--reward", str(reward)]
+        cmd = [a.irl, "train", "ppo", "--env", env_of(a, task), "--reward", str(reward)]
         seed += 100
     elif algo == "dagger":
-        cmd = [a.irl, "learn", "dagger", "--env", task, "--expert", str(expert_of(a, task)),
+        cmd = [a.irl, "learn", "dagger", "--env", env_of(a, task),
+               "--expert", str(expert_of(a, env_of(a, task))),
                "--demos", str(demos_of(a, task, n_traj))]
     elif algo.startswith("const"):
         sign = algo[len("const"):]  # "+1" / "-1"
-        cmd = [a.irl, "train", "ppo", "--env", task, "--reward", f"constant:{sign.lstrip('+')}"]
+        cmd = [a.irl, "train", "ppo", "--env", env_of(a, task),
+               "--reward", f"constant:{sign.lstrip('+')}"]
     else:
-        cmd = [a.irl, "learn", algo, "--env", task, "--demos", str(demos_of(a, task, n_traj))]
+        cmd = [a.irl, "learn", algo, "--env", env_of(a, task),
+               "--demos", str(demos_of(a, task, n_traj))]
         if a.reoptimise and algo in ("gail", "airl"):
             cmd += ["--reward-out", str(policy.with_name(policy.stem + ".reward.safetensors"))]
     cmd += ["--seed", str(seed)]
     if algo not in ("bc", "dagger"):
-        cmd += ["--steps", str(a.steps[task]), "--log", str(policy.with_suffix(".csv"))]
+        cmd += ["--steps", str(a.steps[env_of(a, task)]), "--log", str(policy.with_suffix(".csv"))]
     extra = [] if algo.endswith("→ppo") else shlex.split(a.extra)
     return cmd + ["--out", str(policy), "--quiet"] + extra
 
@@ -214,8 +224,9 @@ def runs_of(a, summary, task, algo, seed, n_traj):
 def one_run(a, summary, task, algo, seed, n_traj):
     policy = a.policies / f"{safe(task)}_{n_traj}traj_{algo}_s{seed}.safetensors"
     cmd = command(a, task, algo, seed, policy, n_traj)
-    row = dict(task=f"{task} ({n_traj} traj)", env=task, algo=algo, seed=seed, n_traj=n_traj,
-               steps=None if algo in ("bc", "dagger") else a.steps[task], extra=a.extra,
+    env = env_of(a, task)
+    row = dict(task=f"{task} ({n_traj} traj)", env=env, algo=algo, seed=seed, n_traj=n_traj,
+               steps=None if algo in ("bc", "dagger") else a.steps[env], extra=a.extra,
                demos=demos_id(a, task), expert_return=summary[task]["expert_mean_return"],
                random_return=summary[task]["random_mean_return"], cmd=shlex.join(cmd))
     algo_of_expert = summary[task].get("expert", {}).get("algo", "")
@@ -232,19 +243,19 @@ def one_run(a, summary, task, algo, seed, n_traj):
         row["error"] = next((ln for ln in err if ln.lower().startswith("error")), err[-1])
         print(f"FAILED {row['cmd']}: {row['error']}", file=sys.stderr, flush=True)
         return row
-    rets = episode_returns(str(policy), task, a.episodes, a.eval_seed)
+    rets = episode_returns(str(policy), env, a.episodes, a.eval_seed)
     lo, hi = summary[task]["random_mean_return"], summary[task]["expert_mean_return"]
     row["mean_return"] = float(np.mean(rets))
     row["std_return"] = float(np.std(rets))
     row["scaled"] = (row["mean_return"] - lo) / (hi - lo)
     row["returns"] = rets
     if algo == "dagger":
-        exp = episode_returns(str(expert_of(a, task)), task, a.episodes, a.eval_seed)
+        exp = episode_returns(str(expert_of(a, env)), env, a.episodes, a.eval_seed)
         row["expert_scaled"] = (float(np.mean(exp)) - lo) / (hi - lo)
     if algo not in ("bc", "dagger") and row["line"]:
         n = steps_to(policy.with_suffix(".csv"), lo + 0.9 * (hi - lo))
         row["steps_to_0.9"] = n
-        total = row["line"].get("steps") or a.steps[task]
+        total = row["line"].get("steps") or a.steps[env]
         row["seconds_to_0.9"] = None if n is None else round(row["seconds"] * n / total, 2)
     print(f"{task} {algo} seed {seed}: return {row['mean_return']:.1f}, scaled "
           f"{row['scaled']:.3f}, {row['seconds']} s", file=sys.stderr, flush=True)
@@ -329,7 +340,9 @@ def main():
     p.add_argument("--demos", type=Path, default=Path("bench/demos"),
                    help="tools/make_sb3_demos.py's --out (default: the committed MuJoCo files)")
     p.add_argument("--irl", default="target/release/irl")
-    p.add_argument("--tasks", default=",".join(STEPS), help="comma-separated Gymnasium ids")
+    p.add_argument("--tasks", default=",".join(STEPS),
+                   help="comma-separated Gymnasium ids, or names of other demonstrations files "
+                   "in --demos whose summary entry names their task (env_of)")
     p.add_argument("--algos", default="gail,airl,bc",
                    help="gail, airl, bc, dagger, const+1, const-1")
     p.add_argument("--experts", type=Path, default=None,
@@ -384,7 +397,7 @@ def main():
         print(table(rows, summary) + "\n\n" + paper_table(rows, summary))
         return
     for t in tasks:
-        if t not in summary or t not in a.steps:
+        if t not in summary or env_of(a, t) not in a.steps:
             sys.exit(f"{t}: not in {a.demos / 'summary.json'} or has no default --steps")
     a.policies = a.policies or a.out.with_name(a.out.stem + "_policies")
     a.policies.mkdir(parents=True, exist_ok=True)
@@ -392,10 +405,10 @@ def main():
     a.experts.mkdir(parents=True, exist_ok=True)
     if "dagger" in algos:
         for t in tasks:
-            if t not in EXPERTS:
+            if env_of(a, t) not in EXPERTS:
                 sys.exit(f"{t}: dagger has no `irl train` expert setting (EXPERTS)")
         for t in tasks:  # once per task, before the runs share them
-            expert_of(a, t)
+            expert_of(a, env_of(a, t))
     counts = [int(k) for k in a.trajectories.split(",") if k] or [None]  # None: the whole file
     runs = [(t, x, s, k or n_traj_of(summary, t))
             for t in tasks for k in counts for x in algos for s in seeds]
@@ -403,8 +416,8 @@ def main():
 
     def todo(run):
         t, x, s, k = run
-        probe = dict(env=t, algo=x, seed=s, n_traj=k,
-                     steps=None if x in ("bc", "dagger") else a.steps[t], extra=a.extra,
+        probe = dict(env=env_of(a, t), algo=x, seed=s, n_traj=k,
+                     steps=None if x in ("bc", "dagger") else a.steps[env_of(a, t)], extra=a.extra,
                      demos=demos_id(a, t))
         old = done.get(key(probe))
         return a.rerun or old is None or "scaled" not in old

@@ -74,22 +74,24 @@ def random_returns(task):
     return out
 
 
-def write_demos(out, task, act, n_episodes, expert):
-    """Roll `act(obs)` out for `n_episodes` episodes into OUT/<task>.npz and record the file,
-    the expert's returns and a uniform-random policy's in OUT/summary.json (`expert`: a dict
-    naming where the policy came from). Returns the summary entry."""
+def write_demos(out, task, act, n_episodes, expert, name=None):
+    """Roll `act(obs)` out for `n_episodes` episodes into OUT/<name>.npz (`name` defaults to
+    the task's) and record the file, the expert's returns and a uniform-random policy's in
+    OUT/summary.json under `name` (`expert`: a dict naming where the policy came from).
+    Returns the summary entry."""
+    name = name or safe(task)
     summary_path = out / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     env = make_env(task)
     box = isinstance(env.action_space, gym.spaces.Box)
     seeds = range(DEMO_SEED0, DEMO_SEED0 + n_episodes)
     episodes = [run_episode(env, s, act) for s in seeds]
-    path = out / f"{safe(task)}.npz"
+    path = out / f"{name}.npz"
     save_npz(path, episodes, box, env.observation_space.dtype)
     ret = np.array([sum(e[2]) for e in episodes])
     rnd = np.array(random_returns(task))
-    summary[task] = s = dict(
-        file=path.name, bytes=path.stat().st_size, expert=expert,
+    summary[task if name == safe(task) else name] = s = dict(
+        task=task, file=path.name, bytes=path.stat().st_size, expert=expert,
         demo_seeds=[seeds.start, seeds.stop - 1],
         expert_mean_return=float(ret.mean()), expert_std_return=float(ret.std()),
         expert_returns=ret.tolist(),

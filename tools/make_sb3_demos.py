@@ -53,6 +53,7 @@ import torch  # noqa: E402
 torch.set_num_threads(1)
 
 from stable_baselines3 import DQN, PPO, SAC  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
 
@@ -162,6 +163,17 @@ TASKS.update({
                    kwargs=dict(learning_starts=10_000)),
 })
 
+# Other experts for the same tasks, named TASK:NAME (files OUT/<task>_<name>.npz): demonstrators
+# trained with another algorithm, and with `snapshots`, the same run saved on the way (files
+# OUT/<task>_<name>@<k>k.npz), which gives experts that fall often from the run that ends as
+# one that rarely does. zoo sac.yml's MuJoCo entries (Hopper/HalfCheetah/Walker2d-v3): SB3's
+# SAC defaults with 10k random steps first, 1e6 steps; here 300k (SAC runs ~106 steps/s on
+# one core here).
+SAC_MUJOCO = dict(algo="sac", steps=300_000, n_envs=1, normalize=None, episodes=25,
+                  snapshots=[50_000, 100_000, 150_000, 200_000, 250_000],
+                  kwargs=dict(learning_starts=10_000))
+VARIANTS = {f"{t}:sac": SAC_MUJOCO for t in ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5")}
+
 ALGOS = {"ppo": PPO, "dqn": DQN, "sac": SAC}
 
 
@@ -188,23 +200,40 @@ def fingerprint(spec):
     return json.dumps(spec, default=repr, sort_keys=True)
 
 
-def train_or_load(task, spec, cache):
+def env_id(name):
+    """The Gymnasium id of a task or a TASK:NAME variant."""
+    return name.split(":")[0]
+
+
+def file_stem(name):
+    """OUT/<stem>.npz of a task or a TASK:NAME variant."""
+    return safe(name).replace(":", "_")
+
+
+def load_expert(cls, spec, model_path, norm_path, task):
+    model = cls.load(model_path, device="cpu")
+    vecnorm = None
+    if spec["normalize"] is not None:
+        vecnorm = VecNormalize.load(str(norm_path), make_vec_env(lambda: make_env(task), 1))
+        vecnorm.training = False
+    return Expert(model, vecnorm)
+
+
+def train_or_load(name, spec, cache):
     """Train the expert (seed 0) or load it from `cache` (if trained with the same spec);
-    returns (Expert, info dict)."""
+    returns (Expert, info dict, {steps: Expert} of its snapshots)."""
     cache.mkdir(parents=True, exist_ok=True)
-    stem = cache / safe(task)
+    task = env_id(name)
+    stem = cache / file_stem(name)
     model_path, norm_path, info_path = (Path(f"{stem}.zip"), Path(f"{stem}_vecnormalize.pkl"),
                                         Path(f"{stem}.json"))
     cls = algo_class(spec["algo"])
     info = json.loads(info_path.read_text()) if info_path.exists() else {}
+    snap_path = {k: Path(f"{stem}@{k // 1000}k.zip") for k in spec.get("snapshots", [])}
     if model_path.exists() and info.get("spec") == fingerprint(spec):
-        model = cls.load(model_path, device="cpu")
-        vecnorm = None
-        if spec["normalize"] is not None:
-            vecnorm = VecNormalize.load(str(norm_path), make_vec_env(lambda: make_env(task), 1))
-            vecnorm.training = False
         info["cached"] = True
-        return Expert(model, vecnorm), info
+        snaps = {k: load_expert(cls, spec, p, norm_path, task) for k, p in snap_path.items()}
+        return load_expert(cls, spec, model_path, norm_path, task), info, snaps
 
     if task.startswith("seals/"):
         import seals  # noqa: F401
@@ -213,7 +242,7 @@ def train_or_load(task, spec, cache):
         venv = VecNormalize(venv, **spec["normalize"])
     model = cls("MlpPolicy", venv, seed=TRAIN_SEED, device="cpu", verbose=0, **spec["kwargs"])
     t0, c0 = time.time(), time.process_time()
-    model.learn(total_timesteps=spec["steps"])
+    model.learn(total_timesteps=spec["steps"], callback=Snapshots(snap_path))
     info = dict(algo=spec["algo"], steps=spec["steps"], n_envs=spec["n_envs"],
                 normalize=spec["normalize"], train_wall_s=round(time.time() - t0, 1),
                 train_cpu_s=round(time.process_time() - c0, 1), spec=fingerprint(spec))
@@ -225,23 +254,45 @@ def train_or_load(task, spec, cache):
         vecnorm.training = False
     info_path.write_text(json.dumps(info, indent=1))
     info["cached"] = False
-    return Expert(model, vecnorm), info
+    snaps = {k: load_expert(cls, spec, p, norm_path, task) for k, p in snap_path.items()}
+    return Expert(model, vecnorm), info, snaps
+
+
+class Snapshots(BaseCallback):
+    """Saves the model at the env-step counts of `paths` ({steps: path}; no VecNormalize:
+    the variants with snapshots train without it)."""
+
+    def __init__(self, paths):
+        super().__init__()
+        self.paths = paths
+
+    def _on_step(self):
+        p = self.paths.get(self.num_timesteps)
+        if p is not None:
+            self.model.save(p)
+        return True
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, type=Path)
-    p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    known = {**TASKS, **VARIANTS}
+    p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(known),
+                   help="task ids, or TASK:NAME for the other experts (VARIANTS)")
     a = p.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
-    for task in a.tasks:
-        spec = TASKS[task]
-        expert, info = train_or_load(task, spec, a.out / "experts")
-        print(f"{task}: {spec['algo']} expert "
+    for name in a.tasks:
+        spec = known[name]
+        expert, info, snaps = train_or_load(name, spec, a.out / "experts")
+        print(f"{name}: {spec['algo']} expert "
               f"({'cached' if info['cached'] else 'trained'}, {info['train_wall_s']} s)", flush=True)
-        write_demos(a.out, task, expert.act, spec.get("episodes", 10),
-                    dict(algo=spec["algo"], train_steps=spec["steps"], seed=TRAIN_SEED,
-                         train_wall_s=info["train_wall_s"], train_cpu_s=info["train_cpu_s"]))
+        made = dict(algo=spec["algo"], train_steps=spec["steps"], seed=TRAIN_SEED,
+                    train_wall_s=info["train_wall_s"], train_cpu_s=info["train_cpu_s"])
+        episodes = spec.get("episodes", 10)
+        write_demos(a.out, env_id(name), expert.act, episodes, made, name=file_stem(name))
+        for k, snap in snaps.items():
+            write_demos(a.out, env_id(name), snap.act, episodes, {**made, "train_steps": k},
+                        name=f"{file_stem(name)}@{k // 1000}k")
 
 
 if __name__ == "__main__":
