@@ -45,7 +45,7 @@ use irl::{Progress, Result};
 
 pub use crate::adversarial::absorbing::absorbing_log_ratio;
 use crate::adversarial::absorbing::{
-    AbsorbingWeight, Occupancy, absorbing_input, absorbing_log_prob, live_log_ratio,
+    AbsorbingWeight, Occupancy, absorbing_input, absorbing_log_prob,
 };
 use crate::adversarial::gail::sample_indices;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
@@ -98,7 +98,8 @@ pub struct AirlConfig {
     /// w = 1. See the module doc.
     pub entropy_weight: f64,
     /// With `absorbing`: f on the states alive is put in the fixed-horizon measure of
-    /// g(s_a), f + ln(L_T/L_L) ([`live_log_ratio`]).
+    /// g(s_a), f + ln(L_T/L_L)
+    /// ([`live_log_ratio`](crate::adversarial::absorbing::live_log_ratio)).
     pub live_shift: bool,
 }
 
@@ -666,14 +667,12 @@ impl AirlReward {
         self.state.last
     }
 
-    /// What is added to f on the states alive: ln(L_T/L_L) ([`live_log_ratio`]) with
+    /// What is added to f on the states alive: ln(L_T/L_L)
+    /// ([`live_log_ratio`](crate::adversarial::absorbing::live_log_ratio)) with
     /// absorbing states and `live_shift`, else 0.
     fn live_shift(&self) -> f64 {
-        if self.cfg.absorbing && self.cfg.live_shift {
-            live_log_ratio(self.expert.occupancy, self.state.learner)
-        } else {
-            0.0
-        }
+        let on = self.cfg.absorbing && self.cfg.live_shift;
+        self.state.live_shift(on, self.expert.occupancy)
     }
 
     /// The learned state-only reward g(s) on raw observations.

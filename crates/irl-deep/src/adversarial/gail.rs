@@ -26,7 +26,7 @@ use irl::{Progress, Result};
 use irl_gym::Space;
 
 use crate::adversarial::absorbing::{
-    AbsorbingWeight, Occupancy, absorbing_log_ratio, count, live_log_ratio, with_absorbing_rows,
+    AbsorbingWeight, Occupancy, absorbing_log_ratio, count, with_absorbing_rows,
 };
 use crate::adversarial::discriminator::Discriminator;
 use crate::adversarial::reward_file::{LearnedReward, RewardModel};
@@ -80,7 +80,8 @@ pub struct GailConfig {
     /// How the discriminator's observation inputs are standardised (see [`InputNorm`]).
     pub input_norm: InputNorm,
     /// With `absorbing`: the live states' logits are put in the fixed-horizon measure of the
-    /// absorbing state's, f(s) = f_net(s) + ln(L_T/L_L) ([`live_log_ratio`]).
+    /// absorbing state's, f(s) = f_net(s) + ln(L_T/L_L)
+    /// ([`live_log_ratio`](crate::adversarial::absorbing::live_log_ratio)).
     pub live_shift: bool,
 }
 
@@ -225,13 +226,11 @@ impl GailReward {
     }
 
     /// What is subtracted from the network's logit on the states alive: ln(L_T/L_L) (see
-    /// [`live_log_ratio`]) with absorbing states and `live_shift`, else 0.
+    /// [`live_log_ratio`](crate::adversarial::absorbing::live_log_ratio))
+    /// with absorbing states and `live_shift`, else 0.
     fn logit_shift(&self) -> f64 {
-        if self.cfg.absorbing && self.cfg.live_shift {
-            live_log_ratio(self.teacher_abs, self.state.learner)
-        } else {
-            0.0
-        }
+        let on = self.cfg.absorbing && self.cfg.live_shift;
+        self.state.live_shift(on, self.teacher_abs)
     }
 
     /// The unnormalised reward (its [`RewardForm`] of the logit) of discriminator inputs `x`.

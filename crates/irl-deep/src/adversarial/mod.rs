@@ -330,6 +330,19 @@ impl SourceState {
     }
 }
 
+impl SourceState {
+    /// The shift c = ln(L_T/L_L) of the network's log-ratio on the states alive, against the
+    /// teacher's occupancy `teacher` ([`absorbing::live_log_ratio`]), when `on` (absorbing
+    /// states and `live_shift`); else 0.
+    pub fn live_shift(&self, on: bool, teacher: Occupancy) -> f64 {
+        if on {
+            absorbing::live_log_ratio(teacher, self.learner)
+        } else {
+            0.0
+        }
+    }
+}
+
 impl Stateful for SourceState {
     fn save_state(&self, key: &str, s: &mut State) {
         self.inputs.save_state(&format!("{key}.inputs"), s);
