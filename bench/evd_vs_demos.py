@@ -26,7 +26,7 @@ import tempfile
 # name → the `irl learn` arguments (mce: no penalty, planned from the MDP's initial
 # distribution; mce-l2: a small L2 penalty, which gives the likelihood a maximiser when the
 # features separate the demonstrations; mce-auto: mce's defaults, the L2 weight chosen by
-# held-out likelihood and planning from the demonstrations' first states)
+# cross-validated occupancy and planning from the demonstrations' first states)
 ALGOS = {
     "maxent": ["maxent"],
     "mce": ["mce", "--l2", "0", "--init", "mdp"],

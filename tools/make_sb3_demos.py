@@ -165,12 +165,15 @@ TASKS.update({
 
 # Other experts for the same tasks, named TASK:NAME (files OUT/<task>_<name>.npz): demonstrators
 # trained with another algorithm, and with `snapshots`, the same run saved on the way (files
-# OUT/<task>_<name>@<k>k.npz), which gives experts that fall often from the run that ends as
-# one that rarely does. zoo sac.yml's MuJoCo entries (Hopper/HalfCheetah/Walker2d-v3): SB3's
-# SAC defaults with 10k random steps first, 1e6 steps; here 300k (SAC runs ~106 steps/s on
-# one core here).
-SAC_MUJOCO = dict(algo="sac", steps=300_000, n_envs=1, normalize=None, episodes=25,
-                  snapshots=[50_000, 100_000, 150_000, 200_000, 250_000],
+# OUT/<task>_<name>@<k>k.npz, rolled out as each snapshot is saved), which gives experts that
+# fall often from the run that ends as one that rarely does. zoo sac.yml's MuJoCo entries
+# (Hopper/HalfCheetah/Walker2d-v3): SB3's SAC defaults with 10k random steps first, 1e6 steps.
+# SAC runs 60-106 steps/s on one core here, so a run takes 3-5 hours: each snapshot also saves
+# the replay buffer, and a later invocation resumes from the newest snapshot (the summary
+# records where; SB3 does not save its random state, so a resumed run is not the bytes of an
+# uninterrupted one).
+SAC_MUJOCO = dict(algo="sac", steps=1_000_000, n_envs=1, normalize=None, episodes=25,
+                  snapshots=list(range(50_000, 1_000_000, 50_000)),
                   kwargs=dict(learning_starts=10_000))
 VARIANTS = {f"{t}:sac": SAC_MUJOCO for t in ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5")}
 
@@ -219,9 +222,11 @@ def load_expert(cls, spec, model_path, norm_path, task):
     return Expert(model, vecnorm)
 
 
-def train_or_load(name, spec, cache):
+def train_or_load(name, spec, cache, rollout=None):
     """Train the expert (seed 0) or load it from `cache` (if trained with the same spec);
-    returns (Expert, info dict, {steps: Expert} of its snapshots)."""
+    returns (Expert, info dict, {steps: Expert} of its snapshots). `rollout(steps, expert)` is
+    called on each snapshot as training saves it (with `resumed_at`: the snapshot this run
+    resumed from, or None)."""
     cache.mkdir(parents=True, exist_ok=True)
     task = env_id(name)
     stem = cache / file_stem(name)
@@ -232,7 +237,8 @@ def train_or_load(name, spec, cache):
     snap_path = {k: Path(f"{stem}@{k // 1000}k.zip") for k in spec.get("snapshots", [])}
     if model_path.exists() and info.get("spec") == fingerprint(spec):
         info["cached"] = True
-        snaps = {k: load_expert(cls, spec, p, norm_path, task) for k, p in snap_path.items()}
+        snaps = {k: load_expert(cls, spec, p, norm_path, task) for k, p in snap_path.items()
+                 if p.exists()}
         return load_expert(cls, spec, model_path, norm_path, task), info, snaps
 
     if task.startswith("seals/"):
@@ -240,12 +246,24 @@ def train_or_load(name, spec, cache):
     venv = make_vec_env(task, n_envs=spec["n_envs"], seed=TRAIN_SEED)
     if spec["normalize"] is not None:
         venv = VecNormalize(venv, **spec["normalize"])
-    model = cls("MlpPolicy", venv, seed=TRAIN_SEED, device="cpu", verbose=0, **spec["kwargs"])
+    replay = Path(f"{stem}_replay.pkl")
+    done = [k for k, p in snap_path.items() if p.exists()]
+    resumed = max(done) if done and replay.exists() else None
+    if resumed is not None:
+        # The replay buffer is saved after the newest snapshot (Snapshots), so it belongs to it.
+        model = cls.load(snap_path[resumed], env=venv, device="cpu")
+        model.load_replay_buffer(replay)
+        print(f"{name}: resuming at {resumed} steps from {snap_path[resumed]}", flush=True)
+    else:
+        model = cls("MlpPolicy", venv, seed=TRAIN_SEED, device="cpu", verbose=0, **spec["kwargs"])
     t0, c0 = time.time(), time.process_time()
-    model.learn(total_timesteps=spec["steps"], callback=Snapshots(snap_path))
+    snapshots = Snapshots(snap_path, replay, rollout and functools.partial(rollout, resumed_at=resumed))
+    model.learn(total_timesteps=spec["steps"] - (resumed or 0), callback=snapshots,
+                reset_num_timesteps=resumed is None)
     info = dict(algo=spec["algo"], steps=spec["steps"], n_envs=spec["n_envs"],
                 normalize=spec["normalize"], train_wall_s=round(time.time() - t0, 1),
-                train_cpu_s=round(time.process_time() - c0, 1), spec=fingerprint(spec))
+                train_cpu_s=round(time.process_time() - c0, 1), spec=fingerprint(spec),
+                resumed_at=resumed)
     model.save(model_path)
     vecnorm = None
     if spec["normalize"] is not None:
@@ -254,22 +272,31 @@ def train_or_load(name, spec, cache):
         vecnorm.training = False
     info_path.write_text(json.dumps(info, indent=1))
     info["cached"] = False
-    snaps = {k: load_expert(cls, spec, p, norm_path, task) for k, p in snap_path.items()}
+    snaps = {k: load_expert(cls, spec, p, norm_path, task) for k, p in snap_path.items()
+                 if p.exists()}
     return Expert(model, vecnorm), info, snaps
 
 
 class Snapshots(BaseCallback):
     """Saves the model at the env-step counts of `paths` ({steps: path}; no VecNormalize:
-    the variants with snapshots train without it)."""
+    the variants with snapshots train without it), then the replay buffer (so that a later run
+    resumes there), then hands the snapshot to `rollout`."""
 
-    def __init__(self, paths):
+    def __init__(self, paths, replay, rollout):
         super().__init__()
-        self.paths = paths
+        self.paths, self.replay, self.rollout = paths, replay, rollout
 
     def _on_step(self):
-        p = self.paths.get(self.num_timesteps)
+        k = self.num_timesteps
+        p = self.paths.get(k)
         if p is not None:
             self.model.save(p)
+            if hasattr(self.model, "save_replay_buffer"):
+                tmp = self.replay.with_name(self.replay.name + ".tmp")
+                self.model.save_replay_buffer(tmp)
+                tmp.rename(self.replay)
+            if self.rollout is not None:
+                self.rollout(k, Expert(self.model, None))
         return True
 
 
@@ -283,17 +310,25 @@ def main():
     a.out.mkdir(parents=True, exist_ok=True)
     for name in a.tasks:
         spec = known[name]
-        expert, info, snaps = train_or_load(name, spec, a.out / "experts")
-        print(f"{name}: {spec['algo']} expert "
-              f"({'cached' if info['cached'] else 'trained'}, {info['train_wall_s']} s)", flush=True)
-        made = dict(algo=spec["algo"], train_steps=spec["steps"], seed=TRAIN_SEED,
-                    train_wall_s=info["train_wall_s"], train_cpu_s=info["train_cpu_s"])
+        made = dict(algo=spec["algo"], train_steps=spec["steps"], seed=TRAIN_SEED)
         episodes = spec.get("episodes", 10)
-        write_demos(a.out, env_id(name), expert.act, episodes, made, name=file_stem(name))
-        for k, snap in snaps.items():
-            write_demos(a.out, env_id(name), snap.act, episodes, {**made, "train_steps": k},
+        rolled = set()
+
+        def rollout(k, snap, name=name, made=made, episodes=episodes, resumed_at=None):
+            rolled.add(k)
+            write_demos(a.out, env_id(name), snap.act, episodes,
+                        {**made, "train_steps": k, "resumed_at": resumed_at},
                         name=f"{file_stem(name)}@{k // 1000}k")
 
+        expert, info, snaps = train_or_load(name, spec, a.out / "experts", rollout)
+        print(f"{name}: {spec['algo']} expert "
+              f"({'cached' if info['cached'] else 'trained'}, {info['train_wall_s']} s)", flush=True)
+        made.update(train_wall_s=info["train_wall_s"], train_cpu_s=info["train_cpu_s"],
+                    resumed_at=info.get("resumed_at"))
+        write_demos(a.out, env_id(name), expert.act, episodes, made, name=file_stem(name))
+        for k, snap in snaps.items():
+            if k not in rolled and not (a.out / f"{file_stem(name)}@{k // 1000}k.npz").exists():
+                rollout(k, snap)
 
 if __name__ == "__main__":
     main()

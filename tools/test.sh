@@ -30,3 +30,5 @@ cargo test --profile ci -p irl-gym --features mujoco
 echo "== Python: pip install ., pytest python/tests" >&2
 "$venv/bin/pip" install --quiet --disable-pip-version-check --no-build-isolation .
 IRL_BIN=target/ci/irl "$venv/bin/python" -m pytest -q python/tests
+echo "== bench scripts, --smoke" >&2
+"$venv/bin/python" bench/tabular_defaults.py --smoke --irl target/ci/irl > /dev/null

@@ -150,6 +150,9 @@ def test_learn_gives_the_cli_reward_bytes(tmp_path, cli):
         assert got.theta.tobytes() == want["theta"].tobytes(), algo
         assert got.stop == bytes(want["stop"]).decode(), algo
         assert got.final_state == bytes(want["final_state"]).decode()
+        if algo == "mce":
+            assert got.l2_heldout_occ == want["l2_heldout_occ"].tolist()
+            assert got.l2 == float(want["l2"]) and got.l2 in [c[0] for c in got.l2_selection]
         got.save(tmp_path / "r_py.npz")
         mine = np.load(tmp_path / "r_py.npz")
         assert set(mine.files) == set(want.files), algo

@@ -95,7 +95,7 @@ impl fmt::Display for Opt {
     }
 }
 
-/// `l2`: a fixed L2 weight λ ≥ 0, or `auto` (mce: chosen by held-out likelihood).
+/// `l2`: a fixed L2 weight λ ≥ 0, or `auto` (mce: chosen by cross-validation).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum L2 {
     /// mce's default: the λ of [`irl::learn::mce::L2_GRID`] that best predicts held-out
@@ -339,7 +339,7 @@ impl TabularSettings {
         }
         if matches!(self.l2, Some(L2::Auto)) && algo != "mce" {
             return Err(Error::invalid(format!(
-                "setting `l2` = auto: only mce chooses its weight by held-out likelihood; give {algo} a number"
+                "setting `l2` = auto: only mce chooses its weight by cross-validation; give {algo} a number"
             )));
         }
         if algo == "psi" && (self.l2.is_some() || self.l1 != 0.0) {
@@ -563,6 +563,10 @@ impl TabularFit {
                 o.add(
                     "l2_heldout_nll",
                     &sel.iter().map(|c| c.heldout_nll).collect::<Array1<f64>>(),
+                )?;
+                o.add(
+                    "l2_heldout_occ",
+                    &sel.iter().map(|c| c.heldout_occ).collect::<Array1<f64>>(),
                 )?;
                 o.add(
                     "l2_bias_se",

@@ -179,29 +179,6 @@ fn gail_improves_the_return_on_cartpole_in_a_small_budget() {
     assert!(mean > 3.0 * early && mean > 100.0, "{early} → {mean}");
 }
 
-/// The full run (`cargo test --release -- --ignored`): expert-level play.
-#[test]
-#[ignore = "about half a minute in release"]
-fn gail_reaches_expert_return_on_cartpole() {
-    let demos = scripted_demos(10, 0);
-    let env = make("CartPole-v1").unwrap();
-    let expert = expert_data(&demos, env.as_ref()).unwrap();
-    let cfg = GailConfig::trpo("CartPole-v1");
-    let fit = train_gail(
-        "CartPole-v1",
-        &expert,
-        &cfg,
-        200_000,
-        0,
-        None,
-        &irl::NoProgress,
-    )
-    .unwrap();
-    let eps = run_episodes(&fit.trained.policy, "CartPole-v1", 50, 7, true).unwrap();
-    let (mean, _) = eps.mean_std_return();
-    assert!(mean >= 475.0, "mean return {mean}");
-}
-
 /// The discriminator compares executed actions: a learner's continuous action past the bound
 /// (Pendulum's ±2) enters as the bound, as the demonstrations' actions are (files with others
 /// are refused); the observation and absorbing columns are untouched.

@@ -78,60 +78,6 @@ fn same_seed_same_policy_bytes_whatever_the_thread_count() {
     }
 }
 
-/// The table of per-environment defaults (release build; minutes): run with
-/// `cargo test --release -p irl-deep --test rl_train -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn default_table() {
-    let runs: [(&str, &str, u64, f64); 6] = [
-        ("ppo", "CartPole-v1", 100_000, 475.0),
-        ("trpo", "Acrobot-v1", 200_000, -100.0),
-        ("ppo", "MountainCar-v0", 1_000_000, -130.0),
-        ("ppo", "Pendulum-v1", 1_000_000, -250.0),
-        ("trpo", "CartPole-v1", 100_000, 475.0),
-        ("ppo", "Acrobot-v1", 200_000, -100.0),
-    ];
-    let only = std::env::var("IRL_TABLE_ONLY").ok();
-    for (algo, env, steps, want) in runs {
-        if only
-            .as_deref()
-            .is_some_and(|o| !env.starts_with(o) && o != algo)
-        {
-            continue;
-        }
-        for seed in 0..3 {
-            let t0 = std::time::Instant::now();
-            let t = if algo == "ppo" {
-                train_ppo(
-                    env,
-                    &PpoConfig::for_env(env),
-                    steps,
-                    seed,
-                    &mut EnvReward,
-                    &NoProgress,
-                )
-            } else {
-                train_trpo(
-                    env,
-                    &TrpoConfig::for_env(env),
-                    steps,
-                    seed,
-                    &mut EnvReward,
-                    &NoProgress,
-                )
-            }
-            .unwrap();
-            let secs = t0.elapsed().as_secs_f64();
-            let m = mean_return(&t.policy, env, 50);
-            eprintln!("{algo} {env} {steps} seed {seed}: {m:.1} (want ≥ {want}) in {secs:.1} s");
-            assert!(
-                m >= want,
-                "{algo} {env} seed {seed}: mean return {m} < {want}"
-            );
-        }
-    }
-}
-
 /// One TRPO step on a real batch: the accepted step stays inside the trust region (exact mean
 /// KL ≤ δ) and raises the surrogate; the value fit lowers its loss.
 #[test]

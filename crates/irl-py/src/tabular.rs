@@ -819,6 +819,13 @@ impl PyLearnResult {
                 .collect(),
         )
     }
+    /// mce's `l2 = "auto"`: each candidate's cross-validated occupancy error, the criterion
+    /// (same order as `l2_selection`).
+    #[getter]
+    fn l2_heldout_occ(&self) -> Option<Vec<f64>> {
+        let sel = self.fit.fitted.log.l2_selection.as_ref()?;
+        Some(sel.iter().map(|c| c.heldout_occ).collect())
+    }
     /// The training curves: `objective`, `residual`, `theta_norm`, one entry per iteration.
     #[getter]
     fn curves<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

@@ -45,7 +45,7 @@ fn plan(
 }
 
 /// MCE as the theory states it: no penalty, planned from the MDP's initial distribution
-/// (the CLI's defaults choose the L2 weight by held-out likelihood and plan from the
+/// (the CLI's defaults choose the L2 weight by cross-validation and plan from the
 /// demonstrations' first states; see `default_mce_on_random_stochastic_mdps`).
 fn plain_mce() -> Mce {
     Mce {
@@ -306,12 +306,12 @@ fn maxent_gradient_is_exact_on_deterministic_mdps_and_approximate_otherwise() {
     }
 }
 
-/// The defaults (L2 weight chosen by held-out likelihood among the weights whose bias stays
-/// within the demonstrations' standard error, planned from their first states): on random
-/// stochastic MDPs with 1000 soft demonstrations the fitted policy's occupancy matches the
-/// demonstrations' to 1e-2, although the likelihood alone would shrink further (the weight
-/// 0.1, 3–4e-2 off); on hard-optimal demonstrations, where no penalty means the θ bound, a
-/// penalty is chosen and the fit is stationary, without a warning.
+/// The defaults (L2 weight chosen by cross-validated occupancy among the weights whose bias
+/// stays within the demonstrations' standard error, planned from their first states): on
+/// random stochastic MDPs with 1000 soft demonstrations the fitted policy's occupancy matches
+/// the demonstrations' to 1e-2, although the held-out likelihood would shrink further; on
+/// hard-optimal demonstrations, where no penalty means the θ bound, a penalty is chosen and
+/// the fit is stationary, without a warning.
 #[test]
 fn default_mce_on_random_stochastic_mdps() {
     for seed in [1, 2, 3] {
@@ -323,11 +323,11 @@ fn default_mce_on_random_stochastic_mdps() {
         assert_eq!(sel.len(), irl::learn::mce::L2_GRID.len());
         let chosen = sel.iter().find(|c| c.l2 == l2).unwrap();
         assert!(chosen.eligible() && chosen.maximiser);
-        assert!(
-            sel.iter()
-                .all(|c| c.heldout_nll.is_finite() && c.heldout_nll > 0.0)
-        );
-        // The likelihood's favourite is a stronger weight, refused for its bias.
+        assert!(sel.iter().all(|c| c.heldout_nll.is_finite()
+            && c.heldout_nll > 0.0
+            && c.heldout_occ.is_finite()
+            && c.heldout_occ > 0.0));
+        // The likelihood's favourite, for comparison.
         let best = sel
             .iter()
             .min_by(|a, b| a.heldout_nll.total_cmp(&b.heldout_nll))

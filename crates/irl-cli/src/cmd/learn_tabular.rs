@@ -19,8 +19,9 @@
 //! some states can only be visited at t = 0).
 //!
 //! mce's `--l2 auto` (its default) writes the weight chosen (`l2`) and each candidate's
-//! held-out negative log-likelihood per action, bias in standard errors and whether its fit
-//! was a maximiser (`l2_candidates`, `l2_heldout_nll`, `l2_bias_se`, `l2_maximiser`).
+//! cross-validated occupancy error (the criterion), held-out negative log-likelihood per
+//! action, bias in standard errors and whether its fit was a maximiser (`l2_candidates`,
+//! `l2_heldout_occ`, `l2_heldout_nll`, `l2_bias_se`, `l2_maximiser`).
 
 use std::path::PathBuf;
 
@@ -91,9 +92,10 @@ pub struct Args {
     #[arg(long)]
     tol: Option<f64>,
     /// maxent/mce: L2 penalty λ (objective − λ/2 ‖θ‖²), or `auto` (mce's default): the λ of
-    /// {10, 1, 0.1, 0.01, 0.001, 0} whose fit on 3/4 of the demonstrations best predicts the
-    /// other quarter's actions, among those whose fit is a maximiser with its bias λθ within
-    /// one standard error of the demonstrations' feature counts.
+    /// {10, 1, 0.1, 0.01, 0.001, 0} whose fits on 4 folds best predict the state visits of
+    /// the demonstrations each fold held out (the weakest within one standard error of the
+    /// best), among those whose fit is a maximiser with its bias λθ within one standard error
+    /// of the demonstrations' feature counts.
     #[arg(long)]
     l2: Option<L2>,
     /// maxent/mce: L1 penalty λ (objective − λ ‖θ‖₁).
@@ -175,7 +177,7 @@ fn run_with(
     let demos = Trajectories::read(&args.demos)?;
     if matches!(args.l2, Some(L2::Auto)) && !matches!(algo, Algo::Mce) {
         return Err(crate::ui::bad_input(format!(
-            "--l2 auto: only mce chooses its weight by held-out likelihood; give {} a number",
+            "--l2 auto: only mce chooses its weight by cross-validation; give {} a number",
             name(algo)
         )));
     }

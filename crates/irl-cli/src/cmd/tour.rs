@@ -282,7 +282,7 @@ fn report(args: &Args, mdp: &irl::Mdp, rows: &[Row]) -> String {
     let _ = writeln!(
         s,
         "\nEVD: expected value difference of the greedy policy for the learned reward, under the \
-         true reward (0 is best). `mce` chooses its L2 weight by held-out likelihood, \
+         true reward (0 is best). `mce` chooses its L2 weight by cross-validated occupancy, \
          among the weights whose bias stays within the demonstrations' standard error (its \
          default, `--l2 auto`); `mce-l2` is `irl learn mce --l2 {MCE_L2}`. A penalty is needed \
          when the features separate the demonstrations from the other behaviours (indicator \

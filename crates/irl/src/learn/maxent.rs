@@ -44,17 +44,11 @@ pub struct MaxEntConfig {
 impl Default for MaxEntConfig {
     fn default() -> Self {
         MaxEntConfig {
-            // Its direction is not a gradient on stochastic MDPs: once the residual plateaus
-            // the line searches fail trial after trial (about 40 evaluations per iteration).
-            // On the tour's world (5 seeds) patience 5 took 0.9–3.2 s for EVD 3.84, against
-            // 8–10 s and 3.56 without, and 10 about 3.6 s and 3.66. The looser curvature
-            // test (c2 0.99) accepts the same steps sooner there: the same iterates and EVD
-            // on all five seeds, 30 rather than 43 evaluations per iteration (seed 0: 2.4 →
-            // 1.8 s). Capping a line search at 10 or 20 evaluations stopped after one
-            // iteration and doubled the EVD (3.2 → 6.7 on seed 0).
+            // Its direction is no gradient on stochastic MDPs: once the residual plateaus the
+            // line searches fail trial after trial; the patience stop ends that plateau
+            // (docs/design/tabular.md has the measurements).
             optim: OptimConfig {
                 patience: Some(5),
-                curvature: 0.99,
                 ..OptimConfig::default()
             },
             init: InitDist::default(),

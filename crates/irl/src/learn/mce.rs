@@ -33,7 +33,7 @@ use crate::progress::{NoProgress, Progress};
 pub struct MceConfig {
     /// The ascent (L-BFGS by default), tolerance, penalties, θ bound.
     pub optim: OptimConfig,
-    /// Choose `optim.l2` by held-out likelihood from [`L2_GRID`] (the default; see
+    /// Choose `optim.l2` by cross-validated occupancy from [`L2_GRID`] (the default; see
     /// [`select_l2`]) instead of taking it as given.
     pub select_l2: bool,
     /// Which initial distribution to plan from (default: the demonstrations' first states,
@@ -57,18 +57,30 @@ impl Default for MceConfig {
 /// The L2 weights [`select_l2`] chooses from (per-demonstration log-likelihood units).
 pub const L2_GRID: [f64; 6] = [10.0, 1.0, 0.1, 0.01, 1e-3, 0.0];
 
+/// How many folds [`select_l2`] cross-validates over: demonstration i is held out of fold
+/// i mod `L2_FOLDS`.
+pub const L2_FOLDS: usize = 4;
+
 /// One weight of [`L2_GRID`] as [`select_l2`] scored it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct L2Candidate {
     /// The weight λ.
     pub l2: f64,
-    /// Held-out negative log-likelihood per action of the fit on the other demonstrations.
+    /// Cross-validated negative log-likelihood per action: every demonstration scored by the
+    /// fit on the folds that did not hold it.
     pub heldout_nll: f64,
+    /// Cross-validated occupancy error, the criterion: the mean over demonstrations of
+    /// ‖ρ − v_i‖², v_i demonstration i's (discounted) state visits and ρ the expected visits
+    /// of the soft policy fitted without it, from its fold's first states. In expectation
+    /// this is the fit's squared distance to the demonstrator's own occupancy plus a constant
+    /// (one trajectory's variance), so the weight that minimises it is the one that best
+    /// recovers the demonstrator's occupancy.
+    pub heldout_occ: f64,
     /// The penalty's bias in standard errors: max_j λ|θ_j| / se_j (at a stationary point
-    /// μ_D − μ_π = λθ), se from [`super::feature_count_se`].
+    /// μ_D − μ_π = λθ), se from [`super::feature_count_se`]; the largest over the folds.
     pub bias_se: f64,
-    /// Whether the fit stopped short of the θ bound (where there is no maximiser in reach,
-    /// the likelihood is the bound's, not the model's).
+    /// Whether every fold's fit stopped short of the θ bound (where there is no maximiser in
+    /// reach, the likelihood is the bound's, not the model's).
     pub maximiser: bool,
 }
 
@@ -80,65 +92,93 @@ impl L2Candidate {
     }
 }
 
-/// The L2 weight of [`L2_GRID`] chosen by the likelihood its fit on three quarters of the
-/// demonstrations (all but every fourth) gives the held-out quarter under its soft policy:
-/// among the [eligible](L2Candidate::eligible) weights, the weakest within one standard
-/// error of the best (paired over the held-out trajectories). With none eligible, the same
-/// rule over all.
+/// The L2 weight of [`L2_GRID`] chosen by [`L2_FOLDS`]-fold cross-validation of the
+/// occupancy: each fold's fit on the other demonstrations predicts the state visits of the
+/// ones it holds ([`L2Candidate::heldout_occ`]), and among the
+/// [eligible](L2Candidate::eligible) weights the weakest within one standard error of the
+/// best (paired over all demonstrations) is chosen. With none eligible, the same rule over
+/// all.
 ///
 /// Why: without a penalty the likelihood of near-deterministic or sparse demonstrations has
-/// no maximiser (θ runs to its bound, and on the tour's objectworld the EVD doubles), while a
-/// fixed weight suits one dataset size and one feature scale. A penalty buys likelihood with
-/// bias, so it is held to MCE's own promise: the fitted feature counts must stay within the
-/// demonstrations' sampling error of theirs (on nearly uniform demonstrations the likelihood
-/// alone asks for more shrinkage than that). Measured on the tour's world (32×32
-/// objectworld, H = 50, 64 demonstrations, seeds 0–4): mean EVD 3.03 against 2.86 for the
-/// best fixed weight (1) and 7.9 for none; on random stochastic MDPs with 1000 soft
-/// demonstrations the occupancy stays within 1e-2 of the demonstrations'.
+/// no maximiser (θ runs to its bound, and on the tour's world the EVD doubles), while a fixed
+/// weight suits one dataset size and one feature scale. The criterion is MCE's own promise,
+/// the demonstrator's occupancy: held-out likelihood asks for more shrinkage than that, and a
+/// single held-out quarter chose by chance on few demonstrations (docs/design/tabular.md
+/// has the measurements). The bias test keeps a penalty from moving the fitted feature
+/// counts further from the demonstrations' than their sampling error.
 pub fn select_l2(
     cfg: &MceConfig,
     mdp: &Mdp,
     demos: &Trajectories,
 ) -> Result<(f64, Vec<L2Candidate>)> {
     let n = demos.n_traj();
-    if n < 4 {
+    if n < L2_FOLDS {
         return Err(Error::invalid(format!(
-            "{}: {n} demonstrations; choosing the L2 weight by held-out likelihood needs at least 4 (give --l2)",
+            "{}: {n} demonstrations; choosing the L2 weight by cross-validated likelihood needs at least {L2_FOLDS} (give --l2)",
             demos.source()
         )));
     }
-    let held: Vec<usize> = (0..n).filter(|i| i % 4 == 3).collect();
-    let kept: Vec<usize> = (0..n).filter(|i| i % 4 != 3).collect();
-    let (train, valid) = (demos.subset(&kept)?, demos.subset(&held)?);
-    let target = Target::with_final_state(mdp, &train, cfg.init, cfg.final_state)?;
-    let acting_only = target.final_state == FinalState::Unrewarded;
-    let se = super::feature_count_se(&mdp.features, &train, target.discount, acting_only)?;
-    let actions = valid.n_actions_total().max(1) as f64;
-    let mut theta = vec![0.0; mdp.features.dim()];
-    let (mut per_traj, mut cands) = (Vec::new(), Vec::new());
-    // From the strongest penalty down, each fit warm-started from the previous one.
-    for &l2 in &L2_GRID {
-        let optim = OptimConfig {
+    let mut cands: Vec<L2Candidate> = L2_GRID
+        .iter()
+        .map(|&l2| L2Candidate {
             l2,
-            ..cfg.optim.clone()
-        };
-        let o = fit_theta(mdp, &target, &optim, theta.clone(), &NoProgress)?;
-        // A feature constant over the states (se 0) adds a constant reward: it moves no policy.
-        let bias_se = (0..se.len())
-            .filter(|&j| se[j] > 0.0)
-            .fold(0.0f64, |m, j| m.max(l2 * o.theta[j].abs() / se[j]));
-        let maximiser = o.stop != Stop::ThetaBound;
-        theta = o.theta;
-        let reward = reward_of(&mdp.features, ndarray::ArrayView1::from(&theta[..]));
-        let per =
-            crate::metrics::demo_nll_per_trajectory(mdp, &reward, &valid, target.final_state)?;
-        cands.push(L2Candidate {
-            l2,
-            heldout_nll: per.iter().sum::<f64>() / actions,
-            bias_se,
-            maximiser,
-        });
-        per_traj.push(per);
+            heldout_nll: 0.0,
+            heldout_occ: 0.0,
+            bias_se: 0.0,
+            maximiser: true,
+        })
+        .collect();
+    // per_traj[k][i]: demonstration i's held-out occupancy error under weight k; nll: its NLL
+    let mut per_traj = vec![vec![0.0; n]; L2_GRID.len()];
+    let mut nll = vec![vec![0.0; n]; L2_GRID.len()];
+    for fold in 0..L2_FOLDS {
+        let held: Vec<usize> = (0..n).filter(|i| i % L2_FOLDS == fold).collect();
+        let kept: Vec<usize> = (0..n).filter(|i| i % L2_FOLDS != fold).collect();
+        let (train, valid) = (demos.subset(&kept)?, demos.subset(&held)?);
+        let target = Target::with_final_state(mdp, &train, cfg.init, cfg.final_state)?;
+        let held_target = Target::with_final_state(mdp, &valid, cfg.init, cfg.final_state)?;
+        let acting_only = target.final_state == FinalState::Unrewarded;
+        let ws = Mutex::default();
+        let se = super::feature_count_se(&mdp.features, &train, target.discount, acting_only)?;
+        let mut theta = vec![0.0; mdp.features.dim()];
+        // From the strongest penalty down, each fit warm-started from the previous one.
+        for (k, c) in cands.iter_mut().enumerate() {
+            let optim = OptimConfig {
+                l2: c.l2,
+                ..cfg.optim.clone()
+            };
+            let o = fit_theta(mdp, &target, &optim, theta.clone(), &NoProgress)?;
+            // A feature constant over the states (se 0) adds a constant reward: it moves no
+            // policy.
+            let bias_se = (0..se.len())
+                .filter(|&j| se[j] > 0.0)
+                .fold(0.0f64, |m, j| m.max(c.l2 * o.theta[j].abs() / se[j]));
+            c.bias_se = c.bias_se.max(bias_se);
+            c.maximiser &= o.stop != Stop::ThetaBound;
+            theta = o.theta;
+            let reward = reward_of(&mdp.features, ndarray::ArrayView1::from(&theta[..]));
+            let per =
+                crate::metrics::demo_nll_per_trajectory(mdp, &reward, &valid, target.final_state)?;
+            let (_, rho) = soft_objective(
+                mdp,
+                &mdp.features,
+                &held_target,
+                Method::Causal,
+                &theta,
+                &ws,
+            )?;
+            let rho_sq = rho.dot(&rho);
+            for (j, (&i, v)) in held.iter().zip(per).enumerate() {
+                nll[k][i] = v;
+                per_traj[k][i] =
+                    rho_sq + occupancy_error(&valid, j, target.discount, acting_only, &rho)?;
+            }
+        }
+    }
+    let actions = demos.n_actions_total().max(1) as f64;
+    for ((c, per), nll) in cands.iter_mut().zip(&per_traj).zip(&nll) {
+        c.heldout_nll = nll.iter().sum::<f64>() / actions;
+        c.heldout_occ = per.iter().sum::<f64>() / n as f64;
     }
     let mut pool: Vec<usize> = (0..cands.len()).filter(|&k| cands[k].eligible()).collect();
     if pool.is_empty() {
@@ -146,10 +186,10 @@ pub fn select_l2(
     }
     let best = *pool
         .iter()
-        .min_by(|&&a, &&b| cands[a].heldout_nll.total_cmp(&cands[b].heldout_nll))
+        .min_by(|&&a, &&b| cands[a].heldout_occ.total_cmp(&cands[b].heldout_occ))
         .expect("a non-empty grid");
-    // The weakest penalty whose held-out loss is within one standard error of the best's
-    // (paired over the held-out trajectories): a penalty has to earn its bias.
+    // The weakest penalty whose held-out error is within one standard error of the best's
+    // (paired over the demonstrations): a penalty has to earn its bias.
     let within = |k: usize| {
         let d: Vec<f64> = per_traj[k]
             .iter()
@@ -168,6 +208,28 @@ pub fn select_l2(
         .find(|&k| k >= best && within(k))
         .unwrap_or(best);
     Ok((cands[chosen].l2, cands))
+}
+
+/// ‖v‖² − 2 v·ρ for demonstration `i`'s visits v (so that ‖ρ − v‖² is this plus ‖ρ‖²).
+fn occupancy_error(
+    demos: &Trajectories,
+    i: usize,
+    gamma: f64,
+    acting_only: bool,
+    rho: &Array1<f64>,
+) -> Result<f64> {
+    let mut v: Vec<(usize, f64)> = demos
+        .visits(i, gamma, acting_only)
+        .ok_or_else(|| Error::invalid(format!("{}: expected tabular states", demos.source())))?
+        .collect();
+    v.sort_unstable_by_key(|&(x, _)| x);
+    let (mut sq, mut dot) = (0.0, 0.0);
+    for run in v.chunk_by(|a, b| a.0 == b.0) {
+        let w: f64 = run.iter().map(|&(_, w)| w).sum();
+        sq += w * w;
+        dot += w * rho[run[0].0];
+    }
+    Ok(sq - 2.0 * dot)
 }
 
 fn fit_theta(

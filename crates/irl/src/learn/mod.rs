@@ -81,7 +81,7 @@ pub struct FitLog {
     pub final_state: FinalState,
     /// The L2 weight in force (the likelihood learners).
     pub l2: Option<f64>,
-    /// When the weight was chosen by held-out likelihood: each candidate as
+    /// When the weight was chosen by cross-validation: each candidate as
     /// [`mce::select_l2`] scored it.
     pub l2_selection: Option<Vec<mce::L2Candidate>>,
 }

@@ -6,12 +6,18 @@
 //!   without penalties this is feature matching to relative tolerance `tol`;
 //! - `ThetaBound`: an iterate left the box ‖θ‖∞ ≤ `theta_bound` — the objective has no
 //!   maximiser in reach (deterministic demonstrations, or the MaxEnt approximation's missing
-//!   fixed point); the last iterate inside the box is kept, so the reward stays finite;
+//!   fixed point); the reward stays finite (see below for which iterate is kept);
 //! - `Stalled`: the objective improved by less than 1e-13 (relative) over 20 iterations, or
-//!   (with `patience` k) the best residual did not fall by 1% over k iterations;
+//!   (with `patience` k) the best residual did not fall by 1% over k iterations whose line
+//!   searches failed (at least [`STALL_TRIALS`] evaluations each on average): a direction
+//!   that is no gradient stalls that way, while a slow ascent along a gradient, whose residual
+//!   may rise and fall, goes on;
 //! - `LineSearch`: L-BFGS's line search failed (the direction is not an ascent direction of
 //!   the objective, as happens with MaxEnt's approximate gradient on stochastic MDPs);
 //! - `MaxIters`.
+//!
+//! The last iterate is returned, except that without penalties a run that stopped short of
+//! stationarity returns the iterate with the smallest residual (`best_instead`).
 
 use std::sync::Mutex;
 
@@ -65,8 +71,9 @@ pub struct OptimConfig {
     /// Iterates must stay in ‖θ‖∞ ≤ theta_bound (see the module doc).
     pub theta_bound: f64,
     /// Stop (`Stalled`) when the best relative residual has not fallen by 1% over this many
-    /// iterations (L-BFGS; None: no such test). MaxEnt's default, for a direction that is
-    /// not a gradient: its line searches fail trial after trial once the residual plateaus.
+    /// iterations while their line searches failed (L-BFGS; see [`STALL_TRIALS`]; None: no
+    /// such test). MaxEnt's default, for a direction that is not a gradient: its line
+    /// searches fail trial after trial once the residual plateaus.
     pub patience: Option<usize>,
     /// The curvature constant c2 of L-BFGS's Moré–Thuente line search (0 < c2 < 1; default
     /// 0.9): a step is accepted once |∇·d| ≤ c2 |∇₀·d|. MaxEnt's 0.99: its direction is not
@@ -137,7 +144,8 @@ pub enum Stop {
     Stationary,
     /// An iterate left ‖θ‖∞ ≤ theta_bound.
     ThetaBound,
-    /// No progress over 20 iterations.
+    /// No progress: the objective over 20 iterations, or the residual over the patience
+    /// window while the line searches failed.
     Stalled,
     /// L-BFGS's line search failed (message).
     LineSearch(String),
@@ -154,7 +162,7 @@ impl std::fmt::Display for Stop {
             Stop::ThetaBound => write!(f, "theta bound reached (no maximiser in reach)"),
             Stop::Stalled => write!(
                 f,
-                "stalled (no progress: the objective over 20 iterations, or the residual over the patience window)"
+                "stalled (no progress: the objective over 20 iterations, or the residual over the patience window while the line searches failed)"
             ),
             Stop::LineSearch(m) => write!(f, "line search failed ({m})"),
             Stop::MaxIters => write!(f, "maximum number of iterations"),
@@ -186,7 +194,8 @@ pub struct Record {
 /// The result of [`maximise`].
 #[derive(Clone, Debug)]
 pub struct Optimum {
-    /// The returned θ: the last iterate (inside the box ‖θ‖∞ ≤ theta_bound).
+    /// The returned θ (inside the box ‖θ‖∞ ≤ theta_bound): the last iterate, or without
+    /// penalties and short of stationarity the one with the smallest residual.
     pub theta: Vec<f64>,
     /// Which stopping rule ended the ascent.
     pub stop: Stop,
@@ -309,13 +318,38 @@ impl<F: Fn(&[f64]) -> Result<Eval>> Gradient for Neg<'_, F> {
     }
 }
 
-/// Whether the best residual of the last `k` records is above 99% of the best before them.
-fn plateaued(curve: &[Record], k: usize) -> bool {
+/// Line-search trials per iteration, on average over the patience window, from which a
+/// plateau of the residual counts as a stall. An ascent along a gradient accepts its first or
+/// second trial; a direction that is no gradient (MaxEnt on stochastic dynamics) exhausts the
+/// line search, about 40 trials, at every iteration of its plateau.
+pub const STALL_TRIALS: usize = 10;
+
+/// Whether the last `k` iterations stalled: their best residual stayed above 99% of the best
+/// before them while their line searches took at least [`STALL_TRIALS`] evaluations each on
+/// average (`evaluations[i]`: evaluations done by record i). A plateau of cheap iterations
+/// is slow progress (L-BFGS's residual is not monotone), not a stall.
+fn plateaued(curve: &[Record], evaluations: &[usize], k: usize) -> bool {
     let n = curve.len();
     n > k && {
         let best = |r: &[Record]| r.iter().map(|r| r.residual).fold(f64::INFINITY, f64::min);
         best(&curve[n - k..]) > 0.99 * best(&curve[..n - k])
+            && evaluations[n - 1] - evaluations[n - 1 - k] >= STALL_TRIALS * k
     }
+}
+
+/// The iterate to return instead of the last: without penalties the residual is what the
+/// learner is after, so an ascent that stopped short of stationarity (no maximiser in reach,
+/// a stall, a failed line search) returns its best-matching iterate, which on an objective
+/// with no maximiser comes before θ runs off towards the bound. With a penalty the residual
+/// is not the criterion, and the last iterate stands.
+fn best_instead(
+    cfg: &OptimConfig,
+    stop: &Stop,
+    residual: f64,
+    best: (f64, Vec<f64>),
+) -> Option<(f64, Vec<f64>)> {
+    (*stop != Stop::Stationary && cfg.l2 == 0.0 && cfg.l1 == 0.0 && best.0 < residual)
+        .then_some(best)
 }
 
 /// Maximise `f` from `theta0`. `scale` = max|μ_D| sets the tolerance's unit.
@@ -382,7 +416,9 @@ where
             let e0 = ev.eval(&theta).map_err(|_| take_err())?;
             let (r0, g0) = record(&theta, &e0);
             let mut curve = vec![r0];
+            let mut evaluations_at = vec![1];
             let mut residual = r0.residual;
+            let mut best = (r0.residual, theta.clone());
             if g0 <= cfg.tol {
                 return Ok(Optimum {
                     theta,
@@ -449,9 +485,13 @@ where
                 }
                 let e = ev.eval(&p).map_err(|_| take_err())?;
                 let (r, g) = record(&p, &e);
+                if r.residual < best.0 {
+                    best = (r.residual, p.clone());
+                }
                 theta = p;
                 residual = r.residual;
                 curve.push(r);
+                evaluations_at.push(*flags.evaluations.lock().expect("lock"));
                 progress.message(&format!(
                     "objective {:.6e}, gap {:.2e}",
                     r.objective, r.residual
@@ -460,13 +500,20 @@ where
                     stop = Stop::Stationary;
                     break;
                 }
-                if stalled(&curve) || cfg.patience.is_some_and(|k| plateaued(&curve, k)) {
+                if stalled(&curve)
+                    || cfg
+                        .patience
+                        .is_some_and(|k| plateaued(&curve, &evaluations_at, k))
+                {
                     stop = Stop::Stalled;
                     break;
                 }
                 state = s;
             }
             let evaluations = *flags.evaluations.lock().expect("lock");
+            if let Some(b) = best_instead(cfg, &stop, residual, best) {
+                (residual, theta) = b;
+            }
             Ok(Optimum {
                 theta,
                 stop,
@@ -485,6 +532,7 @@ where
             let (r, mut g) = record(&theta, &e);
             let mut curve = vec![r];
             let mut residual = r.residual;
+            let mut best = (r.residual, theta.clone());
             let mut stop = Stop::MaxIters;
             for k in 1..=cfg.max_iters {
                 if g <= cfg.tol {
@@ -511,6 +559,9 @@ where
                 let (r, gn) = record(&theta, &e);
                 g = gn;
                 residual = r.residual;
+                if r.residual < best.0 {
+                    best = (r.residual, theta.clone());
+                }
                 curve.push(r);
                 progress.message(&format!(
                     "objective {:.6e}, gap {:.2e}",
@@ -523,6 +574,9 @@ where
             }
             if g <= cfg.tol {
                 stop = Stop::Stationary;
+            }
+            if let Some(b) = best_instead(cfg, &stop, residual, best) {
+                (residual, theta) = b;
             }
             Ok(Optimum {
                 theta,
