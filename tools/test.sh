@@ -32,3 +32,4 @@ echo "== Python: pip install ., pytest python/tests" >&2
 IRL_BIN=target/ci/irl "$venv/bin/python" -m pytest -q python/tests
 echo "== bench scripts, --smoke" >&2
 "$venv/bin/python" bench/tabular_defaults.py --smoke --irl target/ci/irl > /dev/null
+"$venv/bin/python" bench/setting_ab.py --smoke --key learner_decay --values 1,0.5 --irl target/ci/irl > /dev/null

@@ -3,11 +3,20 @@
 //!
 //! A terminated episode s_0 … s_T is completed by an absorbing state s_a that loops on
 //! itself forever: s_T → s_a → s_a → …. The discriminator's inputs get one more column, an
-//! indicator that is 1 at s_a and 0 elsewhere (s_a's observation and action parts are 0), and
-//! each terminated trajectory contributes one (s_a, s_a) sample, for the demonstrations and the
-//! learner's rollouts alike, so the discriminator learns r(s_a) like any other reward. The
-//! generator then treats a terminal step as a step into s_a: its return goes on as
+//! indicator that is 1 at s_a and 0 elsewhere (s_a's observation and action parts are 0),
+//! and each terminated trajectory adds one (s_a, s_a) row to its side's training rows. The
+//! generator treats a terminal step as a step into s_a: its return goes on as
 //! γ·V(s_a) with V(s_a) = r(s_a) / (1 − γ) ([`absorbing_value`]).
+//!
+//! r(s_a) is not read from the network, though. s_a has no features to generalise over, so
+//! the optimal discriminator's log-ratio there is a count: f(s_a) = ln(ρ_T(s_a)/ρ_L(s_a))
+//! ([`absorbing_log_ratio`]), ρ each side's fixed-horizon occupancy ([`Occupancy`]: a
+//! termination at step t holds the steps left to the time limit), the teacher's from the
+//! demonstrations and the learner's pooled over every rollout so far (the `learner_decay`
+//! setting weighs the earlier rollouts down; pooled is the default, docs/design/absorbing.md).
+//! The network's logit on the live states is learnt on batches of rows that are nearly all
+//! alive, so it is a ratio conditional on being alive; [`live_log_ratio`]'s shift
+//! c = ln(L_T/L_L) puts it in s_a's measure (the `live_shift` setting).
 //!
 //! Only terminations get an absorbing state: a time-limit truncation is not the end of the
 //! task, and is bootstrapped from the value of its final observation as before.

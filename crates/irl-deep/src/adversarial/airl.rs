@@ -101,6 +101,10 @@ pub struct AirlConfig {
     /// g(s_a), f + ln(L_T/L_L)
     /// ([`live_log_ratio`](crate::adversarial::absorbing::live_log_ratio)).
     pub live_shift: bool,
+    /// With `absorbing`: the weight per rollout of the learner's earlier rollouts in its
+    /// absorbing occupancy, in (0, 1]: 1 pools every rollout alike, less weighs the recent
+    /// ones (about 1/(1 − decay) rollouts).
+    pub learner_decay: f64,
 }
 
 impl AirlConfig {
@@ -149,6 +153,7 @@ impl AirlConfig {
             grad_penalty: 0.0,
             entropy_weight: 0.5,
             live_shift: true,
+            learner_decay: 1.0,
         }
     }
 
@@ -164,6 +169,12 @@ impl AirlConfig {
         }
         if !(self.disc_lr > 0.0 && self.disc_lr.is_finite()) {
             return Err(format!("`disc_lr` must be positive, got {}", self.disc_lr));
+        }
+        if !(self.learner_decay > 0.0 && self.learner_decay <= 1.0) {
+            return Err(format!(
+                "`learner_decay` must be in (0, 1], got {}",
+                self.learner_decay
+            ));
         }
         if self.demo_batch_size == 0 || self.n_disc_updates_per_round == 0 {
             return Err(
@@ -734,7 +745,8 @@ impl RewardSource for AirlReward {
             self.demos.obs.view(),
             self.demos.acts.view(),
         );
-        self.state.learner += learner.occupancy;
+        self.state
+            .add_learner(learner.occupancy, self.cfg.learner_decay);
         let lp_abs = absorbing_log_prob(policy.space(), &lp_l);
         self.disc.g_abs = absorbing_log_ratio(self.expert.occupancy, self.state.learner) + lp_abs;
         let m = self.cfg.demo_batch_size;

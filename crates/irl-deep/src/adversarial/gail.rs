@@ -83,6 +83,10 @@ pub struct GailConfig {
     /// absorbing state's, f(s) = f_net(s) + ln(L_T/L_L)
     /// ([`live_log_ratio`](crate::adversarial::absorbing::live_log_ratio)).
     pub live_shift: bool,
+    /// With `absorbing`: the weight per rollout of the learner's earlier rollouts in its
+    /// absorbing occupancy, in (0, 1]: 1 pools every rollout alike, less weighs the recent
+    /// ones (about 1/(1 − decay) rollouts).
+    pub learner_decay: f64,
 }
 
 impl GailConfig {
@@ -118,6 +122,7 @@ impl GailConfig {
             absorbing: true,
             input_norm: InputNorm::FirstRollout,
             live_shift: true,
+            learner_decay: 1.0,
         }
     }
 
@@ -143,6 +148,12 @@ impl GailConfig {
         }
         if self.reward_clip.is_nan() || self.reward_clip <= 0.0 {
             return Err("`reward_clip` must be positive".into());
+        }
+        if !(self.learner_decay > 0.0 && self.learner_decay <= 1.0) {
+            return Err(format!(
+                "`learner_decay` must be in (0, 1], got {}",
+                self.learner_decay
+            ));
         }
         if self.absorbing && self.generator.gamma() >= 1.0 {
             return Err("absorbing states need the generator's `gamma` below 1".into());
@@ -355,13 +366,14 @@ impl RewardSource for GailReward {
                     .step(bl.view(), bt.view(), x_hat.as_ref().map(|x| x.view()));
         }
         if absorbing {
-            self.state.learner += Occupancy::of(
+            let o = Occupancy::of(
                 AbsorbingWeight::Remaining,
                 batch.terminated,
                 batch.episode_len,
                 self.expert.time_limit,
                 out.len(),
             );
+            self.state.add_learner(o, self.cfg.learner_decay);
         }
         let r = self.raw_reward(x.slice(ndarray::s![..out.len(), ..]));
         out.copy_from_slice(&r);

@@ -311,7 +311,8 @@ pub(crate) struct SourceState {
     pub rng: rand_chacha::ChaCha8Rng,
     /// The absorbing state's reward after the last rollout (generator units).
     pub r_abs: Option<f64>,
-    /// The learner's absorbing occupancy, over every rollout so far.
+    /// The learner's absorbing occupancy over the rollouts so far, each earlier one weighted
+    /// down by the `learner_decay` setting per rollout (1: all alike).
     pub learner: Occupancy,
     /// (loss, accuracy) of the last discriminator step.
     pub last: (f64, f64),
@@ -331,6 +332,12 @@ impl SourceState {
 }
 
 impl SourceState {
+    /// Add a rollout's occupancy `o` to the learner's, the earlier ones weighted by `decay`.
+    pub fn add_learner(&mut self, o: Occupancy, decay: f64) {
+        self.learner.absorbing = decay * self.learner.absorbing + o.absorbing;
+        self.learner.others = decay * self.learner.others + o.others;
+    }
+
     /// The shift c = ln(L_T/L_L) of the network's log-ratio on the states alive, against the
     /// teacher's occupancy `teacher` ([`absorbing::live_log_ratio`]), when `on` (absorbing
     /// states and `live_shift`); else 0.
@@ -504,6 +511,34 @@ pub fn clip_action_inputs(x: &mut Array2<f64>, d: usize, space: &ActionSpace) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
+
+    /// decay 1 pools the rollouts; decay d weighs rollout k back by d^k.
+    #[test]
+    fn learner_occupancy_decays_per_rollout() {
+        let rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let demos = Array2::<f64>::zeros((2, 1));
+        let new = || {
+            let inputs = InputStats::new(InputNorm::Demos, demos.view());
+            SourceState::new(inputs, RewardNorm::new(10.0, true), rng.clone())
+        };
+        let rollouts = [(4.0, 100.0), (0.0, 100.0), (2.0, 50.0)];
+        for (decay, want) in [(1.0, (6.0, 250.0)), (0.5, (3.0, 125.0))] {
+            let mut s = new();
+            for (a, o) in rollouts {
+                let occ = Occupancy {
+                    absorbing: a,
+                    others: o,
+                };
+                s.add_learner(occ, decay);
+            }
+            assert_eq!(
+                (s.learner.absorbing, s.learner.others),
+                want,
+                "decay {decay}"
+            );
+        }
+    }
 
     #[test]
     fn log_sigmoid_is_stable_and_exact() {

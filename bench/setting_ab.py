@@ -1,22 +1,21 @@
 #!/usr/bin/env python3
-"""GAIL / AIRL with the live states' logits shifted into the absorbing state's measure
-(`live_shift = true`, the default) and without (`false`, the rule before), on the same
-demonstrations, seeds and steps: docs/design/absorbing.md's table.
+"""One adversarial setting at several values on the same demonstrations, seeds and steps.
 
-For each (demonstrations, algo, seed) both settings run
+For each (demonstrations, algo, seed, value) it runs
 
-    irl learn ALGO --env ENV --demos D.npz --steps N --seed S --set live_shift=X --out P --quiet
+    irl learn ALGO --env ENV --demos D.npz --steps N --seed S --set KEY=VALUE --out P --quiet
 
-and the row keeps the result line's deterministic evaluation of the written file
-(`saved_eval_mean_return`: 10 episodes, the run's evaluation seeds), the training return of the
-last 100 episodes, the episode count and the seconds. Rows go to --out (a JSON list, extended:
-a run already there is not run again).
+and keeps the result line's deterministic evaluation of the written file
+(`saved_eval_mean_return`: 10 episodes on the run's evaluation seeds), the training return of
+the last 100 episodes, the episode count and the seconds. Rows go to --out, a JSON list that
+is extended: a run already there is not run again.
 
-    python bench/live_shift_ab.py --run gail:Hopper-v5:/path/Hopper-v5_sac@50k.npz:300000 \
-        --seeds 0,1,2 [--irl target/release/irl] [--out bench/results/live_shift_ab.json]
+    python bench/setting_ab.py --key learner_decay --values 1,0.9,0.5 \\
+        --run gail:CartPole-v1:bench/demos/classic/CartPole-v1_irl-ppo@8k.npz:100000 \\
+        --seeds 0,1,2 [--irl target/release/irl] [--out bench/results/learner_decay_ab.json]
 
---smoke: one 4096-step GAIL run of each setting on CartPole-v1 from a demonstrator `irl`
-trains in seconds (the same code, seconds).
+--smoke: one 4096-step GAIL run per value on CartPole-v1 from a demonstrator `irl` trains in
+seconds (the same code, seconds).
 """
 import argparse
 import json
@@ -27,10 +26,10 @@ import time
 from pathlib import Path
 
 
-def learn(irl, algo, env, demos, steps, seed, shift, out_dir):
-    tag = f"{Path(demos).stem}_{algo}_{shift}_{seed}"
+def learn(irl, algo, env, demos, steps, seed, key, value, out_dir):
+    tag = f"{Path(demos).stem}_{algo}_{key}_{value}_{seed}"
     cmd = [irl, "learn", algo, "--env", env, "--demos", str(demos), "--steps", str(steps),
-           "--seed", str(seed), "--set", f"live_shift={shift}",
+           "--seed", str(seed), "--set", f"{key}={value}",
            "--out", str(Path(out_dir) / f"{tag}.safetensors"), "--quiet"]
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
@@ -38,7 +37,7 @@ def learn(irl, algo, env, demos, steps, seed, shift, out_dir):
         sys.exit(f"failed: {' '.join(cmd)}\n{r.stderr}")
     line = json.loads(r.stdout.strip().splitlines()[-1])
     return dict(algo=algo, env=env, demos=Path(demos).name, steps=steps, seed=seed,
-                live_shift=shift == "true", demo_mean_return=line["demo_mean_return"],
+                key=key, value=value, demo_mean_return=line["demo_mean_return"],
                 demo_terminated=line["demo_terminated"],
                 eval_mean_return=line["saved_eval_mean_return"],
                 eval_std_return=line["saved_eval_std_return"],
@@ -49,10 +48,12 @@ def learn(irl, algo, env, demos, steps, seed, shift, out_dir):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--key", required=True, help="the setting (`irl learn ALGO --set KEY=…`)")
+    p.add_argument("--values", required=True, help="comma-separated values")
     p.add_argument("--run", action="append", default=[], metavar="ALGO:ENV:DEMOS:STEPS")
     p.add_argument("--seeds", default="0")
     p.add_argument("--irl", default="target/release/irl")
-    p.add_argument("--out", type=Path, default=Path("live_shift_ab.json"))
+    p.add_argument("--out", type=Path, default=Path("setting_ab.json"))
     p.add_argument("--smoke", action="store_true")
     a = p.parse_args()
     tmp = tempfile.TemporaryDirectory()
@@ -68,16 +69,17 @@ def main():
         a.run, a.seeds = [f"gail:CartPole-v1:{demos}:4096"], "0"
         a.out = Path(tmp.name) / "rows.json"
     rows = json.loads(a.out.read_text()) if a.out.exists() else []
-    done = {(r["algo"], r["env"], r["demos"], r["steps"], r["seed"], r["live_shift"]) for r in rows}
+    done = {(r["algo"], r["env"], r["demos"], r["steps"], r["seed"], r["key"], r["value"])
+            for r in rows}
     for spec in a.run:
         algo, env, rest = spec.split(":", 2)
         demos, steps = rest.rsplit(":", 1)
         for seed in [int(s) for s in a.seeds.split(",")]:
-            for shift in ("true", "false"):
-                k = (algo, env, Path(demos).name, int(steps), seed, shift == "true")
+            for value in a.values.split(","):
+                k = (algo, env, Path(demos).name, int(steps), seed, a.key, value)
                 if k in done:
                     continue
-                row = learn(a.irl, algo, env, demos, int(steps), seed, shift, tmp.name)
+                row = learn(a.irl, algo, env, demos, int(steps), seed, a.key, value, tmp.name)
                 rows.append(row)
                 print(json.dumps(row), flush=True)
                 t = a.out.with_name(a.out.name + ".tmp")
