@@ -114,7 +114,7 @@ pub fn select_l2(
     let n = demos.n_traj();
     if n < L2_FOLDS {
         return Err(Error::invalid(format!(
-            "{}: {n} demonstrations; choosing the L2 weight by cross-validated likelihood needs at least {L2_FOLDS} (give --l2)",
+            "{}: {n} demonstrations; choosing the L2 weight by cross-validation needs at least {L2_FOLDS} (give --l2)",
             demos.source()
         )));
     }
