@@ -70,17 +70,19 @@ def run(cmd):
     return p
 
 
+def text(a):
+    """A string key of an npz file (stored as bytes, or as a numpy string)."""
+    return bytes(a).decode() if a.dtype == np.uint8 else str(a)
+
+
 def fit(irl, algo, mdp, demos, out, extra):
     t0 = time.perf_counter()
     run([irl, "learn", algo, "--mdp", mdp, "--demos", demos, "--out", out, "--quiet", *extra])
     secs = time.perf_counter() - t0
     f = np.load(out)
-    stop = f["stop"]
-    stop = bytes(stop).decode() if stop.dtype == np.uint8 else str(stop)
-    return dict(reward=f["reward"], residual=float(f["residual"]), stop=stop.split(" (")[0],
-                iterations=int(f["iterations"]), l2=float(f["l2"]), seconds=round(secs, 3),
-                final_state=bytes(f["final_state"]).decode() if f["final_state"].dtype == np.uint8
-                else str(f["final_state"]))
+    return dict(reward=f["reward"], residual=float(f["residual"]),
+                stop=text(f["stop"]).split(" (")[0], iterations=int(f["iterations"]),
+                l2=float(f["l2"]), seconds=round(secs, 3), final_state=text(f["final_state"]))
 
 
 def draw(i, kind, smoke):

@@ -312,10 +312,8 @@ def main():
         spec = known[name]
         made = dict(algo=spec["algo"], train_steps=spec["steps"], seed=TRAIN_SEED)
         episodes = spec.get("episodes", 10)
-        rolled = set()
 
         def rollout(k, snap, name=name, made=made, episodes=episodes, resumed_at=None):
-            rolled.add(k)
             write_demos(a.out, env_id(name), snap.act, episodes,
                         {**made, "train_steps": k, "resumed_at": resumed_at},
                         name=f"{file_stem(name)}@{k // 1000}k")
@@ -327,7 +325,7 @@ def main():
                     resumed_at=info.get("resumed_at"))
         write_demos(a.out, env_id(name), expert.act, episodes, made, name=file_stem(name))
         for k, snap in snaps.items():
-            if k not in rolled and not (a.out / f"{file_stem(name)}@{k // 1000}k.npz").exists():
+            if not (a.out / f"{file_stem(name)}@{k // 1000}k.npz").exists():
                 rollout(k, snap)
 
 if __name__ == "__main__":
