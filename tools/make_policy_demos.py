@@ -2,9 +2,10 @@
 """Demonstrations from a policy file that `irl train` saved, rolled out by Gymnasium.
 
 For a task whose Stable-Baselines3 expert is out of reach on this machine (Ant-v5: SB3's SAC
-needs over 4 hours for the zoo's 1e6 steps on one core; its PPO gave 415.8), the demonstrator
-is an `irl train` policy instead. The policy file runs in Gymnasium with numpy alone (the loader
-of tools/eval_policy_gymnasium.py: deterministic action, the mean clipped to the bounds), from
+needs hours for the zoo's 1e6 steps on one core, and its PPO expert is weak;
+docs/design/defaults.md), the demonstrator is an `irl train` policy instead. The policy file
+runs in Gymnasium with numpy alone (the loader of tools/eval_policy_gymnasium.py:
+deterministic action, the mean clipped to the bounds), from
 reset seeds 1000, 1001, ..., and the episodes are saved in imitation's npz layout with an entry
 in OUT/summary.json, exactly as tools/make_sb3_demos.py does for its experts (the rollout is
 the same code, tools/demos_npz.py). The policy is copied to OUT/experts/<task>.safetensors.

@@ -86,7 +86,7 @@ TASKS = {
                     policy_kwargs=dict(net_arch=[256, 256])),
     ),
     # zoo ppo.yml MountainCar-v0, with its VecNormalize (observations and rewards). The zoo's
-    # DQN entry (1.2e5 steps) is cheaper but reached only -160 here (5 of 10 episodes timed out).
+    # DQN entry (1.2e5 steps) is cheaper but often timed out (docs/design/defaults.md).
     "MountainCar-v0": dict(
         algo="ppo", steps=1_000_000, n_envs=16, normalize=dict(norm_obs=True, norm_reward=True),
         kwargs=dict(n_steps=16, gae_lambda=0.98, gamma=0.99, n_epochs=4, ent_coef=0.0),
@@ -140,9 +140,9 @@ ZOO_NET = dict(log_std_init=-2, ortho_init=False, activation_fn=torch.nn.ReLU,
 # MuJoCo (mujoco==3.17.0, Gymnasium's v5 tasks): 25 demonstrations each (the GAIL paper's
 # largest set).
 TASKS.update({
-    # The zoo's tuned Hopper entry (batch 32, 512 steps, γ 0.999, lr 9.8e-5, 256×256 ReLU)
-    # trained with seed 0 stood still for 1000 steps (return 1025, 1355 s). The zoo's
-    # `mujoco-defaults` with a linearly annealed learning rate (CleanRL's settings) instead.
+    # Not the zoo's tuned Hopper entry (batch 32, 512 steps, γ 0.999, lr 9.8e-5, 256×256
+    # ReLU), whose seed-0 expert stood still (docs/design/defaults.md): the zoo's
+    # `mujoco-defaults` with a linearly annealed learning rate (CleanRL's settings).
     "Hopper-v5": zoo_mujoco(learning_rate=lin(3e-4)),
     "HalfCheetah-v5": zoo_mujoco(batch_size=64, n_steps=512, gamma=0.98, learning_rate=2.0633e-05,
                                  ent_coef=0.000401762, clip_range=0.1, n_epochs=20, gae_lambda=0.92,
@@ -153,12 +153,11 @@ TASKS.update({
     # The zoo's `mujoco-defaults`: SB3's PPO defaults with VecNormalize (Swimmer: γ 0.9999).
     "Swimmer-v5": zoo_mujoco(gamma=0.9999),
     # The zoo trains Ant with off-policy learners (sac.yml / td3.yml Ant-v3); its PPO
-    # `mujoco-defaults` gave 415.8 ± 282.2 here (15 of 25 episodes fell). sac.yml's Ant entry
-    # (SB3's SAC defaults, 10k random steps first) for 300k steps instead of its 1e6: SAC runs
-    # ~67 steps/s on one core here, so 1e6 steps would take over 4 hours. Still weak: 820.8 ±
-    # 644.4 (18 of 25 episodes fell; 6535 s with other jobs beside it). The committed
-    # bench/demos/Ant-v5.npz comes from an `irl train ppo` policy instead, rolled out by
-    # tools/make_policy_demos.py (bench/demos/README.md).
+    # `mujoco-defaults` expert fell often. sac.yml's Ant entry (SB3's SAC defaults, 10k random
+    # steps first) for 300k steps instead of its 1e6, which would take hours on one core; still
+    # weak (docs/design/defaults.md). The committed bench/demos/Ant-v5.npz comes from an
+    # `irl train ppo` policy instead, rolled out by tools/make_policy_demos.py
+    # (bench/demos/README.md).
     "Ant-v5": dict(algo="sac", steps=300_000, n_envs=1, normalize=None, episodes=25,
                    kwargs=dict(learning_starts=10_000)),
 })
@@ -168,7 +167,7 @@ TASKS.update({
 # OUT/<task>_<name>@<k>k.npz, rolled out as each snapshot is saved), which gives experts that
 # fall often from the run that ends as one that rarely does. zoo sac.yml's MuJoCo entries
 # (Hopper/HalfCheetah/Walker2d-v3): SB3's SAC defaults with 10k random steps first, 1e6 steps.
-# SAC runs 60-106 steps/s on one core here, so a run takes 3-5 hours: each snapshot also saves
+# A run takes hours on one core (docs/design/defaults.md), so each snapshot also saves
 # the replay buffer, and a later invocation resumes from the newest snapshot (the summary
 # records where; SB3 does not save its random state, so a resumed run is not the bytes of an
 # uninterrupted one).

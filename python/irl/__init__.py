@@ -90,7 +90,7 @@ def plan(
     """Soft planning (control as inference), as `irl plan`: a dict of numpy arrays.
 
     `horizon` overrides the MDP's (`"inf"` for the infinite-horizon discounted problem);
-    finite horizons give V (H+1, S), Q and pi (H, S, A), D and Dcum (H+1, S) / (S,);
+    finite horizons give V (H, S), Q and pi (H, S, A), D (H+1, S) and Dcum (S,);
     infinite ones the stationary V (S,), Q and pi (S, A) and Dcum (S,).
     """
     reward = _np.ascontiguousarray(reward, dtype=_np.float64)

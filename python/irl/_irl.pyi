@@ -173,7 +173,8 @@ def evaluate_reward(mdp: Mdp, reward: np.ndarray, demos: Optional[Trajectories] 
 def world(argv: list[str]) -> Mdp: ...
 def train(algo: str, env: Any, steps: int, seed: int = ..., settings_json: str = ..., reward: Optional[str] = ...,
           reward_entropy: Optional[float] = ..., time_limit: Optional[int] = ..., tuned_for: Optional[str] = ...,
-          quiet: bool = ...) -> tuple[Policy, dict]: ...
+          quiet: bool = ..., checkpoint: Optional[str] = ..., checkpoint_every: int = ...,
+          resume: bool = ...) -> tuple[Policy, dict]: ...
 def imitate(algo: str, env: Any, demos: Optional[Trajectories], steps: int = ..., seed: int = ..., settings_json: str = ...,
             generator: str = ..., expert: Optional[Policy] = ..., time_limit: Optional[int] = ..., tuned_for: Optional[str] = ...,
             quiet: bool = ..., checkpoint: Optional[str] = ..., checkpoint_every: int = ..., resume: bool = ...,

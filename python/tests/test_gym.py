@@ -242,7 +242,6 @@ def python_cartpole_vec(n, mode=gymnasium.vector.AutoresetMode.SAME_STEP):
 def test_gail_learns_on_a_user_defined_gymnasium_env(expert_demos):
     demos = expert_demos
     venv = python_cartpole_vec(2)
-    # the command line's budget (300k): seeds 0, 1, 2 all reach 500 (at 150k: 497, 333, 167)
     # A user's environment has no termination test: the demonstrations must say how they
     # ended (here every one at the time limit) or the caller which rule holds.
     with pytest.raises(ValueError, match="terminated"):
@@ -251,6 +250,8 @@ def test_gail_learns_on_a_user_defined_gymnasium_env(expert_demos):
     demos = irl.Trajectories([demos.obs(i) for i in range(n)], [demos.acts(i) for i in range(n)],
                              demos.terminal, terminated=[False] * n)
     assert demos.terminated == [False] * n
+    # 300k steps, the command line's budget: half of it fell short of 500 on some seeds
+    # (docs/design/defaults.md).
     policy, reward = irl.imitate("gail", venv, demos, steps=300_000, seed=0, tuned_for="CartPole-v1", max_episode_steps=500)
     assert policy.info["steps"] >= 300_000
     assert mean_return(policy, "CartPole-v1") > 475

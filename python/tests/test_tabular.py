@@ -113,6 +113,11 @@ def test_bad_inputs_raise_value_error():
         irl.learn("deep-maxent", mdp, irl.sample_demos(mdp, r, episodes=2), hidden=[0])
     with pytest.raises(ValueError, match="unknown tabular learner"):
         irl.learn("nope", mdp, irl.sample_demos(mdp, r, episodes=2))
+    # a setting the learner has no use for is refused, not ignored
+    with pytest.raises(ValueError, match="`l2` / `l1`: projection has no penalty"):
+        irl.learn("projection", mdp, irl.sample_demos(mdp, r, episodes=2), l2=0.1)
+    with pytest.raises(ValueError, match="`weight`: only psi"):
+        irl.learn("mce", mdp, irl.sample_demos(mdp, r, episodes=2), weight=1.0)
 
 
 def test_worlds_equal_the_cli(tmp_path, cli):

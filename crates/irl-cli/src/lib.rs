@@ -2,6 +2,7 @@
 //! and the Python package reuses the parsers whose settings it shares with the command line
 //! (the benchmark worlds' flags).
 
+pub mod cli;
 pub mod cmd;
 pub mod plot;
 pub mod ui;

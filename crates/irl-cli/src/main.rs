@@ -2,46 +2,10 @@
 //! Each verb parses its flags, calls the library and writes its outputs atomically.
 //! Exit status: 0 on success, 2 on bad input or usage (one line on stderr), 1 otherwise.
 
+use irl_cli::cli::{Cli, Verb};
 use irl_cli::{cmd, ui};
 
-use clap::{Parser, Subcommand};
-
-/// Inverse reinforcement learning: learn the reward that explains demonstrated behaviour.
-#[derive(Parser)]
-#[command(name = "irl", version)]
-struct Cli {
-    /// No progress bars or warnings on stderr.
-    #[arg(long, global = true)]
-    quiet: bool,
-    #[command(subcommand)]
-    verb: Verb,
-}
-
-#[derive(Subcommand)]
-enum Verb {
-    /// Write a benchmark MDP (gridworld, objectworld, random).
-    Env(cmd::env::Args),
-    /// Soft planning (control as inference): V, Q, π, occupancy.
-    Plan(cmd::plan::Args),
-    /// Sample demonstrations on a tabular MDP from a (bounded, fallible) teacher.
-    Demos(cmd::demos::Args),
-    /// Learn a reward (tabular IRL) or a policy (adversarial imitation, behaviour cloning).
-    Learn(cmd::learn::Args),
-    /// Score a learned tabular reward: EVD, reward correlation, feature gap, likelihood.
-    Eval(cmd::eval::Args),
-    /// Step a Gymnasium simulator from a given state through given actions.
-    Simulate(cmd::simulate::Args),
-    /// Reinforcement learning on a simulator's true reward (PPO, TRPO).
-    Train(cmd::train::Args),
-    /// Demonstrations from a policy on a simulator.
-    Rollout(cmd::rollout::Args),
-    /// Mean and spread of a policy's return on a simulator.
-    Evaluate(cmd::evaluate::Args),
-    /// Pictures: reward heatmaps, learning curves, visitation.
-    Plot(cmd::plot::Args),
-    /// The end-to-end tour on built-in defaults, with plots and a report.
-    Tour(cmd::tour::Args),
-}
+use clap::Parser;
 
 /// Parse the command line; a usage error is one line on stderr and exit 2 (help and version
 /// print as clap prints them).

@@ -112,6 +112,39 @@ fn every_tabular_learner_writes_its_reward_file() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
+/// A setting the learner has no use for is refused (exit 2, one line naming it, nothing
+/// written), not silently ignored.
+#[test]
+fn settings_a_learner_does_not_use_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let (m, d) = setup(dir.path());
+    let out = dir.path().join("r.npz");
+    for (algo, flag, value, key) in [
+        ("projection", "--l2", "0.1", "`l2`"),
+        ("max-margin", "--l1", "0.1", "`l1`"),
+        ("deep-maxent", "--l2", "0.1", "`l2`"),
+        ("projection", "--patience", "3", "`patience`"),
+    ] {
+        let o = irl(&[
+            "learn",
+            algo,
+            "--mdp",
+            p(&m),
+            "--demos",
+            p(&d),
+            "--out",
+            p(&out),
+            flag,
+            value,
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{algo} {flag}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(key) && err.contains(algo), "{err}");
+        assert!(!out.exists());
+    }
+}
+
 fn write_demos(p: &Path, obs: Vec<i64>, acts: Vec<i64>) {
     irl::io::write_npz(p, |o| {
         o.add("obs", &Array1::from(obs))?;

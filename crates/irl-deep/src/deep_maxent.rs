@@ -26,17 +26,14 @@ use crate::nn::{Adam, AdamConfig, Init, Mlp};
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeepMaxEntConfig {
     /// Hidden layer widths of the reward network (tanh between layers). Default three of 16:
-    /// on the tour's world (32×32 objectworld, H = 50, 5 seeds) it beat two of 32 at every
-    /// number of demonstrations (16–128), most on new worlds (mean transfer EVD with 64
-    /// demonstrations 2.14 against 3.85; with 16, 3.96 against 11.7). Two of 8 and four of
-    /// 16 came close on some seeds, 32,32,32 and one layer did worse.
+    /// on the tour's world it beat two of 32 at every number of demonstrations, most on new
+    /// worlds (docs/design/defaults.md).
     pub hidden: Vec<usize>,
     /// Adam step size.
     pub lr: f64,
     /// L2 weight decay λ on the network parameters (the objective loses λ/2 ‖φ‖²).
-    /// Default 1e-2: on the tour's world (32×32 objectworld, H = 50, 64 demonstrations, 5
-    /// seeds, 500 steps, with `init` = demos) mean EVD 1.66, against 2.78 with 1e-4, 1.91
-    /// with 3e-2.
+    /// Default 1e-2: the best EVD on the tour's world of 1e-4, 1e-2 and 3e-2
+    /// (docs/design/defaults.md).
     pub weight_decay: f64,
     /// Gradient steps (one soft plan each).
     pub iterations: usize,
@@ -44,8 +41,8 @@ pub struct DeepMaxEntConfig {
     pub tol: f64,
     /// The planner's recursion: causal (default) or the lecture's MaxEnt Z recursion.
     pub method: Method,
-    /// Initial distribution to plan from (default: the demonstrations' first states; with
-    /// the MDP's, the tour's world gave mean EVD 4.08 against 2.78, weight decay 1e-4).
+    /// Initial distribution to plan from (default: the demonstrations' first states, which did
+    /// better than the MDP's on the tour's world; docs/design/defaults.md).
     pub init: InitDist,
     /// Seed of the network's initialisation.
     pub seed: u64,

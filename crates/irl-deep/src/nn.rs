@@ -17,7 +17,7 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 /// tanh as `1 − 2/(e^{2x} + 1)` with an inlined, branch-free `exp` (so that loops over slices
-/// vectorise; see [`tanh_inplace`]): about 4× cheaper than libm's `tanh` on AVX2.
+/// vectorise; see [`tanh_inplace`]): cheaper than libm's `tanh` (docs/design/defaults.md).
 ///
 /// Accuracy (measured against `f64::tanh` on [−20, 20], see the tests): absolute error
 /// ≤ 4.5e-16 everywhere, relative error ≤ 2.5e-15 for |x| ≥ 0.1 (near 0 the relative error

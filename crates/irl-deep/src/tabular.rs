@@ -98,8 +98,8 @@ impl fmt::Display for Opt {
 /// `l2`: a fixed L2 weight λ ≥ 0, or `auto` (mce: chosen by cross-validation).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum L2 {
-    /// mce's default: the λ of [`irl::learn::mce::L2_GRID`] that best predicts held-out
-    /// actions with its bias within the demonstrations' standard error
+    /// mce's default: the λ of [`irl::learn::mce::L2_GRID`] chosen by cross-validated
+    /// occupancy, among those whose bias stays within the demonstrations' standard error
     /// ([`irl::learn::mce::select_l2`]).
     Auto,
     /// This weight.
@@ -342,6 +342,23 @@ impl TabularSettings {
                 "setting `l2` = auto: only mce chooses its weight by cross-validation; give {algo} a number"
             )));
         }
+        // Settings a learner has no use for are refused, not ignored.
+        let penalised = matches!(algo, "maxent" | "mce");
+        if !penalised && algo != "psi" && (self.l2.is_some() || self.l1 != 0.0) {
+            return Err(Error::invalid(format!(
+                "settings `l2` / `l1`: {algo} has no penalty (only maxent and mce take one)"
+            )));
+        }
+        if algo != "psi" && self.weight.is_some() {
+            return Err(Error::invalid(format!(
+                "setting `weight`: only psi takes one, not {algo}"
+            )));
+        }
+        if !(penalised || algo == "psi") && self.patience.is_some() {
+            return Err(Error::invalid(format!(
+                "setting `patience`: only maxent, mce and psi stop on it, not {algo}"
+            )));
+        }
         if algo == "psi" && (self.l2.is_some() || self.l1 != 0.0) {
             return Err(Error::invalid(
                 "settings `l2` / `l1`: psi's penalty is ψ itself (psi = l2 with weight λ, or psi = linear with weight λ)",
@@ -495,13 +512,20 @@ pub fn fit(
         }
     };
     let seconds = start.elapsed().as_secs_f64();
+    // The tolerance in force: each learner's own default where none was given.
+    let tol_used = s.tol.unwrap_or(match algo {
+        "deep-maxent" => DeepMaxEntConfig::default().tol,
+        "projection" => ProjectionConfig::default().tol,
+        "max-margin" => MaxMarginConfig::default().tol,
+        _ => optim.tol,
+    });
     let is_psi = algo == "psi";
     let settings = serde_json::json!({
         "algo": algo,
         "init": Init(init).to_string(),
         "optimizer": s.optimizer.to_string(),
         "lr": s.lr, "hidden": s.hidden, "weight_decay": s.weight_decay,
-        "max_iters": optim.max_iters, "tol": optim.tol,
+        "max_iters": optim.max_iters, "tol": tol_used,
         "l2": fitted.log.l2.unwrap_or(optim.l2), "l1": s.l1,
         "theta_bound": s.theta_bound, "rounds": s.rounds,
         "final_state": fitted.log.final_state.to_string(),

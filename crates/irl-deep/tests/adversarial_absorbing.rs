@@ -216,8 +216,8 @@ fn terminal_steps_bootstrap_from_the_absorbing_reward() {
 }
 
 /// Acrobot's episodes end when the task is done, so a reward that only paid for surviving
-/// would teach the generator to never finish (the random policy's −498). With absorbing
-/// states, 60k steps from 10 Stable-Baselines3 demonstrations (−71.8) already swing up.
+/// would teach the generator to never finish. With absorbing states, 60k steps from 10
+/// Stable-Baselines3 demonstrations already swing up.
 #[test]
 fn gail_learns_acrobot_where_ending_is_success() {
     let path = concat!(
@@ -245,7 +245,7 @@ fn gail_learns_acrobot_where_ending_is_success() {
 }
 
 /// Ten deterministic CartPole-v1 episodes of a PPO policy trained for 8k steps: each falls,
-/// after 125–171 steps (147.3 on average).
+/// well before the time limit (docs/design/absorbing.md has their lengths).
 fn falling_cartpole_demos() -> irl_deep::expert::ExpertData {
     use irl_deep::rl::{PpoConfig, train_ppo};
     let cfg = PpoConfig {
@@ -279,8 +279,8 @@ fn cartpole_length(policy: &Policy) -> f64 {
 /// A demonstrator that falls, but not at once: the learner must not learn to fall at once.
 /// The absorbing state, which such a teacher occupies, is rated in the fixed-horizon measure
 /// and the live states in the discriminator's (live-conditional) one unless the live logits
-/// are shifted by ln(L_T/L_L); unshifted, GAIL (seed 3) ended its episodes after 23 steps and
-/// AIRL (seed 0) after 9, against the teacher's 147.
+/// are shifted by ln(L_T/L_L); unshifted, both learned to fall within a few tens of steps
+/// (docs/design/absorbing.md).
 #[test]
 fn adversarial_learners_do_not_fall_at_once_where_the_teacher_falls_later() {
     use irl_deep::adversarial::airl::{AirlConfig, train_airl};

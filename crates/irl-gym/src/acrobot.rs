@@ -98,8 +98,8 @@ impl Dynamics for Acrobot {
     const MAX_EPISODE_STEPS: usize = 500;
     const OBS_DIM: usize = 6;
     const STATE_DIM: usize = 4;
-    // Measured: a CartPole step is ~0.1 µs, an Acrobot step ~1 µs (four RK4 stages of
-    // trigonometry); splitting pays only when every thread gets a good share.
+    // An Acrobot step (four RK4 stages of trigonometry) costs far more than a CartPole step,
+    // so fewer environments per thread pay for a split (docs/design/defaults.md).
     const MIN_ENVS_PER_THREAD: usize = 128;
 
     fn observation_space() -> Space {

@@ -1,7 +1,7 @@
 //! One MCE / MaxEnt objective-and-gradient evaluation (backward soft recursion + forward
 //! occupancy + feature counts) on n×n slip gridworlds, H = 50: the unit of work of every
-//! likelihood learner. Python's `imitation` takes 0.12 s for this on 32×32
-//! (bench/learn_vs_imitation.py times both in one script).
+//! likelihood learner. bench/learn_vs_imitation.py times it against Python's `imitation`
+//! in one script.
 //!
 //! `cargo bench -p irl --bench learn`
 

@@ -463,8 +463,8 @@ pub fn read_text(path: &Path, key: &str) -> Result<Option<String>> {
 /// Write `path` atomically: `fill` writes into a temporary file in the same directory, which
 /// is renamed onto `path` only when `fill` succeeds (and removed otherwise). A failure or a
 /// kill leaves the old file or none, never a partial one. Atomic but not forced to disk: no
-/// fsync (numpy's `savez` has none either), which on this project's machines costs 0.6 to
-/// 6 ms per file, more than a whole `irl plan` of a 2304-state gridworld.
+/// fsync (numpy's `savez` has none either), which would cost more than a whole `irl plan` of
+/// a small gridworld (docs/design/defaults.md).
 pub fn atomic_write<T>(
     path: &Path,
     fill: impl FnOnce(&mut BufWriter<File>) -> Result<T>,

@@ -770,11 +770,10 @@ impl Mdp {
     }
 }
 
-/// The elements of a 1-d array in order, without a copy when it is contiguous.
 /// The COO triples straight from a read-only map of the file, when all four are stored
 /// uncompressed as 1-D little-endian int64 / float64 (as numpy's `savez` and `irl` write
-/// them): no copy of the file's 1.2 MB per 2304-state gridworld, measured 0.6 ms of a 10 ms
-/// `irl plan`. `None`: read them the general way.
+/// them): no copy of the file, a visible share of a small `irl plan`
+/// (docs/design/defaults.md). `None`: read them the general way.
 fn mapped_coo(path: &Path, n: usize, na: usize) -> Option<Result<Transitions>> {
     let m = crate::io::MappedNpz::open(path)?;
     let (b'i', from) = m.vector("transition_from")? else {

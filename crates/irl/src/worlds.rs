@@ -2,7 +2,7 @@
 //!
 //! - [`gridworld()`]: an N×N grid with slippery compass moves (and optionally "stay"), a goal /
 //!   corners / random reward, one-hot, coordinate or random features. Linear in N² and never
-//!   S×S, so a 1000×1000 grid (10⁶ states) builds in about a second.
+//!   S×S, so a 1000×1000 grid (10⁶ states) is cheap to build.
 //! - [`objectworld()`]: Levine, Popović & Koltun (2011), as their original MATLAB toolkit builds
 //!   it (details and the choices we made in the module doc).
 //! - [`random`]: Garnet-style random MDPs: b distinct random successors per (s, a) with

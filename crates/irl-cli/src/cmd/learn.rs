@@ -22,7 +22,7 @@ enum Algo {
     Mce(learn_tabular::Args),
     /// Apprenticeship learning by the projection method (Abbeel & Ng 2004).
     Projection(learn_tabular::Args),
-    /// Apprenticeship learning by max-margin (Abbeel & Ng 2004), a QP per iteration.
+    /// Apprenticeship learning by max-margin (Abbeel & Ng 2004): a second-order-cone program per round, a QP at the end.
     MaxMargin(learn_tabular::Args),
     /// Deep MaxEnt IRL: a neural reward over state features (Wulfmeier et al. 2015).
     DeepMaxent(learn_tabular::Args),

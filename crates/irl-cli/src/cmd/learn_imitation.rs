@@ -494,8 +494,9 @@ fn run_adversarial(
         write_csv(path, LogRow::HEADER, &rows)?;
     }
     // First point of the learning curve (mean of the last 100 training episodes, true
-    // reward) at or above 95% of the demonstrations' mean return.
-    let target = 0.95 * demo_return;
+    // reward) within 5% of the demonstrations' mean return (below it: 0.95× a positive return,
+    // 1.05× a negative one).
+    let target = demo_return - 0.05 * demo_return.abs();
     let to_95 = demo_return
         .is_finite()
         .then(|| {

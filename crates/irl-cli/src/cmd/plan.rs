@@ -151,7 +151,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         Ok(())
     })?;
     // The process ends next: leave the memory to its exit, which frees it in one go, rather
-    // than unmapping each array while rayon's threads still run (measured 0.3 ms of 10).
+    // than unmapping each array while rayon's threads still run (docs/design/defaults.md).
     std::mem::forget((mdp, plan));
     Ok(())
 }

@@ -167,9 +167,9 @@ pub fn live_log_ratio(teacher: Occupancy, learner: Occupancy) -> f64 {
 /// at σ ≈ 1 on 6 actions it is ≈ −7.5. AIRL's discriminator puts that level into f (its logit
 /// is log π − f, so f ≈ ln(ρ_T/ρ_L) + log π), and the generator's reward f − w·log π then
 /// carries (1 − w)·log π on every step alive. With log π(s_a) = 0, s_a's reward does not, and
-/// the action units decide whether ending the episode pays: on Walker2d-v5, whose expert
-/// falls in 10 of 25 episodes, AIRL's learner fell at once by 150k steps. With the learner's
-/// log π in s_a, f(s_a) = ln(ρ_T(s_a)/ρ_L(s_a)) + log π(s_a) and both carry the same level.
+/// the action units decide whether ending the episode pays (AIRL's learner on Walker2d-v5
+/// learned to fall at once; docs/design/defaults.md). With the learner's log π in s_a,
+/// f(s_a) = ln(ρ_T(s_a)/ρ_L(s_a)) + log π(s_a) and both carry the same level.
 pub fn absorbing_log_prob(space: &ActionSpace, lp: &[f64]) -> f64 {
     match space {
         ActionSpace::Continuous { .. } if !lp.is_empty() => {

@@ -12,11 +12,8 @@
 //!
 //! The generator's reward weighs log π by w = 0.5 (`entropy_weight`): f − w·log π. At the
 //! optimum f = log π_T and w = 1 makes the generator minimise KL(π ‖ π_T), but g + γh' − h
-//! cannot be that sharp, and with w = 1 the entropy bonus held Pendulum-v1's policy at
-//! σ ≈ 2 on actions in [−2, 2] for 1M steps (scaled return 0.82; w = 0.5: 0.93, and
-//! seals/MountainCar-v0 0.77 → 0.93). Fu et al.'s own scripts use 0.1 ("should be 1.0 but
-//! 0.1 seems to work better"), which here lost CartPole-v1 and seals/CartPole-v0 (0.89,
-//! 0.40 against 1.00, 0.89).
+//! cannot be that sharp: with w = 1 the entropy bonus kept Pendulum-v1's policy far too wide,
+//! and Fu et al.'s own scripts' 0.1 lost the CartPoles (docs/design/defaults.md).
 //!
 //! Absorbing states (the default, see [`crate::adversarial::absorbing`]): g and h see the
 //! absorbing indicator as one more input; a terminated step's s' is the absorbing state s_a,
@@ -32,10 +29,10 @@
 //!   with ρ(s_a) the absorbing state's share of each side's occupancy ([`AbsorbingWeight`]),
 //!   the learner's pooled over every rollout so far. Computed by the network (whose inputs
 //!   at s_a are the demonstrations' mean state plus the indicator), it followed the
-//!   demonstrations' rising g once the learner stopped terminating (CartPole-v1: −0.40,
-//!   above the −1.15 of a random policy's states), and a fresh policy re-optimising g
-//!   learned to fall at once; a learned scalar moved too slowly (Adam's steps are at most
-//!   its learning rate: −0.32 in 300k steps).
+//!   demonstrations' rising g once the learner stopped terminating, above the g of a random
+//!   policy's states, and a fresh policy re-optimising g learned to fall at once; a learned
+//!   scalar moved too slowly (Adam's steps are at most its learning rate).
+//!   docs/design/defaults.md has the numbers.
 
 use ndarray::{Array1, Array2, ArrayView2};
 use rand::SeedableRng;
@@ -125,9 +122,8 @@ impl AirlConfig {
     fn for_env(env_id: &str) -> Self {
         match env_id {
             // Without terminations nothing but the states tells a fallen pole, and 4 steps
-            // per round of 1024 samples let D follow the noise: 4 of 6 seeds reached 0.9 and
-            // 2 learned to drop the pole (scaled return 0.74); with 2, all 6 (1.00). On
-            // CartPole-v1 2 steps gave 0.76 (3 seeds) against 0.97.
+            // per round of 1024 samples let D follow the noise (some seeds learned to drop the
+            // pole); 2 only here, as they are too few on CartPole-v1 (docs/design/defaults.md).
             "seals/CartPole-v0" => AirlConfig {
                 n_disc_updates_per_round: 2,
                 ..Self::base()

@@ -62,8 +62,7 @@ pub struct GailConfig {
     /// whose experts can fall (Walker2d-v5), D separates the living states so well that falling
     /// early, into the absorbing state, is where the learner looks most like the expert; λ ≥ 1
     /// flattens D so much on the tasks where ending is success (MountainCar-v0) that the
-    /// reward no longer leads to the goal, and even 0.1 slows them (the README's GAIL section
-    /// has the measurements).
+    /// reward no longer leads to the goal, and even 0.1 slows them (docs/design/defaults.md).
     pub grad_penalty: f64,
     /// Standardise the reward by its running mean / std.
     pub normalize_reward: bool,

@@ -45,11 +45,11 @@ pub type Generator = crate::rl::OnPolicy;
 ///
 /// By the demonstrations' statistics alone, a good expert's tiny spread (seals/CartPole-v0:
 /// θ std 0.005 rad) clips every state it never visits — slightly tilted and fallen alike — to
-/// the same input, where the generator's reward is flat and it learns nothing (GAIL scored
-/// 0.06 there). The default (`first-rollout`) takes, per coordinate, the wider of the
-/// demonstrations' statistics and those of the demonstrations and the first rollout together,
-/// then freezes: never narrower than the demonstrations' (taking the pooled ones alone lost
-/// MountainCar-v0 on one seed of three). `running` updates with every rollout (imitation's
+/// the same input, where the generator's reward is flat and it learns nothing. The default
+/// (`first-rollout`) takes, per coordinate, the wider of the demonstrations' statistics and
+/// those of the demonstrations and the first rollout together, then freezes: never narrower
+/// than the demonstrations' (the pooled ones alone lost a MountainCar-v0 seed;
+/// docs/design/defaults.md). `running` updates with every rollout (imitation's
 /// `RunningNorm`); `demos` is the demonstrations' alone.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum InputNorm {

@@ -26,8 +26,7 @@
 //! Re-optimised ([`LearnedRewardSource`]), a reward gets the entropy bonus of the problem it
 //! was learned for: r − w·log π(a|s) per step. AIRL's g is the reward of a soft problem (the
 //! generator's reward is f − w·log π); optimised without the bonus, PPO's policy on
-//! Pendulum-v1 left the teacher's swing-up for g's other bumps (scaled return 0.30 and 0.05
-//! on two seeds), with it 0.94 and 0.96.
+//! Pendulum-v1 left the teacher's swing-up for g's other bumps (docs/design/defaults.md).
 
 use std::path::Path;
 

@@ -6,11 +6,8 @@
 use serde::{Deserialize, Serialize};
 
 /// The initial log σ of PPO's and TRPO's Gaussian policy (and so GAIL's / AIRL's generator)
-/// on a MuJoCo task: −1 on Ant-v5, 0 elsewhere. σ = 1 on Ant's eight joints left PPO near 230
-/// training return after 2.5M steps (307 at 1M) and GAIL's learner falling (scaled 0.14–0.43
-/// from 25 trajectories, under standing still's 0.46) while D told the two sides apart from the
-/// start; σ = e⁻¹ gave PPO 963 at 1M and 1372 / 2238 (seeds 0 / 1) at 2M steps, TRPO 3092 at
-/// 1M, and GAIL 1.44–1.55.
+/// on a MuJoCo task: −1 on Ant-v5, 0 elsewhere. −1: with σ = 1 on Ant's eight joints PPO never
+/// learned to walk and GAIL's learner fell (docs/design/defaults.md).
 fn mujoco_log_std_init(id: &str) -> f64 {
     if id == "Ant-v5" { -1.0 } else { 0.0 }
 }
@@ -149,8 +146,8 @@ impl PpoConfig {
                 gamma: 0.99,
                 gae_lambda: 0.98,
                 norm_obs: true,
-                // Not in the zoo: scaling the −1-per-step reward made 1M-step runs reliably
-                // reach ≈ −110 (seeds 0–2) instead of −115…−128.
+                // Not in the zoo: scaling the −1-per-step reward makes 1M-step runs reach the
+                // goal reliably (docs/design/defaults.md).
                 norm_reward: true,
                 ..d
             },
@@ -350,9 +347,9 @@ impl TrpoConfig {
                 n_steps: 512,
                 cg_damping: 1e-3,
                 gamma: 0.99,
-                // The zoo's batch 512, λ 0.98, 20 critic epochs and δ 0.01 reached 400–500
-                // after 100k steps depending on the seed; a better-fitted critic and a larger
-                // trust region reach 500 on seeds 0–2.
+                // Not the zoo's batch 512, λ 0.98, 20 critic epochs and δ 0.01, which reached
+                // 500 on some seeds only: a better-fitted critic and a larger trust region
+                // (docs/design/defaults.md).
                 batch_size: 128,
                 gae_lambda: 0.95,
                 n_critic_updates: 30,

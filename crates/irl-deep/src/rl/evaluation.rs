@@ -3,9 +3,9 @@
 //! observation normaliser frozen at that moment — exactly the file a save there would write.
 //!
 //! Why: the training curve (the mean return of the last 100 sampled episodes) mixes policies
-//! and draws actions; the saved file acts on its mean. The two can disagree widely — on
-//! Hopper-v5 a learner whose training episodes averaged 2977 saved a file that returned 196
-//! deterministic — so the log and the result line report what the file does.
+//! and draws actions; the saved file acts on its mean. The two can disagree widely (a
+//! Hopper-v5 case: docs/design/defaults.md), so the log and the result line report what the
+//! file does.
 
 use irl::Result;
 

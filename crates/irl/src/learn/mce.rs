@@ -100,8 +100,8 @@ impl L2Candidate {
 /// all.
 ///
 /// Why: without a penalty the likelihood of near-deterministic or sparse demonstrations has
-/// no maximiser (θ runs to its bound, and on the tour's world the EVD doubles), while a fixed
-/// weight suits one dataset size and one feature scale. The criterion is MCE's own promise,
+/// no maximiser (θ runs to its bound and the EVD suffers: docs/design/defaults.md), while a
+/// fixed weight suits one dataset size and one feature scale. The criterion is MCE's own promise,
 /// the demonstrator's occupancy: held-out likelihood asks for more shrinkage than that, and a
 /// single held-out quarter chose by chance on few demonstrations (docs/design/tabular.md
 /// has the measurements). The bias test keeps a penalty from moving the fitted feature

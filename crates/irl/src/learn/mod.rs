@@ -289,7 +289,7 @@ pub(crate) fn finish(
     if !matched && !penalised {
         let why = match &o.stop {
             Stop::ThetaBound => format!(
-                "‖θ‖∞ reached the bound {} — the likelihood has no maximiser in reach (near-deterministic demonstrations, or no fixed point of the approximate gradient); θ kept at the last iterate inside the bound",
+                "‖θ‖∞ reached the bound {} — the likelihood has no maximiser in reach (near-deterministic demonstrations, or no fixed point of the approximate gradient); θ is the iterate that matched the features best",
                 cfg.theta_bound
             ),
             s => format!("stopped: {s}"),

@@ -76,8 +76,8 @@ pub struct OptimConfig {
     /// searches fail trial after trial once the residual plateaus.
     pub patience: Option<usize>,
     /// The curvature constant c2 of L-BFGS's Moré–Thuente line search (0 < c2 < 1; default
-    /// 0.9): a step is accepted once |∇·d| ≤ c2 |∇₀·d|. MaxEnt's 0.99: its direction is not
-    /// the objective's gradient, so the condition is the part its line searches fail on.
+    /// 0.9, MaxEnt's too): a step is accepted once |∇·d| ≤ c2 |∇₀·d|. A looser c2 accepts
+    /// poor curvature pairs (docs/design/tabular.md).
     pub curvature: f64,
 }
 
@@ -321,7 +321,7 @@ impl<F: Fn(&[f64]) -> Result<Eval>> Gradient for Neg<'_, F> {
 /// Line-search trials per iteration, on average over the patience window, from which a
 /// plateau of the residual counts as a stall. An ascent along a gradient accepts its first or
 /// second trial; a direction that is no gradient (MaxEnt on stochastic dynamics) exhausts the
-/// line search, about 40 trials, at every iteration of its plateau.
+/// line search at every iteration of its plateau (docs/design/tabular.md).
 pub const STALL_TRIALS: usize = 10;
 
 /// Whether the last `k` iterations stalled: their best residual stayed above 99% of the best

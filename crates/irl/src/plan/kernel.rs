@@ -17,8 +17,8 @@ use crate::mdp::{Fanout, Transitions};
 /// Defines `fn $name` that runs `$any` (an `#[inline(always)]` function with the same
 /// arguments) compiled for the widest vector extension the CPU has: AVX-512, AVX2, or the
 /// baseline. The numbers are the same bit for bit, because the kernels have no fused
-/// multiply-adds: only the vector width changes (the exponentials run 2.4× faster with
-/// AVX-512 than with AVX2, and AVX2 twice as fast as SSE2, on this project's machines).
+/// multiply-adds: only the vector width changes, and each wider one runs the exponentials
+/// faster (docs/design/defaults.md).
 macro_rules! multiversion {
     ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) => $any:ident) => {
         $(#[$m])*
@@ -47,10 +47,9 @@ macro_rules! multiversion {
     };
 }
 
-/// Below this much work (non-zeros plus 4 per (s, a) entry) a step runs on one thread. Two
-/// threads measured faster from here: one MCE gradient on a 32×32 gridworld (3.3·10^4)
-/// 1.2–1.7 ms against 1.9–2.2 ms, a 48×48 `irl plan` (7·10^4) 1 ms faster of 13. The plan
-/// and the gradient run on rayon's workers as a whole, so each step's fork costs little.
+/// Below this much work (non-zeros plus 4 per (s, a) entry) a step runs on one thread; from
+/// here two threads are faster (docs/design/defaults.md). The plan and the gradient run on
+/// rayon's workers as a whole, so each step's fork costs little.
 pub(crate) const PAR_MIN_WORK: usize = 1 << 14;
 
 /// States per rayon task: about four tasks per thread, within [256, 4096]. Each state's

@@ -1,19 +1,19 @@
 //! A sequence of dependent passes over the states, run by a team of threads that stays
 //! together from the first pass to the last.
 //!
-//! Why: a 32×32 gradient is 100 passes of ~10 µs. Forking and joining rayon's workers for
-//! each pass cost a third of the time on two cores. Here the threads claim chunks in order
-//! from one counter, and a chunk of pass k waits only until every chunk of pass k − 1 is
-//! done (a second counter): one cache line per chunk instead of a fork and a join per pass.
-//! A thread that finds no partner does every chunk itself, so nothing waits on a thread that
-//! never came; each chunk's numbers are computed alone, so the team's size never changes
-//! them.
+//! Why: a gradient on a small grid is a hundred short passes, and forking and joining
+//! rayon's workers for each pass costs a large share of its time (docs/design/defaults.md).
+//! Here the threads claim chunks in order from one counter, and a chunk of pass k waits only
+//! until every chunk of pass k − 1 is done (a second counter): one cache line per chunk
+//! instead of a fork and a join per pass. A thread that finds no partner does every chunk
+//! itself, so nothing waits on a thread that never came; each chunk's numbers are computed
+//! alone, so the team's size never changes them.
 //!
 //! When other work shares the cores, a chunk may be claimed by a thread that is then off the
-//! CPU, and every pass after it waits for a time slice: maxent on the tour's world at a load
-//! of 3 on 2 cores took 30 s with the team against 3 s on one thread (1.9 s with the team when
-//! idle). So each call measures its time per chunk, and the next call runs as a team or
-//! alone, whichever has been faster lately, trying the other one every [`EXPLORE`] calls.
+//! CPU, and every pass after it waits for a time slice: under load a team can be many times
+//! slower than one thread, idle it is faster (docs/design/defaults.md). So each call measures
+//! its time per chunk, and the next call runs as a team or alone, whichever has been faster
+//! lately, trying the other one every [`EXPLORE`] calls.
 
 use std::marker::PhantomData;
 use std::ops::Range;
@@ -82,8 +82,8 @@ where
                 }
                 spins += 1;
                 // A short spin, then yield: when other processes share the cores, the chunk
-                // waited for may be on a thread that is off the CPU. (Four gradients at once
-                // on two cores: 0.8–1.1 s with 2^7 spins, 1.1–1.4 s with 2^12.)
+                // waited for may be on a thread that is off the CPU (a longer spin was slower
+                // under load; docs/design/defaults.md).
                 if spins < 1 << 7 {
                     std::hint::spin_loop();
                 } else {
