@@ -2,6 +2,7 @@
 against the number of demonstrations on the world they came from and on new worlds.
 
     python3 bench/deep_maxent_table.py [--irl target/release/irl] [--seeds 5] [--ns 8,16,32,64,128] [--new 3]
+        [--smoke]
 
 Each seed draws its own world (`irl env objectworld --horizon 50`: 32×32, 2 colours,
 determinism 0.7, discrete distance features, the tour's world) and its own demonstrations
@@ -10,6 +11,9 @@ the learned reward (its model: θ over the features, or the network) evaluated b
 `irl eval` on `--new` other objectworlds of the same settings (seeds 1000 + 10·seed + k).
 EVD: the greedy policy of the learned reward under the true one (lower is better), mean ± std
 over seeds (new worlds: over seeds × worlds). Pure standard library; prints Markdown tables.
+
+--smoke: the same code on 10×10 objectworlds, 2 seeds, 4 and 8 demonstrations, 1 new world
+(seconds).
 """
 
 import argparse
@@ -36,10 +40,14 @@ def main():
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--ns", default="8,16,32,64,128")
     ap.add_argument("--new", type=int, default=3)
+    ap.add_argument("--smoke", action="store_true", help="tiny sizes: a check that it runs")
     args = ap.parse_args()
+    world = ["env", "objectworld", "--horizon", "50"]
+    if args.smoke:
+        args.seeds, args.ns, args.new = 2, "4,8", 1
+        world += ["--size", "10"]
     ns = [int(x) for x in args.ns.split(",")]
     irl = [args.irl, "--quiet"]
-    world = ["env", "objectworld", "--horizon", "50"]
     own, new = {}, {}
     with tempfile.TemporaryDirectory() as d:
         for seed in range(args.seeds):

@@ -1,6 +1,7 @@
 """EVD against the number of demonstrations for the tabular learners — regenerates the table.
 
     python3 bench/evd_vs_demos.py [--irl target/release/irl] [--seeds 5] [--ns 4,8,16,32,64,128]
+        [--smoke]
 
 Worlds (each seed draws its own world and its own demonstrations):
 - objectworld: `irl env objectworld` with its defaults (32×32, C = 2 colours, 5 actions,
@@ -13,6 +14,9 @@ Learners: `irl learn maxent|mce|projection|max-margin` with their defaults, and
 `irl eval` (hard-optimal greedy policy of the learned reward, evaluated under the true one),
 reported as mean ± std over seeds.
 Pure standard library; prints a Markdown table.
+
+--smoke: the same code on a 10×10 objectworld and an 8×8 gridworld, 2 seeds, 4 and 8
+demonstrations (seconds).
 """
 
 import argparse
@@ -54,12 +58,18 @@ def main():
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--ns", default="4,8,16,32,64,128")
     ap.add_argument("--beta", default="5")
+    ap.add_argument("--smoke", action="store_true", help="tiny sizes: a check that it runs")
     args = ap.parse_args()
+    worlds = WORLDS
+    if args.smoke:
+        args.seeds, args.ns = 2, "4,8"
+        worlds = {"objectworld": WORLDS["objectworld"] + ["--size", "10"],
+                  "gridworld": [x if x != "16" else "8" for x in WORLDS["gridworld"]]}
     ns = [int(x) for x in args.ns.split(",")]
     irl = [args.irl, "--quiet"]
     rows = {}
     with tempfile.TemporaryDirectory() as d:
-        for world, flags in WORLDS.items():
+        for world, flags in worlds.items():
             for seed in range(args.seeds):
                 m = os.path.join(d, f"{world}{seed}.npz")
                 run(irl + flags + ["--seed", str(seed), "--out", m])

@@ -5,15 +5,19 @@
 # on mutated real files, with no
 # panic, no abort and no allocation beyond 1032× the file's size plus 1 MiB.
 #   bash bench/fuzz_readers.sh [CASES]      (default 100000 per reader family)
+#   bash bench/fuzz_readers.sh --smoke      the same tests, 100 cases, built with the `ci`
+#                                           profile (the test suite's build: nothing new to compile)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+profile=(--release)
+if [ "${1:-}" = --smoke ]; then profile=(--profile ci); set -- 100; fi
 cases=${1:-100000}
 export PROPTEST_CASES=$cases
 echo "== npz / npy readers, $cases cases" >&2
-cargo test --release -p irl --test fuzz_readers mutated
+cargo test "${profile[@]}" -p irl --test fuzz_readers mutated
 echo "== safetensors readers, $cases cases" >&2
-cargo test --release -p irl-deep --test fuzz_files mutated
+cargo test "${profile[@]}" -p irl-deep --test fuzz_files mutated
 echo "== checkpoints resumed (--resume), $((cases / 10)) cases per kind (a PPO run each)" >&2
-PROPTEST_CASES=$((cases / 10)) cargo test --release -p irl-deep --test fuzz_checkpoint
+PROPTEST_CASES=$((cases / 10)) cargo test "${profile[@]}" -p irl-deep --test fuzz_checkpoint
 echo "== TOML settings (--config), $((cases / 10)) cases (one process each)" >&2
-PROPTEST_CASES=$((cases / 10)) cargo test --release -p irl-cli --test fuzz_config
+PROPTEST_CASES=$((cases / 10)) cargo test "${profile[@]}" -p irl-cli --test fuzz_config

@@ -25,6 +25,11 @@ Needs its own venv (imitation pins gymnasium 0.29.1):
 
 Writes --out (JSON rows) and a markdown table beside it, in the layout of
 bench/imitation_table.py.
+
+--smoke: the same code on CartPole-v1 from bench/demos/classic (no --demos needed), GAIL,
+seed 0, one round of 2048 generator steps, 2 evaluation episodes, into a temporary --out
+(seconds; still needs imitation). A task outside seals/ has episodes of varying length, which
+imitation accepts only with allow_variable_horizon, so that is set for such a task.
 """
 import os
 
@@ -34,6 +39,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -82,7 +88,7 @@ def one_run(a, summary, task, algo, seed):
     trainer = {"gail": GAIL, "airl": AIRL}[algo](
         demonstrations=demos, demo_batch_size=1024, n_disc_updates_per_round=4, venv=venv,
         gen_algo=gen, reward_net=net, gen_replay_buffer_capacity=2048,
-        allow_variable_horizon=False,
+        allow_variable_horizon=not task.startswith("seals/"),
         custom_logger=imit_logger.configure(str(a.log_dir / f"{task.replace('/', '_')}_{algo}_{seed}"), ["csv"]))
     total = a.steps or STEPS[task]
     per = trainer.gen_train_timesteps
@@ -129,7 +135,7 @@ def table(rows):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--demos", type=Path, required=True, help="tools/make_sb3_demos.py's --out")
+    p.add_argument("--demos", type=Path, help="tools/make_sb3_demos.py's --out (required)")
     p.add_argument("--tasks", default=",".join(STEPS))
     p.add_argument("--algos", default="gail,airl")
     p.add_argument("--seeds", default="0,1,2")
@@ -140,7 +146,16 @@ def main():
     p.add_argument("--eval-seed", type=int, default=3000)
     p.add_argument("--full", action="store_true", help="train all steps even after 0.9")
     p.add_argument("--out", type=Path, default=Path("imitation_peer.json"))
+    p.add_argument("--smoke", action="store_true", help="tiny sizes: a check that it runs")
     a = p.parse_args()
+    if a.smoke:
+        smoke_dir = tempfile.TemporaryDirectory()  # removed at exit
+        a.demos = Path(__file__).resolve().parent / "demos" / "classic"
+        a.tasks, a.algos, a.seeds, a.steps = "CartPole-v1", "gail", "0", 2048
+        a.eval_every, a.eval_episodes, a.episodes = 2048, 2, 2
+        a.out = Path(smoke_dir.name) / "imitation_peer.json"
+    elif a.demos is None:
+        p.error("--demos is required")
     a.log_dir = a.out.with_name(a.out.stem + "_logs")
     summary = json.loads((a.demos / "summary.json").read_text())
     rows = [one_run(a, summary, t, x, int(s)) for t in a.tasks.split(",")

@@ -42,9 +42,9 @@ first 12 hex digits of its SHA-256 (`demos`; rows written before files were hash
 different expert from the same seed on another machine, and its rows are other runs. An
 existing --out is extended: a run whose task, algo, seed, trajectory count, steps, --extra and
 demonstrations file already have a row that succeeded is not run again (so an interrupted
-table goes on where it stopped, and the README's MuJoCo table grows run by run); --merge adds
+table goes on where it stopped, and the benchmarks page's MuJoCo table grows run by run); --merge adds
 the rows of other result files; --table-only prints the tables of --out. The MuJoCo
-demonstrations the README's table uses are committed in bench/demos (the default --demos; its
+demonstrations the benchmarks page's table uses are committed in bench/demos (the default --demos; its
 README says how they were made).
 
     python bench/imitation_table.py \
@@ -53,6 +53,10 @@ README says how they were made).
         --out bench/results/mujoco_imitation.json
 
 Needs numpy, gymnasium, safetensors (and seals for the seals/ ids).
+
+--smoke: the same code on CartPole-v1 from bench/demos/classic (its first 2 trajectories),
+gail, airl and bc with seed 0, 4096 generator steps, --reoptimise, 2 evaluation episodes,
+into a temporary --out (seconds).
 """
 import argparse
 import hashlib
@@ -60,6 +64,7 @@ import json
 import shlex
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -87,7 +92,7 @@ STEPS = {
 }
 
 
-# `irl train` experts for DAgger: (algo, steps), settings of the README's RL table.
+# `irl train` experts for DAgger: (algo, steps), settings of the RL benchmark (bench/rl_table.sh).
 EXPERTS = {
     "CartPole-v1": ("ppo", 100_000),
     "Acrobot-v1": ("trpo", 200_000),
@@ -368,7 +373,14 @@ def main():
                    help="other result files whose rows join --out's (a run already there wins)")
     p.add_argument("--rerun", action="store_true", help="run again what --out already has")
     p.add_argument("--table-only", action="store_true", help="print --out's tables, run nothing")
+    p.add_argument("--smoke", action="store_true", help="tiny sizes: a check that it runs")
     a = p.parse_args()
+    if a.smoke:
+        smoke_dir = tempfile.TemporaryDirectory()  # removed at exit
+        a.demos = Path(__file__).resolve().parent / "demos" / "classic"
+        a.tasks, a.algos, a.seeds, a.trajectories = "CartPole-v1", "gail,airl,bc", "0", "2"
+        a.steps, a.episodes, a.reoptimise = ["CartPole-v1=4096"], 2, True
+        a.out, a.policies, a.experts = Path(smoke_dir.name) / "results.json", None, None
     a.demos = a.demos.resolve()
     a.ids = {}
     a.steps = {**STEPS, **{k: int(float(v)) for k, v in (s.split("=", 1) for s in a.steps)}}

@@ -12,10 +12,13 @@ speed ratio, each timed for `--sb3-steps` (steps per second settle after a few u
 full budget their returns are scored too). Torch runs on one thread, as `irl train` does.
 
     /work/venvs/peers/bin/python bench/mujoco_rl.py [--tasks Hopper-v5 ...] [--algos ppo trpo]
-        [--seeds 0 1 2] [--steps 1000000] [--sb3-steps 100000] [--episodes 10] [--json OUT]
+        [--seeds 0 1 2] [--steps 1000000] [--sb3-steps 100000] [--episodes 10] [--json OUT] [--smoke]
 
 Needs stable-baselines3, gymnasium[mujoco]==1.4.0, mujoco==3.17.0 and safetensors in that venv.
 Prints a markdown table (returns: mean over the episodes; seconds: wall clock of the training).
+
+--smoke: the same code on Hopper-v5, PPO only, 2048 steps for each trainer, 1 evaluation
+episode (seconds; still the binary with the MuJoCo tasks).
 """
 import argparse
 import functools
@@ -105,7 +108,11 @@ def main():
     p.add_argument("--sb3-steps", type=int, default=100_000, help="0: no SB3 runs")
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--json", help="also write the rows here")
+    p.add_argument("--smoke", action="store_true", help="tiny sizes: a check that it runs")
     a = p.parse_args()
+    if a.smoke:
+        a.tasks, a.algos, a.seeds = ["Hopper-v5"], ["ppo"], [0]
+        a.steps, a.sb3_steps, a.episodes = 2048, 2048, 1
     rows = []
     print("| task | trainer | steps | seed | wall s | CPU s | steps/s | mean return |")
     print("|---|---|---|---|---|---|---|---|")

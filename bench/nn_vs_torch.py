@@ -1,18 +1,26 @@
 """PyTorch (CPU, float64, one thread) at the sizes of crates/irl-deep/benches/nn.rs.
 
-    /work/venvs/imit/bin/python bench/nn_vs_torch.py
+    /work/venvs/peers/bin/python bench/nn_vs_torch.py [--smoke]
 
 Times, per call: forward + backward of an 8 -> 64 -> 64 -> 2 tanh MLP (gradient of a sum of
 outputs times a fixed matrix, as the Rust bench's VJP) at batch 64, 2048, 4096; and the
 Fisher-vector product of the mean KL of a categorical policy (8 -> 64 -> 64 -> 4, batch 2048)
 the way SB3-contrib's TRPO does it: grad of (grad KL · v), double backward, with the KL
 graph built once (as the Rust side runs the forward pass once per `Policy::fisher`).
-Run right after `cargo bench -p irl-deep --bench nn` on the same machine and compare.
+Run right after `cargo bench -p irl-deep --bench nn` on the same machine and compare. Needs
+torch.
+
+--smoke: the same code, each timing over 0.05 s instead of 2 s.
 """
+import argparse
 import json
 import time
 
 import torch
+
+ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+ap.add_argument("--smoke", action="store_true", help="tiny sizes: a check that it runs")
+MIN_TIME = 0.05 if ap.parse_args().smoke else 2.0
 
 torch.set_num_threads(1)
 torch.manual_seed(0)
@@ -25,7 +33,7 @@ def mlp(n_out):
         torch.nn.Linear(64, n_out)).to(dt)
 
 
-def timeit(f, min_time=2.0):
+def timeit(f, min_time=MIN_TIME):
     f()
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < min_time:

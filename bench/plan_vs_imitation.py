@@ -1,6 +1,10 @@
 """`irl plan` against imitation's soft planner, in the same run, on the same P.
 
     /work/venvs/imit/bin/python bench/plan_vs_imitation.py [--irl target/release/irl] [--big 1000]
+        [--smoke]
+
+Needs imitation (its `mce_irl` module) and numpy in the interpreter that runs it, and
+/usr/bin/time (GNU time, for -v) for part 2.
 
 1. 48×48 slip gridworld (4 actions, slip 0.2, H = 50): the whole `irl plan --keys Dcum`
    process (reading the file included) against imitation's mce_partition_fh +
@@ -11,6 +15,9 @@
 Worlds come from `irl env gridworld` when the binary has it, else from the numpy builder
 below (the same semantics: with probability 1 − slip the intended move, with probability
 slip a uniformly random one of the 4 moves; moves off the grid stay in place).
+
+--smoke: the same code on an 8×8 gridworld (2 runs of each) and a 20×20 one for part 2
+(seconds).
 """
 
 import argparse
@@ -103,7 +110,10 @@ def main():
     ap.add_argument("--small", type=int, default=48)
     ap.add_argument("--big", type=int, default=1000, help="0 to skip")
     ap.add_argument("--repeats", type=int, default=10)
+    ap.add_argument("--smoke", action="store_true", help="tiny sizes: a check that it runs")
     args = ap.parse_args()
+    if args.smoke:
+        args.small, args.big, args.repeats = 8, 20, 2
     from imitation.algorithms.mce_irl import mce_occupancy_measures, mce_partition_fh
 
     tmp = tempfile.mkdtemp(prefix="irl-bench-")

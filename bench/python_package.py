@@ -1,7 +1,7 @@
 """The Python package in-process against the Python peers, in the same run.
 
     python bench/python_package.py [--imitation-python /path/to/imitation-venv/bin/python]
-        [--out bench_python.json]
+        [--out bench_python.json] [--smoke]
 
 Run with a Python where `irl` (pip install .) and Gymnasium 1.x are installed; imitation
 pins an older Gymnasium, so its planner is timed in its own interpreter
@@ -15,6 +15,8 @@ pins an older Gymnasium, so its planner is timed in its own interpreter
    "vector_entry_point")`), 20 000 steps of random actions each.
 
 Prints one JSON object (and writes it with --out): medians, ratios.
+
+--smoke: the same code on an 8×8 gridworld (3 plans) and 500 vector steps (seconds).
 """
 
 import argparse
@@ -58,12 +60,12 @@ def median_time(f, repeat):
     return statistics.median(ts)
 
 
-def bench_plan(imitation_python, repeat):
-    mdp = irl.worlds.gridworld(size=48, slip=0.2, horizon=50)
+def bench_plan(imitation_python, repeat, size=48):
+    mdp = irl.worlds.gridworld(size=size, slip=0.2, horizon=50)
     r = np.asarray(mdp.reward)
     irl.plan(mdp, r, keys=("Dcum",))  # warm
     ours = median_time(lambda: irl.plan(mdp, r, keys=("Dcum",)), repeat)
-    row = {"task": "plan 48×48 slip gridworld H=50 keys=Dcum", "irl_ms": ours * 1e3}
+    row = {"task": f"plan {size}×{size} slip gridworld H=50 keys=Dcum", "irl_ms": ours * 1e3}
     if imitation_python:
         with tempfile.TemporaryDirectory() as d:
             np.savez(os.path.join(d, "p.npz"), P=mdp.to_dense(), r=r, H=mdp.horizon, init=np.asarray(mdp.initial))
@@ -117,8 +119,13 @@ def main():
     p.add_argument("--imitation-python", default=None)
     p.add_argument("--repeat", type=int, default=50)
     p.add_argument("--out", default=None)
+    p.add_argument("--smoke", action="store_true", help="tiny sizes: a check that it runs")
     a = p.parse_args()
-    out = {"irl": irl.__version__, "plan": bench_plan(a.imitation_python, a.repeat), "vec": bench_vec()}
+    if a.smoke:
+        plan, vec = bench_plan(a.imitation_python, 3, size=8), bench_vec(steps=500)
+    else:
+        plan, vec = bench_plan(a.imitation_python, a.repeat), bench_vec()
+    out = {"irl": irl.__version__, "plan": plan, "vec": vec}
     text = json.dumps(out, indent=1)
     print(text)
     if a.out:
