@@ -6,9 +6,17 @@ its own step budget, so the flag no longer tells a cut from a fall. A trajectory
 before the cut keeps its fall; `terminated` / `truncated` (irl's extension) are dropped, as
 imitation's files have none. numpy only.
 
-    python tools/cut_demos.py IN.npz OUT.npz --steps 200
+    python tools/cut_demos.py IN.npz OUT.npz --steps 200 [--summary DIR/summary.json]
+
+With --summary, the cut file gets an entry in that summary.json (as tools/make_sb3_demos.py
+writes them) copied from IN's: the same task, demonstrator and returns — the demonstrator's
+whole episodes, which scale a learner's return — with the cut file's name, bytes and episode
+lengths, `cut_from` and `cut_steps`, and `n_terminated` / `n_truncated` as the task's own
+termination test would tell them (the falls kept before the cut; the rest is cut).
 """
 import argparse
+import json
+import os
 
 import numpy as np
 
@@ -43,13 +51,46 @@ def main():
     p.add_argument("inp")
     p.add_argument("out")
     p.add_argument("--steps", type=int, default=200)
+    p.add_argument("--summary", help="summary.json holding IN's entry; OUT's is added to it")
     a = p.parse_args()
     with np.load(a.inp) as d:
         out = cut({k: d[k] for k in d.files if k != "infos"}, a.steps)
-    with open(a.out, "wb") as f:
+    tmp = a.out + ".tmp"
+    with open(tmp, "wb") as f:
         np.savez_compressed(f, **out)
+    os.replace(tmp, a.out)
     n = len(out["indices"]) + 1
     print(f"{a.out}: {n} trajectories cut to at most {a.steps} steps ({len(out['acts'])} actions)")
+    if a.summary:
+        add_entry(a.summary, a.inp, a.out, out, a.steps)
+
+
+def stem(path):
+    return os.path.basename(path)[:-len(".npz")] if path.endswith(".npz") else os.path.basename(path)
+
+
+def add_entry(summary_path, inp, out_path, out, steps):
+    """OUT's entry in summary.json, from IN's (see the module docs)."""
+    with open(summary_path) as f:
+        summary = json.load(f)
+    src = stem(inp)
+    if src not in summary:
+        raise SystemExit(f"{summary_path}: no entry {src!r} for {inp}")
+    entry = dict(summary[src])
+    lengths = np.diff(np.concatenate([[0], out["indices"], [len(out["acts"])]])).astype(int)
+    # A trajectory no longer than the cut is kept whole, with its own ending: a fall where the
+    # source's episode ended before the task's time limit (the source's longest episode).
+    old = summary[src]["episode_lengths"]
+    n_term = sum(1 for t in old if t <= steps and t < max(old))
+    entry.update(file=os.path.basename(out_path), bytes=os.path.getsize(out_path),
+                 episode_lengths=[int(t) for t in lengths], cut_from=os.path.basename(inp),
+                 cut_steps=steps, n_terminated=n_term, n_truncated=len(lengths) - n_term)
+    summary[stem(out_path)] = entry
+    tmp = summary_path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(summary, f, indent=1)
+        f.write("\n")
+    os.replace(tmp, summary_path)
 
 
 if __name__ == "__main__":
