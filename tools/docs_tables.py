@@ -301,6 +301,24 @@ def to_09(rs):
         for r in rs)
 
 
+def log_agrees(r):
+    """Whether the run's last logged evaluation (10 deterministic episodes of the current policy)
+    and the saved file's Gymnasium evaluation agree within their spread (the larger of the two
+    standard deviations, and at least 1 % of the return's size); None where the run logged
+    no evaluation."""
+    line = r.get("line") or {}
+    m, sd = line.get("eval_mean_return"), line.get("eval_std_return")
+    if m is None or not ok(r):
+        return None
+    tol = max(sd or 0.0, r.get("std_return") or 0.0, 0.01 * abs(r["mean_return"]))
+    return abs(m - r["mean_return"]) <= tol
+
+
+def agreement(rs):
+    v = [a for a in (log_agrees(r) for r in rs) if a is not None]
+    return f"{sum(v)} of {len(v)}" if v else ""
+
+
 def imitation_learner_table(rows, demos):
     """One table row per task × demonstrations × trajectory count × setting, seeds in it."""
     notes, body = [], []
@@ -322,10 +340,11 @@ def imitation_learner_table(rows, demos):
             f"{r0['expert_return']:.1f} / {r0['random_return']:.1f}", per_seed(rs),
             f2(mean(r["scaled"] for r in good)) if good else "—",
             f1(mean(r["mean_return"] for r in good)) if good else "—",
-            secs(mean(r["seconds"] for r in rs)), to_09(rs)])
+            secs(mean(r["seconds"] for r in rs)), to_09(rs), agreement(rs)])
     head = ["demonstrations", "file (SHA-256, first 12)", "trajectories", "setting", "steps",
             "expert / random return", "scaled return per seed", "mean", "mean return",
-            "seconds per run (mean)", "steps / seconds to 0.9 per seed"]
+            "seconds per run (mean)", "steps / seconds to 0.9 per seed",
+            "log's last evaluation agrees with the saved file's"]
     text = md_table(head, body)
     if notes:
         text += "\n\n" + "\n".join(f"- ({chr(ord('a') + i)}) {n}" for i, n in enumerate(notes))

@@ -29,8 +29,6 @@ echo "== MuJoCo tasks (--features mujoco): clippy, steps against Gymnasium (fixt
 export IRL_MUJOCO_PYTHON="$PWD/$venv/bin/python"
 cargo clippy -p irl-gym --features mujoco --all-targets -- -D warnings
 cargo test --profile ci -p irl-gym --features mujoco
-echo "== irl with the MuJoCo tasks (target/ci/irl, for the docs' MuJoCo blocks)" >&2
-cargo build --profile ci -p irl-cli --features mujoco
 echo "== Python: pip install ., pytest python/tests" >&2
 "$venv/bin/pip" install --quiet --disable-pip-version-check --no-build-isolation .
 IRL_BIN=target/ci/irl "$venv/bin/python" -m pytest -q python/tests
@@ -39,4 +37,8 @@ IRL_BIN=target/ci/irl PYTHON="$venv/bin/python" bash tools/bench_smoke.sh
 echo "== documentation: the site (tools/docs.sh), then every code block (tools/docs_test.py)" >&2
 bash tools/docs.sh
 "$venv/bin/python" tools/test_docs_test.py
-"$venv/bin/python" tools/docs_test.py --irl target/ci/irl --python "$venv/bin/python" --jobs 2 --require-mujoco
+# The docs' MuJoCo blocks need irl with the feature: built last (the builds before are
+# without it) and copied aside.
+cargo build --profile ci -p irl-cli --features mujoco
+cp target/ci/irl target/ci/irl-mujoco
+"$venv/bin/python" tools/docs_test.py --irl target/ci/irl-mujoco --python "$venv/bin/python" --jobs 2 --require-mujoco
