@@ -6,6 +6,8 @@ repo_url: https://github.com/irl-rs/irl
 docs_dir: docs
 site_dir: target/site
 strict: true
+hooks:
+  - tools/mkdocs_hooks.py
 theme:
   name: material
   font: false          # no web fonts fetched: the site reads offline
