@@ -8,6 +8,11 @@
 //! `train_ppo(…, &mut EnvReward, …)` is RL on the true reward; GAIL / AIRL pass a
 //! discriminator's reward to the same loop.
 //!
+//! The off-policy learners (DQN, soft Q-learning, TD3, SAC) are to stand on three files,
+//! tested alone like the rest: a replay buffer with n-step returns ([`replay`]), TD targets and
+//! Polyak-averaged target networks ([`td`]), and the maximum-entropy maths — soft value,
+//! tanh-squashed Gaussian, automatic temperature ([`soft`]).
+//!
 //! Reproducibility: environment `i` resets from stream `i` of the seed, actions are drawn
 //! from one stream on the calling thread, minibatches are shuffled from another, so the same
 //! seed gives the same policy bytes whatever the number of threads.
@@ -25,7 +30,10 @@ pub mod normalize;
 pub mod objectives;
 pub mod on_policy;
 pub mod ppo;
+pub mod replay;
 pub mod rollout;
+pub mod soft;
+pub mod td;
 pub mod trpo;
 
 pub use config::{PpoConfig, TrpoConfig};
