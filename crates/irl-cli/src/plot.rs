@@ -88,6 +88,21 @@ pub fn heatmaps(panels: &[Heatmap<'_>], out: &Path) -> Result<()> {
     })
 }
 
+/// A tick label: whole numbers without a decimal point ("200000", not "200000.0"); others in
+/// the shortest form that tells neighbouring ticks apart.
+fn tick(v: f64) -> String {
+    if v == v.trunc() && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else if v.abs() < 1e-2 || v.abs() >= 1e15 {
+        format!("{v:.1e}")
+    } else {
+        format!("{v:.3}")
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    }
+}
+
 fn draw_heatmap(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     panel: &Heatmap<'_>,
@@ -101,21 +116,22 @@ fn draw_heatmap(
         .margin(8)
         .x_label_area_size(20)
         .y_label_area_size(30)
-        .build_cartesian_2d(0.0..w as f64, 0.0..h as f64)?;
+        // Cell k is centred on k, so the axes' ticks fall on cells and read 0-based on both.
+        .build_cartesian_2d(-0.5..w as f64 - 0.5, -0.5..h as f64 - 0.5)?;
     chart
         .configure_mesh()
         .disable_mesh()
         .x_labels(5)
         .y_labels(5)
-        .x_label_formatter(&|x| format!("{}", x.floor() as i64))
-        .y_label_formatter(&|y| format!("{}", (h as f64 - y).floor() as i64))
+        .x_label_formatter(&|x| format!("{}", x.round() as i64))
+        .y_label_formatter(&|y| format!("{}", (h as f64 - 1.0 - y).round() as i64))
         .label_style(("sans-serif", 12))
         .draw()?;
     chart.draw_series(panel.values.iter().enumerate().map(|(i, &v)| {
         // Row 0 at the top, as the grid is printed.
         let (x, y) = ((i % w) as f64, (h - 1 - i / w) as f64);
         let c = ViridisRGB.get_color_normalized(v as f32, lo as f32, hi as f32);
-        Rectangle::new([(x, y), (x + 1.0, y + 1.0)], c.filled())
+        Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], c.filled())
     }))?;
     // Colour bar with its range.
     let mut cb = ChartBuilder::on(&bar)
@@ -182,6 +198,8 @@ pub fn curves(
             .configure_mesh()
             .x_desc(xlabel)
             .y_desc(ylabel)
+            .x_label_formatter(&|x| tick(*x))
+            .y_label_formatter(&|y| tick(*y))
             .label_style(("sans-serif", 13))
             .draw()?;
         for (k, s) in series.iter().enumerate() {
@@ -229,6 +247,16 @@ fn finite_range(v: &[f64]) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn ticks_read_as_numbers() {
+        assert_eq!(super::tick(200000.0), "200000");
+        assert_eq!(super::tick(-3.0), "-3");
+        assert_eq!(super::tick(0.5), "0.5");
+        assert_eq!(super::tick(0.25), "0.25");
+        assert_eq!(super::tick(1.125), "1.125");
+        assert_eq!(super::tick(0.0001), "1.0e-4");
+    }
+
     use super::*;
 
     #[test]
