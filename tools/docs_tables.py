@@ -884,7 +884,8 @@ def imitation_snippets(ctx, fname, rows, title, anchor, cmds, unrec, plot=None):
         algos = sorted({r["algo"] for r in rs}, key=algo_rank)
         text = [f"### {title[0].upper() + title[1:]}", "",
                 f"{plural(len(rs), 'run')} of `{'`, `'.join(algos)}` in "
-                f"{link('bench/results/' + fname)} ({link('bench/imitation_table.py')}): each "
+                f"{' and '.join(link('bench/results/' + x) for x in ([fname] if isinstance(fname, str) else fname))} "
+                f"({link('bench/imitation_table.py')}): each "
                 f"saved policy run in Gymnasium for {episodes_of(rs)} episodes, scaled by the "
                 "demonstrator's and a random policy's returns (demonstrator 1, random 0). Seeds, "
                 "mean and setting per row; \"steps / seconds to 0.9\": when the training episodes' "
@@ -928,10 +929,22 @@ def section_live_shift_mujoco(ctx, fname):
     return out
 
 
+# Results files of the same table, written apart by runs that shared the machine: the first
+# names the section, the others join it.
+OTHER_DEMONSTRATORS = ["sac_demos_mujoco.json", "sac_demos_halfcheetah.json"]
+
+
 def section_other_demonstrators(ctx, fname):
-    rows = ctx.rows[fname]
+    parts = [f for f in OTHER_DEMONSTRATORS if f in ctx.rows]
+    rows = [r for f in parts for r in ctx.rows[f]]
+    ctx.used.update(parts)
     demos = ctx.demos
-    cmds, unrec = imitation_commands(fname, rows, demos)
+    cmds = []
+    unrec = False
+    for f in parts:
+        c, u = imitation_commands(f, ctx.rows[f], demos)
+        cmds += c
+        unrec = unrec or u
     algos = sorted({label(r) for r in rows}, key=lambda x: algo_rank(x.split(" ")[0]) + (x,))
     body = []
     names = sorted({(r["env"], demos_name(r)) for r in rows}, key=lambda x: (env_rank(x[0]), x[1]))
@@ -950,10 +963,10 @@ def section_other_demonstrators(ctx, fname):
            f"termination). Scaled return (random 0, demonstrator 1), {episodes_of(rows)} episodes "
            "in Gymnasium per saved policy; a cell is the mean, then each seed's. The "
            f"demonstrators are described in {link('bench/demos/README.md')}.", "",
-           source_line(fname, "bench/imitation_table.py", len(rows)), "",
+           *[source_line(f, "bench/imitation_table.py", len(ctx.rows[f])) for f in parts], "",
            md_table(["demonstrations", "demonstrator (bench/demos/summary.json)"] + algos, body), "",
            "Made by", "", text_block(cmds), ""]
-    imitation_snippets(ctx, fname, rows, "demonstrators of other kinds on MuJoCo",
+    imitation_snippets(ctx, parts, rows, "demonstrators of other kinds on MuJoCo",
                        "other-demonstrators", cmds, unrec)
     return out
 
@@ -1409,7 +1422,7 @@ def headline(ctx):
             f"{'/'.join(map(str, n_seeds))} seeds each, lowest seed {f2(worst)}), the saved file run in "
             f"Gymnasium (random policy 0, demonstrator 1); each row at the defaults of its day — "
             f"[`bench/results/mujoco_imitation.json`](bench/results/mujoco_imitation.json).")
-    rows = ctx.rows.get("sac_demos_mujoco.json", [])
+    rows = [r for f in OTHER_DEMONSTRATORS for r in ctx.rows.get(f, [])]
     adv = [r for r in rows if ok(r) and r["algo"] in ("gail", "airl") and label(r) == r["algo"]]
     if adv:
         names = sorted({r["task"].split(" (")[0] for r in adv})
@@ -1419,7 +1432,8 @@ def headline(ctx):
             f"({plural(len(names), 'file')} so far): {plural(len(adv), 'run')}, scaled return "
             f"{f2(min(r['scaled'] for r in adv))} to {f2(max(r['scaled'] for r in adv))}, mean "
             f"{f2(mean(r['scaled'] for r in adv))} — "
-            f"[`bench/results/sac_demos_mujoco.json`](bench/results/sac_demos_mujoco.json).")
+            + ", ".join(f"[`bench/results/{f}`](bench/results/{f})" for f in OTHER_DEMONSTRATORS
+                        if f in ctx.rows) + ".")
     rows = ctx.rows.get("tabular_defaults.json", [])
     det = [r for r in rows if r.get("kind") == "deterministic"]
     sto = [r for r in rows if r.get("kind") == "stochastic"]
