@@ -8,7 +8,8 @@ The data path reads like the lecture:
 
 Every function releases the GIL while it computes and stops on Ctrl-C (KeyboardInterrupt,
 nothing written). Bad input raises ValueError (FileNotFoundError for a missing file) with the
-command line's one-line message. Settings are the command line's flags as keyword arguments
+command line's one-line message; an exception raised by a user's Gymnasium environment reaches
+the caller as itself, with irl's context as a note. Settings are the command line's flags as keyword arguments
 (`irl learn mce --max-iters 200` is `irl.learn("mce", mdp, demos, max_iters=200)`).
 """
 

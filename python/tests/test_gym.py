@@ -263,3 +263,107 @@ def test_gail_learns_on_a_user_defined_gymnasium_env(expert_demos):
         irl.train("ppo", python_cartpole_vec(2, gymnasium.vector.AutoresetMode.NEXT_STEP), 1000, max_episode_steps=500)
     with pytest.raises(ValueError, match="max_episode_steps"):
         irl.train("ppo", gymnasium.vector.SyncVectorEnv([PythonCartPole] * 2, autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP), 1000)
+
+
+class Boom(RuntimeError):
+    """A user's own exception class."""
+
+
+class RaisingCartPole(PythonCartPole):
+    """PythonCartPole whose `step` raises `raise_` from its call `on_step` on, or whose `reset`
+    does from its call `on_reset` on."""
+
+    def __init__(self, on_step=None, on_reset=None, raise_=Boom):
+        super().__init__()
+        self.on_step, self.on_reset, self.raise_ = on_step, on_reset, raise_
+        self.steps = self.resets = 0
+
+    def step(self, action):
+        self.steps += 1
+        if self.on_step is not None and self.steps >= self.on_step:
+            raise self.raise_(f"step {self.steps} went boom")
+        return super().step(action)
+
+    def reset(self, **kw):
+        self.resets += 1
+        if self.on_reset is not None and self.resets >= self.on_reset:
+            raise self.raise_(f"reset {self.resets} went boom")
+        return super().reset(**kw)
+
+
+def raising_vec(n=2, mode=gymnasium.vector.AutoresetMode.SAME_STEP, **kw):
+    from gymnasium.wrappers import TimeLimit
+
+    return gymnasium.vector.SyncVectorEnv([lambda: TimeLimit(RaisingCartPole(**kw), 500)] * n, autoreset_mode=mode)
+
+
+def raised_in(info, function):
+    """Whether the traceback of the caught exception goes down to `function` of this file."""
+    import traceback
+
+    return any(f.name == function and f.filename == __file__ for f in traceback.extract_tb(info.value.__traceback__))
+
+
+def notes(info):
+    # add_note from Python 3.11; before, irl sets PEP 678's `__notes__` itself.
+    return "\n".join(getattr(info.value, "__notes__", []))
+
+
+def test_an_exception_of_a_user_env_reaches_the_caller_as_itself():
+    common = dict(max_episode_steps=500, quiet=True)
+    with pytest.raises(Boom) as info:
+        irl.train("ppo", raising_vec(on_step=5), 10_000, **common)
+    assert str(info.value) == "step 5 went boom"
+    assert type(info.value) is Boom and raised_in(info, "step")
+    assert 'irl.train("ppo")' in notes(info) and "step() (call 5 of the run)" in notes(info)
+    # the first reset
+    with pytest.raises(Boom) as info:
+        irl.train("trpo", raising_vec(on_reset=1), 10_000, **common)
+    assert str(info.value) == "reset 1 went boom"
+    assert raised_in(info, "reset")
+    assert 'irl.train("trpo")' in notes(info) and "reset(seed=0)" in notes(info)
+    # a reset of autoreset DISABLED, masked, once an episode ended
+    with pytest.raises(Boom) as info:
+        irl.train("ppo", raising_vec(mode=gymnasium.vector.AutoresetMode.DISABLED, on_reset=2), 10_000, **common)
+    assert str(info.value) == "reset 2 went boom"
+    assert raised_in(info, "reset") and "reset_mask" in notes(info)
+    # as any Ctrl-C
+    with pytest.raises(KeyboardInterrupt, match="interrupted"):
+        irl.train("ppo", raising_vec(on_step=3, raise_=KeyboardInterrupt), 10_000, **common)
+    # imitation steps the env too
+    env = PythonCartPole()
+    rng = np.random.default_rng(0)
+    obs, acts = [], []
+    for k in range(3):
+        o, _ = env.reset(seed=k)
+        os_, as_ = [o], []
+        while True:
+            a = int(rng.integers(2))
+            o, _, term, trunc, _ = env.step(a)
+            os_.append(o)
+            as_.append(a)
+            if term or trunc:
+                break
+        obs.append(np.array(os_))
+        acts.append(np.array(as_))
+    demos = irl.Trajectories(obs, acts, [True] * 3, terminated=[True] * 3)
+    for algo in ("gail", "airl"):
+        with pytest.raises(Boom) as info:
+            irl.imitate(algo, raising_vec(on_step=7), demos, steps=10_000, **common)
+        assert str(info.value) == "step 7 went boom"
+        assert f'irl.imitate("{algo}")' in notes(info) and raised_in(info, "step")
+
+
+def test_what_a_user_env_returns_wrong_is_value_error():
+    class NanCartPole(PythonCartPole):
+        def step(self, action):
+            obs, *rest = super().step(action)
+            return np.full_like(obs, np.nan), *rest
+
+    from gymnasium.wrappers import TimeLimit
+
+    venv = gymnasium.vector.SyncVectorEnv([lambda: TimeLimit(NanCartPole(), 500)] * 2,
+                                          autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP)
+    with pytest.raises(ValueError, match="finite") as info:
+        irl.train("ppo", venv, 10_000, max_episode_steps=500, quiet=True)
+    assert not hasattr(info.value, "__notes__")

@@ -518,9 +518,10 @@ impl Target {
         }
     }
 
-    fn flag(&self) -> Option<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    /// What the user's environment raised, to end the call with (see [`raised_or`]).
+    fn raised(&self) -> Option<Raised> {
         match self {
-            Target::Custom(g) => Some(g.interrupted.clone()),
+            Target::Custom(g) => Some(g.raised.clone()),
             Target::Id(_) => None,
         }
     }
@@ -562,14 +563,68 @@ fn simulator(id: &str, custom: Option<GymVectorEnv>) -> irl_deep::rl::Simulator<
     }
 }
 
-/// A KeyboardInterrupt raised inside the user's environment ends the call as one.
-fn interrupted_or(flag: &Option<std::sync::Arc<std::sync::atomic::AtomicBool>>, e: PyErr) -> PyErr {
-    match flag {
-        Some(f) if f.load(std::sync::atomic::Ordering::Relaxed) => {
-            pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
+/// What a user's environment raised while a learner stepped it, shared between the
+/// [`GymVectorEnv`] (which the learner owns, without the GIL) and the call that returns.
+#[derive(Clone, Default)]
+pub(crate) struct Raised {
+    /// Set when the environment's Python code raised KeyboardInterrupt (anywhere, also in
+    /// irl's reading of what it returned).
+    interrupted: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// The first exception the environment's own `reset` / `step` raised, and which call.
+    first: std::sync::Arc<Mutex<Option<(PyErr, String)>>>,
+}
+
+impl Raised {
+    fn keep(&self, py: Python<'_>, e: &PyErr, what: String) {
+        let mut first = self.first.lock().unwrap_or_else(|p| p.into_inner());
+        if first.is_none() {
+            *first = Some((e.clone_ref(py), what));
         }
-        _ => e,
     }
+}
+
+/// The error a call that stepped a user's environment ends with: a KeyboardInterrupt raised
+/// inside the environment as every Ctrl-C (`KeyboardInterrupt("interrupted")`); an exception
+/// the environment's `reset` / `step` raised as itself (its class, message and traceback),
+/// with irl's context as a PEP 678 note; else `e`, irl's own error (the run stopped on it).
+fn raised_or(py: Python<'_>, raised: &Option<Raised>, call: &str, e: PyErr) -> PyErr {
+    let Some(r) = raised else { return e };
+    if r.interrupted.load(std::sync::atomic::Ordering::Relaxed) {
+        return pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted");
+    }
+    let first = r.first.lock().unwrap_or_else(|p| p.into_inner()).take();
+    let Some((own, what)) = first else { return e };
+    add_note(
+        py,
+        &own,
+        format!(
+            "irl: raised by the environment's {what} during {call}; the run stopped and returned nothing"
+        ),
+    );
+    own
+}
+
+/// PEP 678's `add_note` (Python ≥ 3.11). Before 3.11 the note goes to `__notes__`, the same
+/// attribute, which the `exceptiongroup` backport (pytest's there) prints and the bare
+/// interpreter ignores; an exception that takes no attributes is left as is.
+fn add_note(py: Python<'_>, e: &PyErr, note: String) {
+    let v = e.value(py);
+    let _ = if v.hasattr("add_note").unwrap_or(false) {
+        v.call_method1("add_note", (note,)).map(drop)
+    } else {
+        (|| -> PyResult<()> {
+            let notes = match v.getattr("__notes__") {
+                Ok(n) => n,
+                Err(_) => {
+                    let n = pyo3::types::PyList::empty(py);
+                    v.setattr("__notes__", &n)?;
+                    n.into_any()
+                }
+            };
+            notes.call_method1("append", (note,))?;
+            Ok(())
+        })()
+    };
 }
 
 /// The checkpoint settings of `checkpoint=`, `checkpoint_every=`, `resume=`.
@@ -649,7 +704,7 @@ fn train<'py>(
             )));
         }
     };
-    let flag = target.flag();
+    let raised = target.raised();
     let (env_id, user_env) = target.into_parts();
     let start = std::time::Instant::now();
     let spec = reward.clone();
@@ -672,7 +727,7 @@ fn train<'py>(
         let ck = ck.as_ref().map(|(c, m)| (*c, m.as_str()));
         irl_deep::rl::on_policy::train_with(sim, &algo, steps, seed, source.as_mut(), ck, p)
     })
-    .map_err(|e| interrupted_or(&flag, e))?;
+    .map_err(|e| raised_or(py, &raised, &format!("irl.train(\"{algo}\")"), e))?;
     let seconds = start.elapsed().as_secs_f64();
     let meta = vec![
         ("algo".to_string(), algo.to_string()),
@@ -774,7 +829,8 @@ fn imitate<'py>(
             ("steps".to_string(), steps.to_string()),
         ]
     };
-    let flag = target.flag();
+    let raised = target.raised();
+    let call = format!("irl.imitate(\"{algo}\")");
     match algo {
         "gail" | "airl" => {
             if steps == 0 {
@@ -802,7 +858,7 @@ fn imitate<'py>(
                     p.set_len(steps);
                     train_gail(simulator(id, user_env), &expert, &cfg, steps, seed, ck, p)
                 })
-                .map_err(|e| interrupted_or(&flag, e))?;
+                .map_err(|e| raised_or(py, &raised, &call, e))?;
                 let learned = fit.reward.learned(id);
                 (fit.trained, learned, text)
             } else {
@@ -818,7 +874,7 @@ fn imitate<'py>(
                     p.set_len(steps);
                     train_airl(simulator(id, user_env), &expert, &cfg, steps, seed, ck, p)
                 })
-                .map_err(|e| interrupted_or(&flag, e))?;
+                .map_err(|e| raised_or(py, &raised, &call, e))?;
                 let learned = fit.reward.learned(id, &act_space);
                 (fit.trained, learned, text)
             };
@@ -991,8 +1047,10 @@ pub(crate) struct GymVectorEnv {
     seed: u64,
     ret: Vec<f64>,
     len: Vec<usize>,
-    /// Set when the environment's Python code raised KeyboardInterrupt.
-    pub(crate) interrupted: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// The calls of `step` so far (for the note on what the environment raised).
+    steps: u64,
+    /// What the environment raised: the call that stepped it ends with that.
+    raised: Raised,
 }
 
 fn box_of(space: &Bound<'_, PyAny>, what: &str) -> PyResult<Space> {
@@ -1068,16 +1126,26 @@ impl GymVectorEnv {
             seed,
             ret: vec![0.0; n],
             len: vec![0; n],
-            interrupted: Default::default(),
+            steps: 0,
+            raised: Raised::default(),
         })
     }
 
+    /// A Python error as the learner's: the run stops on it (the call that stepped the
+    /// environment re-raises what the environment raised, see [`raised_or`]).
     fn err(&self, py: Python<'_>, e: PyErr) -> irl_gym::Error {
         if e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py) {
-            self.interrupted
+            self.raised
+                .interrupted
                 .store(true, std::sync::atomic::Ordering::Relaxed);
         }
         irl_gym::Error::Invalid(format!("the environment raised {e}"))
+    }
+
+    /// The result of the user's own code (`reset`, `step`): an exception it raised is kept,
+    /// to reach the caller as itself; `what` names the call.
+    fn own<T>(&self, py: Python<'_>, r: PyResult<T>, what: impl FnOnce() -> String) -> PyResult<T> {
+        r.inspect_err(|e| self.raised.keep(py, e, what()))
     }
 
     fn rows(&self, x: &Bound<'_, PyAny>, out: &mut [f64], what: &str) -> PyResult<()> {
@@ -1129,7 +1197,11 @@ impl irl_gym::VectorEnv for GymVectorEnv {
         Python::attach(|py| -> PyResult<()> {
             let kw = PyDict::new(py);
             kw.set_item("seed", self.seed)?;
-            let r = self.env.bind(py).call_method("reset", (), Some(&kw))?;
+            let r = self.own(
+                py,
+                self.env.bind(py).call_method("reset", (), Some(&kw)),
+                || format!("reset(seed={})", self.seed),
+            )?;
             let obs = r.get_item(0)?;
             self.rows(&obs, &mut out.obs, "reset's observations")
         })
@@ -1147,6 +1219,8 @@ impl irl_gym::VectorEnv for GymVectorEnv {
 
     fn step(&mut self, actions: Actions<'_>, out: &mut VecStep) -> Result<(), irl_gym::Error> {
         let d = self.obs_dim;
+        self.steps += 1;
+        let call = self.steps;
         Python::attach(|py| -> PyResult<()> {
             let np = py.import("numpy")?;
             let a = match actions {
@@ -1160,7 +1234,9 @@ impl irl_gym::VectorEnv for GymVectorEnv {
                 }
             };
             let a = np.call_method1("asarray", (a, self.act_dtype.bind(py)))?;
-            let r = self.env.bind(py).call_method1("step", (a,))?;
+            let r = self.own(py, self.env.bind(py).call_method1("step", (a,)), || {
+                format!("step() (call {call} of the run)")
+            })?;
             let (obs, rew, term, trunc, info) = (
                 r.get_item(0)?,
                 r.get_item(1)?,
@@ -1205,7 +1281,9 @@ impl irl_gym::VectorEnv for GymVectorEnv {
                 let opts = PyDict::new(py);
                 opts.set_item("reset_mask", done.clone().into_pyarray(py))?;
                 kw.set_item("options", opts)?;
-                let r = self.env.bind(py).call_method("reset", (), Some(&kw))?;
+                let r = self.own(py, self.env.bind(py).call_method("reset", (), Some(&kw)), || {
+                    format!("reset(options={{\"reset_mask\": ...}}) (after step() call {call} of the run)")
+                })?;
                 let mut fresh = vec![0.0; self.n * d];
                 self.rows(&r.get_item(0)?, &mut fresh, "reset's observations")?;
                 for i in (0..self.n).filter(|&i| done[i]) {
