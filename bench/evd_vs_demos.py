@@ -9,8 +9,9 @@ Worlds (each seed draws its own world and its own demonstrations):
 - gridworld: `irl env gridworld --size 16 --slip 0.2 --reward corners` (one-hot features:
   a tabular reward), H = 20.
 Demonstrations: the bounded teacher `irl demos --beta 5` (soft-optimal for 5·r).
-Learners: `irl learn maxent|mce|projection|max-margin` with their defaults, and
-`irl learn mce --l2 0.01` (mce-l2). EVD from
+Learners: `irl learn maxent|projection|max-margin` with their defaults; `irl learn mce` three
+ways: `--l2 0 --init mdp` (mce), `--l2 0.01 --init mdp` (mce-l2) and its defaults (mce-auto,
+the L2 weight by cross-validation). EVD from
 `irl eval` (hard-optimal greedy policy of the learned reward, evaluated under the true one),
 reported as mean ± std over seeds.
 Pure standard library; prints a Markdown table.

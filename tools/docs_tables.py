@@ -1104,12 +1104,13 @@ def section_evd(ctx):
            "`irl env objectworld` (32×32, 2 colours, determinism 0.7, discrete distance "
            "features) and on a 16×16 slip-0.2 gridworld with the corners reward and one-hot "
            f"features; each seed draws its own world and demonstrations. Mean ± std over {seeds} "
-           "seeds. `mce` is `--l2 0 --init mdp`, `mce-l2` is `--l2 0.01 --init mdp`.", "",
+           "seeds. `mce` is `--l2 0 --init mdp`, `mce-l2` is `--l2 0.01 --init mdp`, "
+           "`mce-auto` is mce's defaults (the L2 weight by cross-validation).", "",
            f"Committed as markdown only ({link(EVD_FILE)}, the script's printed table): no "
-           "per-seed rows, no record of the `irl` version. Its columns predate the `mce-auto` "
-           "column the script now has and the changes to maxent's stop and to mce's defaults in "
-           "the [design note](../design/tabular.md) (which gives a re-run at 16 and 64 "
-           "demonstrations); a JSON re-run is not committed yet.", ""]
+           "per-seed rows, no record of the `irl` version. "
+           + ("" if any("mce-auto" in head for _, _, head, _ in tables) else
+              "Its columns predate the `mce-auto` column the script now has and the changes to "
+              "maxent's stop and to mce's defaults in the [design note](../design/tabular.md). "), ""]
     panels = []
     learners = []
     for heading, caption, head, body in tables:
@@ -1144,9 +1145,8 @@ def section_evd(ctx):
             ctx.snippets[learner].append((False, "\n".join([
                 "### EVD against the number of demonstrations", "",
                 f"From {link(EVD_FILE)}, a markdown table committed without its rows: mean ± std "
-                f"over {seeds} seeds only (the per-seed values are not kept), measured before the "
-                "changes in the [design note](../design/tabular.md); the setting and the other "
-                "learners: [Benchmarks](../benchmarks/index.md#evd-vs-demos). EVD, lower is "
+                f"over {seeds} seeds only (the per-seed values are not kept); the setting and the "
+                "other learners: [Benchmarks](../benchmarks/index.md#evd-vs-demos). EVD, lower is "
                 "better.", ""] + parts + ([svg_link("evd_vs_demos.svg", "EVD against the number of "
                                                     "demonstrations"), ""] if panels else [])
                 + ["Made by", "", text_block([cmd]), ""])))
