@@ -27,6 +27,10 @@ def trial(config: dict) -> dict:
     """One fit: world and demonstrations from the trial's seed, then the learner."""
     import irl
 
+    # Ray gives each trial one CPU (`tune.with_resources(..., {"cpu": 1})` below): irl's
+    # parallel work uses one thread, so that trials side by side do not oversubscribe the
+    # machine (irl's own pool would otherwise start a thread per core in every trial).
+    irl.set_num_threads(1)
     size, horizon, episodes = config["size"], config["horizon"], config["episodes"]
     world = irl.worlds.objectworld(size=size, horizon=horizon, seed=config["seed"])
     demos = irl.sample_demos(world, episodes=episodes, seed=config["seed"])

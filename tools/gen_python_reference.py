@@ -59,6 +59,14 @@ GROUPS = [
         ["imitate", "LearnedReward"],
         "Adversarial imitation (GAIL, AIRL), behaviour cloning and DAgger on a simulator.",
     ),
+    (
+        "Threads",
+        "threads",
+        "irl",
+        ["set_num_threads", "get_num_threads"],
+        "How many threads irl's parallel work uses in this process; results are the same bytes "
+        "whatever the count.",
+    ),
     ("Gymnasium environments", "gym", "irl.gym", None, None),
     ("Benchmark worlds", "worlds", "irl.worlds", None, None),
 ]

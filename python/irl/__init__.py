@@ -41,6 +41,8 @@ __all__ = [
     "gym",
     "TABULAR_ALGOS",
     "ENV_IDS",
+    "set_num_threads",
+    "get_num_threads",
     "__version__",
 ]
 
@@ -340,6 +342,24 @@ def evaluate_policy(policy: Policy, env: Optional[str] = None, episodes: int = 5
     """A policy's returns on a simulator, as `irl evaluate`: `mean_return`, `std_return`,
     `mean_length`, `returns`."""
     return _irl.evaluate_policy(policy, env, int(episodes), int(seed), deterministic)
+
+
+
+def set_num_threads(n: Optional[int]) -> None:
+    """Run irl's parallel work in this process (planning, the learners, demonstrations,
+    scores, RL, imitation, rollouts, `VecEnv` stepping) on a pool of `n` threads (an int
+    >= 1); `None` returns to rayon's global pool, sized by `RAYON_NUM_THREADS` (default: one
+    thread per core). Results are the same bytes whatever the count; bad `n` raises
+    ValueError."""
+    if isinstance(n, _np.integer):
+        n = int(n)
+    _irl.set_num_threads(n)
+
+
+def get_num_threads() -> int:
+    """The number of threads irl's parallel work uses now (that of `set_num_threads`'s pool,
+    else of rayon's global pool)."""
+    return _irl.get_num_threads()
 
 
 from . import worlds  # noqa: E402

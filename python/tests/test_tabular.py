@@ -221,3 +221,24 @@ def test_stubs_and_docstrings_cover_the_public_api():
         obj = getattr(irl, name)
         if inspect.isfunction(obj) or inspect.isclass(obj):
             assert (obj.__doc__ or "").strip(), f"irl.{name} has no docstring"
+
+
+def test_num_threads_same_bytes():
+    world = irl.worlds.objectworld(size=8, horizon=12, seed=3)
+    demos = irl.sample_demos(world, episodes=20, seed=3)
+    default = irl.get_num_threads()
+    out = {}
+    try:
+        for n in (1, 2):
+            irl.set_num_threads(n)
+            assert irl.get_num_threads() == n
+            p = irl.plan(world, world.reward)
+            fit = irl.learn("mce", world, demos, max_iters=30)
+            out[n] = ({k: np.asarray(v).tobytes() for k, v in p.items()}, fit.reward.tobytes(), fit.theta.tobytes())
+        for bad in (0, -1, 1.5, "2", True):
+            with pytest.raises(ValueError, match="set_num_threads"):
+                irl.set_num_threads(bad)
+    finally:
+        irl.set_num_threads(None)
+    assert irl.get_num_threads() == default
+    assert out[1] == out[2]

@@ -11,6 +11,9 @@
 
 mod sim;
 mod tabular;
+mod threads;
+
+pub(crate) use threads::in_pool;
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -149,9 +152,17 @@ pub(crate) fn detached<T: Send>(
 ) -> PyResult<T> {
     let progress = Progress::new(quiet, what);
     let out = py.detach(|| {
-        let r = f(&progress);
-        progress.finish();
-        r
+        in_pool(
+            || {
+                let r = f(&progress);
+                progress.finish();
+                r
+            },
+            // On the calling thread while the work runs on the configured pool's: Ctrl-C.
+            || {
+                irl::Progress::interrupted(&progress);
+            },
+        )
     });
     out.map_err(py_err)
 }
@@ -161,5 +172,6 @@ fn _irl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     tabular::register(m)?;
     sim::register(m)?;
+    threads::register(m)?;
     Ok(())
 }

@@ -28,7 +28,7 @@ use irl_deep::settings::{Layers, merge, split_generator};
 use irl_gym::{Action, Actions, Space, VecEnv, VecStep};
 
 use crate::tabular::PyTrajectories;
-use crate::{bad, detached, py_err};
+use crate::{bad, detached, in_pool, py_err};
 
 fn gym_err(e: irl_gym::Error) -> PyErr {
     bad(e.to_string())
@@ -204,7 +204,9 @@ impl PyVecEnv {
             self.env = Mutex::new(VecEnv::new(&self.id, n, s).map_err(gym_err)?);
         }
         let env = self.env.get_mut().unwrap_or_else(|p| p.into_inner());
-        env.reset(&mut self.out).map_err(gym_err)?;
+        let out = &mut self.out;
+        // The GIL stays held: irl's simulators never need it, and the buffers stay ours.
+        in_pool(|| env.reset(out), || ()).map_err(gym_err)?;
         Ok(self.obs(py))
     }
 
@@ -235,16 +237,16 @@ impl PyVecEnv {
                     .cast_into::<PyArray1<i64>>()?,
             };
             let a = a.readonly();
-            env.step(Actions::Discrete(a.as_slice()?), &mut self.out)
-                .map_err(gym_err)?;
+            let (a, out) = (a.as_slice()?, &mut self.out);
+            in_pool(|| env.step(Actions::Discrete(a), out), || ()).map_err(gym_err)?;
         } else {
             let a = py
                 .import("numpy")?
                 .call_method1("ascontiguousarray", (actions, "float64"))?
                 .call_method0("ravel")?;
             let a = a.cast::<PyArray1<f64>>()?.readonly();
-            env.step(Actions::Continuous(a.as_slice()?), &mut self.out)
-                .map_err(gym_err)?;
+            let (a, out) = (a.as_slice()?, &mut self.out);
+            in_pool(|| env.step(Actions::Continuous(a), out), || ()).map_err(gym_err)?;
         }
         let n = self.out.rewards.len();
         let d = self.out.obs.len() / n.max(1);
@@ -377,7 +379,8 @@ impl PyPolicy {
                 "obs: an entry is {v}, expected finite numbers"
             )));
         }
-        let acts = act(&self.inner, x, deterministic, seed);
+        let p = &self.inner;
+        let acts = in_pool(|| act(p, x, deterministic, seed), || ());
         let discrete = self.inner.space().is_discrete();
         let out = if discrete {
             acts.column(0)

@@ -12,7 +12,7 @@ use irl::plan::{FinalState, Keys, Method, PlanConfig, soft_plan};
 use irl::{Features, Transitions};
 use irl_deep::tabular::{TabularFit, TabularSettings};
 
-use crate::{bad, detached, py_anyhow, py_err};
+use crate::{bad, detached, in_pool, py_anyhow, py_err};
 
 /// A tabular MDP (interfaces §1): sparse transitions, features, initial distribution.
 #[pyclass(name = "Mdp", module = "irl._irl")]
@@ -900,7 +900,7 @@ fn evaluate_reward<'py>(
     let r = reward.as_array().to_owned();
     let (m, d) = (&mdp.inner, demos.map(|d| &d.inner));
     let s = py
-        .detach(|| irl::metrics::score(m, &r, d, fs))
+        .detach(|| in_pool(|| irl::metrics::score(m, &r, d, fs), || ()))
         .map_err(py_err)?;
     let out = PyDict::new(py);
     let num = |x: Option<f64>| x.filter(|v| v.is_finite());
