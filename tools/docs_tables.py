@@ -367,7 +367,11 @@ def imitation_commands(fname, rows, demos):
         if not path:
             unrecorded += 1
             continue
-        k = (Path(path).parent.as_posix(), r.get("extra") or "", demos_name(r), r["algo"])
+        # A re-optimised reward (`gail→ppo`) is made by its run's --reoptimise, not named.
+        algo = r["algo"].removesuffix("→ppo")
+        reopt = r["algo"] != algo or any(x.get("algo") == r["algo"] + "→ppo" for x in rows)
+        k = (Path(path).parent.as_posix(), r.get("extra") or "", demos_name(r),
+             algo + ("+reoptimise" if reopt and algo in ("gail", "airl") else ""))
         c = runs.setdefault(k, dict(trajs=set(), seeds=set(), steps={}))
         full = len((demos.summary.get(demos_name(r)) or {}).get("episode_lengths") or [])
         c["trajs"].add((r["n_traj"], r["n_traj"] == full))
@@ -393,8 +397,10 @@ def imitation_commands(fname, rows, demos):
         cmd = ["python bench/imitation_table.py"]
         if ddir != "bench/demos":
             cmd.append(f"--demos {ddir}")
+        reopt = any(a.endswith("+reoptimise") for a in algos)
+        names = sorted({a.removesuffix("+reoptimise") for a in algos}, key=algo_rank)
         cmd += [f"--tasks {','.join(sorted(tasks, key=task_rank))}",
-                f"--algos {','.join(sorted(algos, key=algo_rank))}"]
+                f"--algos {','.join(names)}"] + (["--reoptimise"] if reopt else [])
         if not all(whole for _, whole in trajs):
             cmd.append("--trajectories " + ",".join(str(n) for n, _ in trajs))
         cmd.append(f"--seeds {seeds_text(seeds)}")
