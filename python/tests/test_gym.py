@@ -191,22 +191,23 @@ def test_imitate_equals_the_cli_policy_files(tmp_path, cli):
         irl.imitate("airl", "CartPole-v1", steps=100)
 
 
+def episode(env, seed, act):
+    """One episode of `env` from reset seed `seed`, actions act(obs): (observations, actions)."""
+    o, _ = env.reset(seed=seed)
+    os_, as_ = [o], []
+    while True:
+        a = act(o)
+        o, _, term, trunc, _ = env.step(a)
+        os_.append(o)
+        as_.append(a)
+        if term or trunc:
+            return np.array(os_), np.array(as_)
+
+
 def rollouts(policy, env_id, n, seed=0):
     env = irl.gym.make(env_id)
-    obs, acts = [], []
-    for k in range(n):
-        o, _ = env.reset(seed=seed + k)
-        os_, as_ = [o], []
-        while True:
-            a = int(policy.act(o))
-            o, r, term, trunc, _ = env.step(a)
-            os_.append(o)
-            as_.append(a)
-            if term or trunc:
-                break
-        obs.append(np.array(os_))
-        acts.append(np.array(as_))
-    return irl.Trajectories(obs, acts, [True] * n)
+    eps = [episode(env, seed + k, lambda o: int(policy.act(o))) for k in range(n)]
+    return irl.Trajectories([e[0] for e in eps], [e[1] for e in eps], [True] * n)
 
 
 def mean_return(policy, env_id, episodes=20):
@@ -333,20 +334,8 @@ def test_an_exception_of_a_user_env_reaches_the_caller_as_itself():
     # imitation steps the env too
     env = PythonCartPole()
     rng = np.random.default_rng(0)
-    obs, acts = [], []
-    for k in range(3):
-        o, _ = env.reset(seed=k)
-        os_, as_ = [o], []
-        while True:
-            a = int(rng.integers(2))
-            o, _, term, trunc, _ = env.step(a)
-            os_.append(o)
-            as_.append(a)
-            if term or trunc:
-                break
-        obs.append(np.array(os_))
-        acts.append(np.array(as_))
-    demos = irl.Trajectories(obs, acts, [True] * 3, terminated=[True] * 3)
+    eps = [episode(env, k, lambda o: int(rng.integers(2))) for k in range(3)]
+    demos = irl.Trajectories([e[0] for e in eps], [e[1] for e in eps], [True] * 3, terminated=[True] * 3)
     for algo in ("gail", "airl"):
         with pytest.raises(Boom) as info:
             irl.imitate(algo, raising_vec(on_step=7), demos, steps=10_000, **common)
