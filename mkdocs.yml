@@ -69,6 +69,7 @@ nav:
       - AIRL: learners/airl.md
       - PPO: learners/ppo.md
       - TRPO: learners/trpo.md
+      - SAC: learners/sac.md
   - Benchmarks: benchmarks/index.md
   - Reference:
       - Command line: reference/cli.md

@@ -42,7 +42,7 @@ LEARNERS = {
     "maxent": "MaxEnt IRL", "mce": "maximum causal entropy IRL",
     "apprenticeship": "projection and max-margin", "deep-maxent": "deep MaxEnt IRL",
     "psi": "the ψ family", "bc": "behaviour cloning", "dagger": "DAgger", "gail": "GAIL",
-    "airl": "AIRL", "ppo": "PPO", "trpo": "TRPO",
+    "airl": "AIRL", "ppo": "PPO", "trpo": "TRPO", "sac": "SAC",
 }
 # bench/imitation_table.py's algos → the learner page its rows belong to (the `const±1`
 # controls are `irl train ppo --reward constant:±1`; `X→ppo` is PPO on X's learned reward).
@@ -190,7 +190,7 @@ def results_files():
     """{file name: rows} of bench/results (JSON and JSON lines), and the text-only files."""
     rows, text_only = {}, []
     for p in sorted(RESULTS.iterdir()):
-        if p.is_file() and p.suffix in (".json", ".jsonl"):
+        if p.is_file() and p.suffix in (".json", ".jsonl") and not p.name.endswith(".meta.json"):
             rows[p.name] = load_json(p)
     for p in sorted(RESULTS.iterdir()):
         if p.is_file() and p.suffix in (".md", ".txt") and not any(
@@ -1227,8 +1227,9 @@ EXPECTED = [
          what="Forward + backward of an 8 → 64 → 64 → 2 tanh MLP at batch 64, 2048 and 4096, and "
               "the Fisher-vector product of a categorical policy, in PyTorch (CPU, float64, one "
               "thread), to compare with `cargo bench -p irl-deep --bench nn` on the same machine.",
-         cmd="python bench/nn_vs_torch.py > bench/results/nn_vs_torch.jsonl",
-         env="a venv with torch"),
+         cmd="cargo bench -p irl-deep --bench nn > bench/results/nn_cargo_bench.txt; "
+             "python bench/nn_vs_torch.py > bench/results/nn_vs_torch.jsonl",
+         env="a venv with torch", also=["nn_cargo_bench.txt"]),
     dict(file="python_package.json", script="bench/python_package.py", learners=[],
          title="The Python package against the Python peers",
          what="`irl.plan` on the 48×48 slip gridworld against imitation's planner, and "
@@ -1255,6 +1256,21 @@ KNOWN = {
 AB_ORDER = ["live_shift_ab.json", "learner_decay_ab.json"]
 
 
+def meta_line(fname):
+    """What tools/bench_record.sh recorded beside bench/results/FNAME, as a sentence ('' if
+    nothing was)."""
+    p = RESULTS / (fname + ".meta.json")
+    if not p.exists():
+        return ""
+    m = json.loads(p.read_text(encoding="utf-8"))
+    dirty = " with uncommitted changes in the tree" if m.get("uncommitted_changes") else ""
+    return (f"Measured {m['date'][:10]} at commit `{m['commit'][:10]}`{dirty}, on {m['cpu']} "
+            f"({m['cores']} cores; load average before {m['load_before'].split()[0]}, busy "
+            f"processes at the start: {m['busy_before']}), {m['wall_s']} s in all "
+            f"({link('bench/results/' + fname + '.meta.json')}, written by "
+            f"{link('tools/bench_record.sh')}).")
+
+
 def section_expected_present(ctx, e):
     """An EXPECTED benchmark whose file is now committed: its rows, by their layout."""
     fname = e["file"]
@@ -1263,12 +1279,22 @@ def section_expected_present(ctx, e):
     out = [f"## {e['title']} {{#{anchor}}}", "", e["what"], "",
            f"{'Rows' if rows is not None else 'Output'}: {link('bench/results/' + fname)}, "
            f"written by {link(e['script'])}.", ""]
+    if meta_line(fname):
+        out += [meta_line(fname), ""]
     if rows is not None:
         kind = shape(rows)
         table = {"mujoco_rl": mujoco_rl_table, "gym_steps": gym_steps_table}.get(kind, generic_table)(rows)
     else:
         table = text_of(ROOT / "bench" / "results" / fname)
-    out += [table, "", "Made by", "", text_block([wrap(e["cmd"].split(" "))]), ""]
+    out += [table, ""]
+    for also in e.get("also", []):
+        if (RESULTS / also).exists():
+            ctx.used.add(also)
+            out += [f"With it, {link('bench/results/' + also)}:", "",
+                    text_of(RESULTS / also), ""]
+            if meta_line(also):
+                out += [meta_line(also), ""]
+    out += ["Made by", "", text_block([wrap(e["cmd"].split(" "))]), ""]
     for learner in e["learners"]:
         if rows is not None and shape(rows) == "mujoco_rl":
             rs = [r for r in rows if r.get("algo") == learner]

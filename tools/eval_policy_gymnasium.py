@@ -2,9 +2,10 @@
 """Run a policy that `irl train` saved (.safetensors) in Gymnasium, with numpy alone.
 
 The file layout is the one of docs/interfaces.md §5: tensors `layers.{i}.weight` (out, in) and
-`layers.{i}.bias`, tanh between layers; optional `obs_mean`/`obs_std` (input =
-clip((obs - mean) / std, -10, 10)); `log_std` for continuous actions; metadata `env`, `action`.
-Actions are deterministic (argmax of the logits, or the mean clipped to the bounds).
+`layers.{i}.bias`, metadata `activation` (tanh, or relu) between layers; optional
+`obs_mean`/`obs_std` (input = clip((obs - mean) / std, -10, 10)); metadata `env`, `action`.
+Actions are deterministic: argmax of the logits, the mean clipped to the bounds, or with
+metadata `squash` = `tanh` (SAC's squashed Gaussian) low + (tanh(mean) + 1)(high - low)/2.
 
     /work/venvs/gym/bin/python tools/eval_policy_gymnasium.py P.safetensors [--episodes 50] [--seed 0]
 
@@ -38,12 +39,15 @@ def act(obs, meta, tensors, layers, space):
     x = np.asarray(obs, dtype=np.float64)
     if "obs_mean" in tensors:
         x = np.clip((x - tensors["obs_mean"]) / tensors["obs_std"], -10.0, 10.0)
+    relu = meta.get("activation") == "relu"
     for j, (w, b) in enumerate(layers):
         x = w @ x + b
         if j + 1 < len(layers):
-            x = np.tanh(x)
+            x = np.maximum(x, 0.0) if relu else np.tanh(x)
     if meta.get("action") == "discrete":
         return int(np.argmax(x))
+    if meta.get("squash") == "tanh":
+        x = space.low + (np.tanh(x) + 1.0) * 0.5 * (space.high - space.low)
     return np.clip(x, space.low, space.high).astype(space.dtype)
 
 

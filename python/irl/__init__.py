@@ -222,7 +222,7 @@ def train(
     resume: bool = False,
     **settings: Any,
 ) -> Policy:
-    """Reinforcement learning ("ppo" or "trpo"), as `irl train`.
+    """Reinforcement learning ("ppo", "trpo" or "sac"), as `irl train`.
 
     `env`: a Gymnasium id among ENV_IDS (the Rust simulators), or any
     `gymnasium.vector.VectorEnv` with same-step (or disabled) autoreset, stepped from Rust
@@ -233,7 +233,9 @@ def train(
     "constant:C" instead of the environment's. The policy's `.info` holds the training log.
     `checkpoint`: a directory to save the whole run to every `checkpoint_every` updates;
     with `resume=True` a killed run goes on from there and ends with the same policy as a
-    run never stopped (built-in simulators only), as `--checkpoint DIR --resume`.
+    run never stopped (built-in simulators only), as `--checkpoint DIR --resume` (not yet
+    for "sac"). "sac" takes box actions only; its policy is a tanh-squashed Gaussian and its
+    `.info` adds `gradient_steps` and `ent_coef` (the temperature α at the end).
     """
     env, limit = _env_arg(env, max_episode_steps)
     spec = reward

@@ -1,6 +1,9 @@
 """Simulators: Gymnasium's own env checker, a stepped-state comparison with Gymnasium's
 environments, the vector env's same-step autoreset, policies against the CLI's files."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,6 +13,8 @@ from gymnasium.utils.env_checker import check_env
 
 import irl
 import irl.gym
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize("env_id", irl.ENV_IDS)
@@ -101,6 +106,34 @@ def test_train_equals_the_cli_policy_file(tmp_path, cli):
         irl.train("ppo", "CartPole-v1", 100, learning_rate=-1.0)
     with pytest.raises(ValueError, match="unknown environment"):
         irl.train("ppo", "Nope-v0", 100)
+
+
+def test_sac_equals_the_cli_and_gymnasium_runs_its_file(tmp_path, cli):
+    small = ["--set", "hidden=[16,16]", "--set", "learning_starts=200", "--set", "batch_size=32",
+             "--set", "evaluations=1", "--set", "eval_episodes=2"]
+    cli("train", "sac", "--env", "Pendulum-v1", "--steps", 600, "--seed", 2, *small,
+        "--out", tmp_path / "cli.safetensors")
+    policy = irl.train("sac", "Pendulum-v1", 600, seed=2, hidden=[16, 16], learning_starts=200,
+                       batch_size=32, evaluations=1, eval_episodes=2)
+    policy.save(tmp_path / "py.safetensors")
+    assert (tmp_path / "py.safetensors").read_bytes() == (tmp_path / "cli.safetensors").read_bytes()
+    assert policy.info["gradient_steps"] == 400 and policy.info["ent_coef"] > 0
+    meta = irl.Policy.load(tmp_path / "cli.safetensors").metadata
+    assert meta["squash"] == "tanh" and meta["activation"] == "relu"
+    # The file acts in Gymnasium with numpy alone (interfaces §5) as the package's policy does.
+    sys.path.insert(0, str(ROOT / "tools"))
+    import eval_policy_gymnasium as ev
+    numpy_only = ev.episode_returns(str(tmp_path / "cli.safetensors"), "Pendulum-v1", 2, 4)
+    ours = ev.returns_of(lambda obs, space: policy.act(obs).astype(space.dtype), "Pendulum-v1", 2, 4)
+    np.testing.assert_allclose(numpy_only, ours, rtol=1e-5)
+    a = policy.act(np.zeros((3, 3)))
+    assert a.shape == (3, 1) and np.all(np.abs(a) < 2.0)
+    with pytest.raises(ValueError, match="continuous action space"):
+        irl.train("sac", "CartPole-v1", 100)
+    with pytest.raises(ValueError, match="tau"):
+        irl.train("sac", "Pendulum-v1", 100, tau=0.0)
+    with pytest.raises(ValueError, match="checkpoint"):
+        irl.train("sac", "Pendulum-v1", 100, checkpoint=tmp_path / "ck")
 
 
 def test_a_cli_checkpoint_resumes_in_python_to_the_same_bytes(tmp_path, cli):

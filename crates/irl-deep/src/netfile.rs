@@ -35,6 +35,12 @@ pub fn vector_blob(name: &str, xs: &[f64]) -> Blob {
     (name.into(), vec![xs.len()], f64_bytes(xs))
 }
 
+/// A matrix tensor `(rows, cols)` of row-major `xs`.
+pub fn matrix_blob(name: &str, rows: usize, cols: usize, xs: &[f64]) -> Blob {
+    assert_eq!(xs.len(), rows * cols, "matrix_blob: {name}'s length");
+    (name.into(), vec![rows, cols], f64_bytes(xs))
+}
+
 /// The tensors of `net` under `prefix`: `{prefix}.{i}.weight` (out, in), `{prefix}.{i}.bias`.
 pub fn mlp_blobs(net: &Mlp, prefix: &str) -> Vec<Blob> {
     let mut blobs = Vec::new();

@@ -7,8 +7,9 @@
 //!
 //! Layout: all parameters live in one flat `Vec<f64>` (easy for Adam, conjugate gradients and
 //! line searches); layer `i` is a view into it: its weight `(out, in)` row-major (the torch /
-//! safetensors layout), then its bias `(out,)`. Activations: [`tanh`] between layers, none
-//! after the last. Activations live in a [`Workspace`] that is reused between calls, so the
+//! safetensors layout), then its bias `(out,)`. Activations ([`Activation`]): tanh (the
+//! on-policy learners', SB3's PPO default) or ReLU (SB3's SAC / TD3 / DQN default) between
+//! layers, none after the last. Activations live in a [`Workspace`] that is reused between calls, so the
 //! training loop does not allocate.
 
 use ndarray::linalg::general_mat_mul;
@@ -123,12 +124,66 @@ impl Init {
     }
 }
 
-/// A multilayer perceptron `sizes[0] → sizes[1] → … → sizes[L]`: tanh between layers, linear
-/// output. Parameters are one flat vector; see the module docs for the layout.
+/// The nonlinearity between layers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Activation {
+    /// tanh; its derivative is 1 − h² of the output h.
+    #[default]
+    Tanh,
+    /// max(0, x); its derivative is 1 where the output h > 0, else 0.
+    Relu,
+}
+
+impl Activation {
+    /// The name in files' metadata (`activation`): `tanh` or `relu`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Activation::Tanh => "tanh",
+            Activation::Relu => "relu",
+        }
+    }
+
+    /// The activation of a metadata name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "tanh" => Some(Activation::Tanh),
+            "relu" => Some(Activation::Relu),
+            _ => None,
+        }
+    }
+
+    /// Apply in place.
+    fn apply(self, xs: &mut [f64]) {
+        match self {
+            Activation::Tanh => tanh_inplace(xs),
+            Activation::Relu => xs.iter_mut().for_each(|x| *x = x.max(0.0)),
+        }
+    }
+
+    /// The derivative at an output `h` of this activation.
+    #[inline(always)]
+    fn deriv(self, h: f64) -> f64 {
+        match self {
+            Activation::Tanh => 1.0 - h * h,
+            Activation::Relu => {
+                if h > 0.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}
+
+/// A multilayer perceptron `sizes[0] → sizes[1] → … → sizes[L]`: an [`Activation`] (tanh
+/// unless set) between layers, linear output. Parameters are one flat vector; see the module
+/// docs for the layout.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mlp {
     sizes: Vec<usize>,
     params: Vec<f64>,
+    activation: Activation,
     /// Start of layer `i`'s weight in `params`; `offsets[L]` = number of parameters.
     offsets: Vec<usize>,
 }
@@ -183,8 +238,20 @@ impl Mlp {
         Self {
             sizes: sizes.to_vec(),
             params: vec![0.0; n],
+            activation: Activation::Tanh,
             offsets,
         }
+    }
+
+    /// The same network with another activation between its layers.
+    pub fn with_activation(mut self, activation: Activation) -> Self {
+        self.activation = activation;
+        self
+    }
+
+    /// The activation between layers.
+    pub fn activation(&self) -> Activation {
+        self.activation
     }
 
     /// Layer sizes: input, hidden…, output.
@@ -299,7 +366,8 @@ impl Mlp {
                 general_mat_mul(1.0, &h_in, &w.t(), 1.0, &mut y);
             }
             if i + 1 < layers {
-                tanh_inplace(y.as_slice_mut().expect("contiguous activations"));
+                self.activation
+                    .apply(y.as_slice_mut().expect("contiguous activations"));
             }
         }
         ws.view(layers)
@@ -318,11 +386,33 @@ impl Mlp {
         ws: &mut Workspace,
         dout: ArrayView2<'_, f64>,
         grad: &mut [f64],
+        dx: Option<ArrayViewMut2<'_, f64>>,
+    ) {
+        assert_eq!(grad.len(), self.n_params(), "MLP vjp: gradient length");
+        self.backward(ws, dout, Some(grad), dx);
+    }
+
+    /// [`Mlp::vjp`] for ∂L/∂input alone, into `dx` `(batch, n_in)`: the parameters' gradient
+    /// is not formed (half the work of the layers' backward pass), as for SAC's actor loss,
+    /// which goes through the critics without updating them.
+    pub fn vjp_input(
+        &self,
+        ws: &mut Workspace,
+        dout: ArrayView2<'_, f64>,
+        dx: ArrayViewMut2<'_, f64>,
+    ) {
+        self.backward(ws, dout, None, Some(dx));
+    }
+
+    fn backward(
+        &self,
+        ws: &mut Workspace,
+        dout: ArrayView2<'_, f64>,
+        mut grad: Option<&mut [f64]>,
         mut dx: Option<ArrayViewMut2<'_, f64>>,
     ) {
         let batch = ws.batch;
         assert_eq!(dout.dim(), (batch, self.n_out()), "MLP vjp: dout shape");
-        assert_eq!(grad.len(), self.n_params(), "MLP vjp: gradient length");
         let layers = self.n_layers();
         let n_out = self.n_out();
         ArrayViewMut2::from_shape((batch, n_out), &mut ws.d_a[..batch * n_out])
@@ -331,28 +421,32 @@ impl Mlp {
         for i in (0..layers).rev() {
             let (n_in, n_out) = (self.sizes[i], self.sizes[i + 1]);
             let delta = ArrayView2::from_shape((batch, n_out), &ws.d_a[..batch * n_out]).unwrap();
-            let o = self.offsets[i];
-            let (gw, gb) = grad[o..o + n_out * n_in + n_out].split_at_mut(n_out * n_in);
-            let mut gw = ArrayViewMut2::from_shape((n_out, n_in), gw).unwrap();
-            if i == 0 && ws.identity {
-                gw.assign(&delta.t()); // δᵀ I
-            } else {
-                let h_in = ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
-                general_mat_mul(1.0, &delta.t(), &h_in, 0.0, &mut gw);
-            }
-            for (g, col) in gb.iter_mut().zip(delta.axis_iter(Axis(1))) {
-                *g = col.sum();
+            if let Some(grad) = grad.as_deref_mut() {
+                let o = self.offsets[i];
+                let (gw, gb) = grad[o..o + n_out * n_in + n_out].split_at_mut(n_out * n_in);
+                let mut gw = ArrayViewMut2::from_shape((n_out, n_in), gw).unwrap();
+                if i == 0 && ws.identity {
+                    gw.assign(&delta.t()); // δᵀ I
+                } else {
+                    let h_in =
+                        ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
+                    general_mat_mul(1.0, &delta.t(), &h_in, 0.0, &mut gw);
+                }
+                for (g, col) in gb.iter_mut().zip(delta.axis_iter(Axis(1))) {
+                    *g = col.sum();
+                }
             }
             let w = self.weight(i);
             if i > 0 {
                 let mut prev =
                     ArrayViewMut2::from_shape((batch, n_in), &mut ws.d_b[..batch * n_in]).unwrap();
                 general_mat_mul(1.0, &delta, &w, 0.0, &mut prev);
-                // Through tanh: h' = 1 − h², with h the input of this layer.
+                // Through the activation, from its output h (the input of this layer).
                 let h_in = ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
+                let act = self.activation;
                 ndarray::Zip::from(&mut prev)
                     .and(&h_in)
-                    .for_each(|d, &h| *d *= 1.0 - h * h);
+                    .for_each(|d, &h| *d *= act.deriv(h));
                 std::mem::swap(&mut ws.d_a, &mut ws.d_b);
             } else if let Some(dx) = dx.as_mut() {
                 assert_eq!(dx.dim(), (batch, n_in), "MLP vjp: dx shape");
@@ -391,9 +485,10 @@ impl Mlp {
             if i + 1 < layers {
                 let h_out =
                     ArrayView2::from_shape((batch, n_out), &ws.h[i + 1][..batch * n_out]).unwrap();
+                let act = self.activation;
                 ndarray::Zip::from(&mut ty)
                     .and(&h_out)
-                    .for_each(|t, &h| *t *= 1.0 - h * h);
+                    .for_each(|t, &h| *t *= act.deriv(h));
             }
             std::mem::swap(&mut ws.t_a, &mut ws.t_b);
         }
@@ -418,6 +513,11 @@ impl Mlp {
         grad: &mut [f64],
     ) -> f64 {
         assert_eq!(self.n_out(), 1, "input_grad_penalty: one output");
+        assert_eq!(
+            self.activation,
+            Activation::Tanh,
+            "input_grad_penalty: written for tanh (its curvature term)"
+        );
         assert_eq!(c.len(), x.nrows(), "input_grad_penalty: one weight per row");
         assert_eq!(
             grad.len(),

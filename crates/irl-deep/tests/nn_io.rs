@@ -304,8 +304,23 @@ fn bad_files_are_one_line_invalid_errors() {
         ),
         (
             vec![w0.clone(), b0.clone()],
-            vec![("action", "discrete"), ("activation", "relu")],
-            "metadata `activation` is `relu`, expected `tanh`",
+            vec![("action", "discrete"), ("activation", "sigmoid")],
+            "metadata `activation` is `sigmoid`, expected `tanh` or `relu`",
+        ),
+        (
+            vec![w0.clone(), b0.clone()],
+            vec![("action", "continuous"), ("squash", "cosh")],
+            "metadata `squash` is `cosh`, expected `tanh`",
+        ),
+        (
+            vec![w0.clone(), b0.clone()],
+            vec![
+                ("action", "continuous"),
+                ("squash", "tanh"),
+                ("action_low", "[-1,-1]"),
+                ("action_high", "[1,1]"),
+            ],
+            "missing tensor `log_std_layer.weight`",
         ),
     ];
     for (tensors, meta, expect) in cases {
@@ -337,4 +352,83 @@ fn bad_files_are_one_line_invalid_errors() {
     write_raw(&p, &[w0, b0], &disc);
     let (pol, _) = Policy::load(&p).unwrap();
     assert_eq!(pol.net().sizes(), &[3, 2]);
+}
+
+/// SAC's squashed Gaussian: the file's `layers` give the mean (the log-std rows are their own
+/// tensors), the deterministic action is low + (tanh(mean) + 1)(high − low)/2 computed from
+/// the file's tensors alone, and a round trip acts and samples the same.
+#[test]
+fn squashed_policy_files_give_the_mean_in_their_layers() {
+    use irl_deep::nn::{Activation, Init, Mlp};
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let net = Mlp::new(&[4, 16, 8, 4], Init::Uniform, &mut rng).with_activation(Activation::Relu);
+    let (low, high) = (vec![-2.0, 0.0], vec![2.0, 0.5]);
+    let space = ActionSpace::Continuous {
+        low: low.clone(),
+        high: high.clone(),
+    };
+    let pol = Policy::squashed(net, space).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sac.safetensors");
+    pol.save(&path, "Pendulum-v1", &[]).unwrap();
+    let (back, meta) = Policy::load(&path).unwrap();
+    assert_eq!(back, pol);
+    assert_eq!(meta["squash"], "tanh");
+    assert_eq!(meta["activation"], "relu");
+    let obs = randn(&mut rng, (5, 4));
+    assert_eq!(
+        back.act_deterministic(obs.view()),
+        pol.act_deterministic(obs.view())
+    );
+    let s1 = pol.sample_actions(obs.view(), &mut ChaCha8Rng::seed_from_u64(3));
+    let s2 = back.sample_actions(obs.view(), &mut ChaCha8Rng::seed_from_u64(3));
+    assert_eq!(s1, s2);
+    for (row, a) in s1.0.rows().into_iter().zip(s1.1.iter()) {
+        assert!(a.is_finite());
+        for j in 0..2 {
+            assert!(
+                row[j] > low[j] && row[j] < high[j],
+                "sample {} outside the box",
+                row[j]
+            );
+        }
+    }
+    // The numpy reader of interfaces §5, in Rust: relu layers, then the squash.
+    let bytes = std::fs::read(&path).unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let t = |name: &str| -> (Vec<usize>, Vec<f64>) {
+        let v = st.tensor(name).unwrap();
+        let xs = v
+            .data()
+            .chunks(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        (v.shape().to_vec(), xs)
+    };
+    assert_eq!(t("layers.2.weight").0, vec![2, 8]);
+    assert_eq!(t("log_std_layer.weight").0, vec![2, 8]);
+    let want = pol.act_deterministic(obs.view());
+    for r in 0..5 {
+        let mut x: Vec<f64> = obs.row(r).to_vec();
+        for i in 0..3 {
+            let ((ws, w), (_, b)) = (
+                t(&format!("layers.{i}.weight")),
+                t(&format!("layers.{i}.bias")),
+            );
+            let mut y = b.clone();
+            for o in 0..ws[0] {
+                for k in 0..ws[1] {
+                    y[o] += w[o * ws[1] + k] * x[k];
+                }
+                if i < 2 {
+                    y[o] = y[o].max(0.0);
+                }
+            }
+            x = y;
+        }
+        for j in 0..2 {
+            let a = low[j] + (x[j].tanh() + 1.0) * 0.5 * (high[j] - low[j]);
+            assert!((a - want[[r, j]]).abs() < 1e-12, "{a} vs {}", want[[r, j]]);
+        }
+    }
 }

@@ -3,7 +3,7 @@
 // Index loops read like the formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-use irl_deep::nn::{Adam, AdamConfig, Init, Mlp, linear_schedule, tanh, tanh_inplace};
+use irl_deep::nn::{Activation, Adam, AdamConfig, Init, Mlp, linear_schedule, tanh, tanh_inplace};
 use ndarray::{Array1, Array2};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -19,8 +19,14 @@ fn randv(rng: &mut ChaCha8Rng, n: usize) -> Vec<f64> {
 
 /// A network with O(1) weights so every tanh is in its curved region.
 fn net(sizes: &[usize], seed: u64) -> (Mlp, ChaCha8Rng) {
+    net_with(sizes, seed, Activation::Tanh)
+}
+
+/// The same with another activation (ReLU: random inputs sit away from its kink by far more
+/// than the finite differences' step, with probability ≈ 1).
+fn net_with(sizes: &[usize], seed: u64, act: Activation) -> (Mlp, ChaCha8Rng) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut mlp = Mlp::new(sizes, Init::Uniform, &mut rng);
+    let mut mlp = Mlp::new(sizes, Init::Uniform, &mut rng).with_activation(act);
     let p: Vec<f64> = randv(&mut rng, mlp.n_params())
         .iter()
         .map(|x| 0.7 * x)
@@ -76,7 +82,13 @@ fn fast_tanh_matches_libm() {
 
 #[test]
 fn vjp_matches_finite_differences() {
-    let (mlp, mut rng) = net(&[5, 7, 6, 3], 1);
+    for act in [Activation::Tanh, Activation::Relu] {
+        vjp_matches_finite_differences_with(act);
+    }
+}
+
+fn vjp_matches_finite_differences_with(act: Activation) {
+    let (mlp, mut rng) = net_with(&[5, 7, 6, 3], 1, act);
     let x = randn(&mut rng, (9, 5));
     let c = randn(&mut rng, (9, 3));
     let mut ws = mlp.workspace();
@@ -109,14 +121,20 @@ fn vjp_matches_finite_differences() {
             worst_x = worst_x.max((fd - dx[[i, j]]).abs() / (1.0 + dx[[i, j]].abs()));
         }
     }
-    eprintln!("vjp vs central differences: params {worst:e}, inputs {worst_x:e}");
+    eprintln!("vjp vs central differences ({act:?}): params {worst:e}, inputs {worst_x:e}");
     assert!(worst < 1e-8, "param gradient error {worst:e}");
     assert!(worst_x < 1e-8, "input gradient error {worst_x:e}");
 }
 
 #[test]
 fn jvp_matches_finite_differences_and_vjp() {
-    let (mlp, mut rng) = net(&[4, 8, 8, 5], 2);
+    for act in [Activation::Tanh, Activation::Relu] {
+        jvp_matches_finite_differences_and_vjp_with(act);
+    }
+}
+
+fn jvp_matches_finite_differences_and_vjp_with(act: Activation) {
+    let (mlp, mut rng) = net_with(&[4, 8, 8, 5], 2, act);
     let x = randn(&mut rng, (11, 4));
     let v = randv(&mut rng, mlp.n_params());
     let mut ws = mlp.workspace();
@@ -133,7 +151,7 @@ fn jvp_matches_finite_differences_and_vjp() {
     let fd = (shifted(h) - shifted(-h)) / (2.0 * h);
     let err = (&fd - &jv).mapv(f64::abs).fold(0.0f64, |a, &b| a.max(b));
     let scale = jv.mapv(f64::abs).fold(0.0f64, |a, &b| a.max(b));
-    eprintln!("jvp vs central differences: {err:e} (scale {scale:.3})");
+    eprintln!("jvp vs central differences ({act:?}): {err:e} (scale {scale:.3})");
     assert!(err < 1e-8 * (1.0 + scale), "jvp error {err:e}");
 
     // Duality: <u, J v> = <Jᵀ u, v>.

@@ -23,7 +23,7 @@ use irl_deep::dagger::{DaggerConfig, train_dagger};
 use irl_deep::expert::{TerminalTest, expert_data, expert_data_for};
 use irl_deep::policy::Policy;
 use irl_deep::rl::rollout::action_space_of;
-use irl_deep::rl::{OnPolicy, PpoConfig, Trained, TrpoConfig};
+use irl_deep::rl::{OnPolicy, PpoConfig, SacConfig, SacTrained, Trained, TrpoConfig};
 use irl_deep::settings::{Layers, merge, split_generator};
 use irl_gym::{Action, Actions, Space, VecEnv, VecStep};
 
@@ -460,34 +460,77 @@ fn policy_of(inner: Policy, env: &str, meta: Vec<(String, String)>) -> PyPolicy 
     }
 }
 
-fn info_of<'py>(py: Python<'py>, t: &Trained, seconds: f64) -> PyResult<Bound<'py, PyDict>> {
+/// The info dict's `steps`, `episodes`, `train_mean_return_last100`, `episode_returns`.
+fn episode_items<'py>(py: Python<'py>, steps: u64, r: &[f64]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let r = &t.episode_returns;
     let tail = &r[r.len().saturating_sub(100)..];
-    d.set_item("steps", t.steps)?;
+    d.set_item("steps", steps)?;
     d.set_item("episodes", r.len())?;
     d.set_item(
         "train_mean_return_last100",
         (!tail.is_empty()).then(|| tail.iter().sum::<f64>() / tail.len() as f64),
     )?;
-    d.set_item("episode_returns", r.clone().into_pyarray(py))?;
+    d.set_item("episode_returns", r.to_vec().into_pyarray(py))?;
+    Ok(d)
+}
+
+fn info_of<'py>(py: Python<'py>, t: &Trained, seconds: f64) -> PyResult<Bound<'py, PyDict>> {
+    let d = episode_items(py, t.steps, &t.episode_returns)?;
     d.set_item("curve", t.curve.clone())?;
     // The evaluations of the policy (interfaces §7b): (steps, mean, std) per evaluation.
-    let evals: Vec<(u64, f64, f64)> = t
+    let evals = t
         .log
         .iter()
         .filter_map(|r| r.eval.map(|(m, s)| (r.steps, m, s)))
         .collect();
+    eval_items(&d, evals, t.best, seconds)?;
+    Ok(d)
+}
+
+/// The info dict's evaluation keys (`evaluations`, the last one's `eval_mean_return` /
+/// `eval_std_return`, with `keep_best` `best_eval_steps` / `best_eval_mean_return`) and
+/// `seconds`.
+fn eval_items(
+    d: &Bound<'_, PyDict>,
+    evals: Vec<(u64, f64, f64)>,
+    best: Option<(u64, f64)>,
+    seconds: f64,
+) -> PyResult<()> {
     if let Some(&(_, m, s)) = evals.last() {
         d.set_item("eval_mean_return", m)?;
         d.set_item("eval_std_return", s)?;
     }
-    if let Some((steps, m)) = t.best {
+    if let Some((steps, m)) = best {
         d.set_item("best_eval_steps", steps)?;
         d.set_item("best_eval_mean_return", m)?;
     }
     d.set_item("evaluations", evals)?;
-    d.set_item("seconds", seconds)?;
+    d.set_item("seconds", seconds)
+}
+
+/// The info dict of a SAC run: [`info_of`]'s keys (its curve: (steps, mean return of the
+/// last 100 episodes) per log row), with `gradient_steps` and `ent_coef`.
+fn sac_info_of<'py>(py: Python<'py>, t: &SacTrained, seconds: f64) -> PyResult<Bound<'py, PyDict>> {
+    let d = episode_items(py, t.steps, &t.episode_returns)?;
+    let r = &t.episode_returns;
+    d.set_item("gradient_steps", t.gradient_steps)?;
+    d.set_item("ent_coef", t.ent_coef)?;
+    let curve: Vec<(u64, f64)> = t
+        .log
+        .iter()
+        .filter_map(|row| {
+            let done = &r[..row.episodes];
+            let last = &done[done.len().saturating_sub(100)..];
+            (!last.is_empty()).then(|| (row.steps, last.iter().sum::<f64>() / last.len() as f64))
+        })
+        .collect();
+    d.set_item("curve", curve)?;
+    let evals = t
+        .log
+        .iter()
+        .filter_map(|r| r.eval.map(|(m, s)| (r.steps, m, s)))
+        .collect();
+    eval_items(&d, evals, t.best, seconds)?;
     Ok(d)
 }
 
@@ -683,6 +726,7 @@ fn train<'py>(
     enum Cfg {
         Ppo(PpoConfig),
         Trpo(TrpoConfig),
+        Sac(SacConfig),
     }
     let (cfg, text) = match algo {
         "ppo" => {
@@ -701,12 +745,39 @@ fn train<'py>(
             let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
             (Cfg::Trpo(c), t)
         }
+        "sac" => {
+            if ck.is_some() {
+                return Err(bad(
+                    "checkpoint: not available for sac yet (its replay buffer is not saved)",
+                ));
+            }
+            if reward_entropy.is_some() {
+                return Err(bad(
+                    "reward_entropy: sac adds its own entropy bonus (its temperature: ent_coef=A)",
+                ));
+            }
+            let c: SacConfig =
+                merge(&SacConfig::for_env(&defaults), layers, algo).map_err(py_err)?;
+            c.validate()
+                .map_err(|m| bad(format!("sac settings: {m}")))?;
+            let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
+            (Cfg::Sac(c), t)
+        }
         _ => {
             return Err(bad(format!(
-                "unknown algorithm `{algo}`: expected ppo or trpo"
+                "unknown algorithm `{algo}`: expected ppo, trpo or sac"
             )));
         }
     };
+    // SAC's own entropy bonus is the soft problem's: a learned reward goes in without w·log π.
+    let reward_entropy = match (&cfg, reward.as_deref()) {
+        (Cfg::Sac(_), Some(r)) if !r.starts_with("constant:") => Some(0.0),
+        _ => reward_entropy,
+    };
+    enum Out {
+        On(Trained),
+        Sac(SacTrained),
+    }
     let raised = target.raised();
     let (env_id, user_env) = target.into_parts();
     let start = std::time::Instant::now();
@@ -726,21 +797,36 @@ fn train<'py>(
         let algo = match &cfg {
             Cfg::Ppo(c) => OnPolicy::Ppo(c.clone()),
             Cfg::Trpo(c) => OnPolicy::Trpo(c.clone()),
+            Cfg::Sac(c) => {
+                return irl_deep::rl::train_sac(sim, c, steps, seed, source.as_mut(), p)
+                    .map(Out::Sac);
+            }
         };
         let ck = ck.as_ref().map(|(c, m)| (*c, m.as_str()));
         irl_deep::rl::on_policy::train_with(sim, &algo, steps, seed, source.as_mut(), ck, p)
+            .map(Out::On)
     })
     .map_err(|e| raised_or(py, &raised, &format!("irl.train(\"{algo}\")"), e))?;
     let seconds = start.elapsed().as_secs_f64();
     let meta = vec![
         ("algo".to_string(), algo.to_string()),
         ("seed".to_string(), seed.to_string()),
-        ("steps".to_string(), trained.steps.to_string()),
+        (
+            "steps".to_string(),
+            match &trained {
+                Out::On(t) => t.steps,
+                Out::Sac(t) => t.steps,
+            }
+            .to_string(),
+        ),
         ("config".to_string(), text),
         ("reward".to_string(), reward.unwrap_or_else(|| "env".into())),
     ];
-    let info = info_of(py, &trained, seconds)?;
-    Ok((policy_of(trained.policy, &env_id, meta), info))
+    let (policy, info) = match trained {
+        Out::On(t) => (t.policy.clone(), info_of(py, &t, seconds)?),
+        Out::Sac(t) => (t.policy.clone(), sac_info_of(py, &t, seconds)?),
+    };
+    Ok((policy_of(policy, &env_id, meta), info))
 }
 
 /// A learned reward on a simulator (GAIL's discriminator, AIRL's g and h).

@@ -34,11 +34,8 @@ pub fn write_csv(path: &std::path::Path, header: &str, rows: &[String]) -> anyho
     Ok(())
 }
 
-/// The result line's evaluation fields of an on-policy run that evaluated its policy:
-/// `eval_mean_return` / `eval_std_return` (the log's last evaluation), with `keep_best`
-/// `best_eval_steps` / `best_eval_mean_return` (the policy kept), and
-/// `saved_eval_mean_return` / `saved_eval_std_return`: the file written to `out`, read back and
-/// run on the same episodes, so the line says what the file does.
+/// The result line's evaluation fields of an on-policy run that evaluated its policy
+/// ([`eval_fields_of`]).
 pub fn eval_fields(
     line: &mut serde_json::Value,
     trained: &irl_deep::rl::Trained,
@@ -47,15 +44,42 @@ pub fn eval_fields(
     env: &str,
     seed: u64,
 ) -> anyhow::Result<()> {
-    let Some(episodes) = algo.eval_episodes() else {
+    let last = trained.log.iter().rev().find_map(|r| r.eval);
+    eval_fields_of(
+        line,
+        algo.eval_episodes(),
+        last,
+        trained.best,
+        out,
+        env,
+        seed,
+    )
+}
+
+/// The result line's evaluation fields of a run that evaluated its policy (`episodes` per
+/// evaluation; None: it did not): `eval_mean_return` / `eval_std_return` (the log's last
+/// evaluation, `last`), with `keep_best` `best_eval_steps` / `best_eval_mean_return` (the
+/// policy kept, `best`), and `saved_eval_mean_return` / `saved_eval_std_return`: the file
+/// written to `out`, read back and run on the same episodes, so the line says what the file
+/// does.
+pub fn eval_fields_of(
+    line: &mut serde_json::Value,
+    episodes: Option<usize>,
+    last: Option<(f64, f64)>,
+    best: Option<(u64, f64)>,
+    out: &std::path::Path,
+    env: &str,
+    seed: u64,
+) -> anyhow::Result<()> {
+    let Some(episodes) = episodes else {
         return Ok(());
     };
     let json = |x: f64| x.is_finite().then_some(x);
-    if let Some((m, s)) = trained.log.iter().rev().find_map(|r| r.eval) {
+    if let Some((m, s)) = last {
         line["eval_mean_return"] = serde_json::json!(json(m));
         line["eval_std_return"] = serde_json::json!(json(s));
     }
-    if let Some((steps, m)) = trained.best {
+    if let Some((steps, m)) = best {
         line["best_eval_steps"] = serde_json::json!(steps);
         line["best_eval_mean_return"] = serde_json::json!(json(m));
     }

@@ -1,8 +1,9 @@
-//! `irl train ppo|trpo --env ID --steps N --seed S --out P.safetensors`: reinforcement learning
-//! on a simulator's true reward.
+//! `irl train ppo|trpo|sac --env ID --steps N --seed S --out P.safetensors`: reinforcement
+//! learning on a simulator's true reward.
 //!
-//! Hyper-parameters: the per-environment defaults of `irl_deep::rl::config` (tuned from
-//! rl-baselines3-zoo), then a TOML file (`--config`, keys of `PpoConfig` / `TrpoConfig`), then
+//! Hyper-parameters: the per-environment defaults of `irl_deep::rl::config` and
+//! `irl_deep::rl::sac` (tuned from rl-baselines3-zoo), then a TOML file (`--config`, keys of
+//! `PpoConfig` / `TrpoConfig` / `SacConfig`), then
 //! `--set key=value` flags (TOML values: `--set learning_rate=3e-4 --set hidden=[32,32]`).
 //! `--show-config` prints the settings that would be used and exits.
 //!
@@ -17,7 +18,8 @@ use irl_deep::adversarial::reward_file::{LearnedReward, LearnedRewardSource};
 use irl_deep::checkpoint::Checkpoint;
 use irl_deep::rl::on_policy::train_with;
 use irl_deep::rl::{
-    ConstantReward, EnvReward, OnPolicy, PpoConfig, RewardSource, Trained, TrpoConfig,
+    ConstantReward, EnvReward, OnPolicy, PpoConfig, RewardSource, SacConfig, Trained, TrpoConfig,
+    train_sac,
 };
 
 use super::settings::merged;
@@ -30,6 +32,8 @@ pub enum Algo {
     Ppo,
     /// Trust region policy optimisation (natural gradient, KL-bounded line search).
     Trpo,
+    /// Soft actor-critic (off-policy, replay buffer; continuous actions).
+    Sac,
 }
 
 impl Algo {
@@ -37,6 +41,7 @@ impl Algo {
         match self {
             Algo::Ppo => "ppo",
             Algo::Trpo => "trpo",
+            Algo::Sac => "sac",
         }
     }
 }
@@ -52,7 +57,8 @@ pub struct Args {
     /// with `--features mujoco`) Hopper-v5, HalfCheetah-v5, Walker2d-v5, Swimmer-v5, Ant-v5.
     #[arg(long)]
     env: String,
-    /// Environment steps to train for (rounded up to whole rollouts).
+    /// Environment steps to train for (rounded up to whole rollouts; sac: to a step of every
+    /// environment).
     #[arg(long, default_value_t = 100_000)]
     steps: u64,
     /// Seed of every random draw (networks, resets, actions, minibatches).
@@ -191,11 +197,35 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
             )?;
             (toml::to_string(&c)?, c.validate())
         }
+        Algo::Sac => {
+            let c: SacConfig = merged(
+                &SacConfig::for_env(env),
+                args.config.as_ref(),
+                &args.set,
+                algo,
+            )?;
+            (toml::to_string(&c)?, c.validate())
+        }
     };
     validated.map_err(|m| bad_input(format!("{algo} settings: {m}")))?;
     if args.show_config {
         print!("{settings}");
         return Ok(());
+    }
+    if args.algo == Algo::Sac {
+        // SAC's own entropy bonus (α) is the soft problem's: a learned reward goes in without
+        // the file's w·log π term.
+        if args.reward_entropy.is_some() {
+            return Err(bad_input(
+                "--reward-entropy: sac adds its own entropy bonus (its temperature α: --set ent_coef=A)",
+            ));
+        }
+        let entropy = match args.reward.as_deref() {
+            Some(s) if !s.starts_with("constant:") => Some(0.0),
+            _ => None,
+        };
+        let mut reward = reward_source(args.reward.as_deref(), entropy, env)?;
+        return run_sac(&args, &settings, reward.as_mut(), ui);
     }
     let mut reward = reward_source(args.reward.as_deref(), args.reward_entropy, env)?;
     let checkpoint = args.checkpoint.get()?;
@@ -210,6 +240,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let algo_settings = match args.algo {
         Algo::Ppo => OnPolicy::Ppo(toml::from_str(&settings)?),
         Algo::Trpo => OnPolicy::Trpo(toml::from_str(&settings)?),
+        Algo::Sac => unreachable!("sac runs in run_sac"),
     };
     let trained: Trained = train_with(
         env,
@@ -256,6 +287,67 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         "train_mean_return_last100": last100,
     });
     super::eval_fields(&mut line, &trained, &algo_settings, &out, env, args.seed)?;
+    line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
+    line["out"] = serde_json::json!(out.display().to_string());
+    println!("{line}");
+    Ok(())
+}
+
+/// `irl train sac`: the off-policy loop, its policy file and its result line.
+fn run_sac(args: &Args, settings: &str, reward: &mut dyn RewardSource, ui: &Ui) -> Result<()> {
+    let env = args.env.as_str();
+    if args.checkpoint.get()?.is_some() {
+        return Err(bad_input(
+            "--checkpoint: not available for sac yet (its replay buffer is not saved); run without it",
+        ));
+    }
+    let cfg: SacConfig = toml::from_str(settings)?;
+    let out = args.out.clone().expect("clap requires --out");
+    let start = Instant::now();
+    let bar = ui.bar(args.steps, "train sac");
+    let trained = train_sac(env.into(), &cfg, args.steps, args.seed, reward, &bar)?;
+    bar.finish();
+    if let Some(path) = &args.log {
+        let rows: Vec<String> = trained.log.iter().map(|r| r.csv()).collect();
+        super::write_csv(path, irl_deep::rl::sac::SacLogRow::HEADER, &rows)?;
+    }
+    let seed = args.seed.to_string();
+    let steps = trained.steps.to_string();
+    trained.policy.save(
+        &out,
+        env,
+        &[
+            ("algo", "sac"),
+            ("seed", &seed),
+            ("steps", &steps),
+            ("config", settings),
+            ("reward", args.reward.as_deref().unwrap_or("env")),
+        ],
+    )?;
+    let r = &trained.episode_returns;
+    let tail = &r[r.len().saturating_sub(100)..];
+    let last100 = (!tail.is_empty()).then(|| tail.iter().sum::<f64>() / tail.len() as f64);
+    let mut line = serde_json::json!({
+        "algo": "sac",
+        "env": env,
+        "reward": args.reward.as_deref().unwrap_or("env"),
+        "steps": trained.steps,
+        "gradient_steps": trained.gradient_steps,
+        "episodes": r.len(),
+        "train_mean_return_last100": last100,
+        "ent_coef": trained.ent_coef,
+    });
+    let last = trained.log.iter().rev().find_map(|r| r.eval);
+    let episodes = (cfg.evaluations > 0).then_some(cfg.eval_episodes);
+    super::eval_fields_of(
+        &mut line,
+        episodes,
+        last,
+        trained.best,
+        &out,
+        env,
+        args.seed,
+    )?;
     line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
     line["out"] = serde_json::json!(out.display().to_string());
     println!("{line}");

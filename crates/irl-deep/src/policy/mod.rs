@@ -39,11 +39,13 @@ pub use value::ValueNet;
 use dist::{LN_2PI, gaussian_entropy, log_softmax_into};
 use ndarray::{Array1, Array2, ArrayView1, ArrayView2, ArrayViewMut2};
 use rand::Rng;
+use rand_distr::Distribution;
 
 use crate::nn::{Init, Mlp, Workspace};
 
-/// A stochastic MLP policy: categorical over the network's logits, or a diagonal Gaussian
-/// with the network's mean and a state-independent `log_std` parameter vector.
+/// A stochastic MLP policy: categorical over the network's logits, a diagonal Gaussian with
+/// the network's mean and a state-independent `log_std` parameter vector, or (SAC's) a
+/// tanh-squashed Gaussian whose network gives the mean and the log-std of the pre-tanh u.
 ///
 /// Flat parameters (for optimisers, CG, line search) are the network's, then `log_std`.
 #[derive(Clone, Debug, PartialEq)]
@@ -52,7 +54,16 @@ pub struct Policy {
     space: ActionSpace,
     log_std: Vec<f64>,
     normalizer: Option<ObsNormalizer>,
+    /// The squashed Gaussian: the network's outputs are the means (first `act_dim`), then the
+    /// log-stds (clamped to [`LOG_STD_MIN`, `LOG_STD_MAX`]) of u; the action is
+    /// low + (tanh u + 1)(high − low)/2.
+    squash: bool,
 }
+
+/// The clamp of a squashed policy's state-dependent log-std (SB3's SAC: −20 and 2).
+pub const LOG_STD_MIN: f64 = -20.0;
+/// See [`LOG_STD_MIN`].
+pub const LOG_STD_MAX: f64 = 2.0;
 
 /// Reusable buffers for [`Policy`]'s training passes.
 #[derive(Clone, Debug, Default)]
@@ -100,7 +111,32 @@ impl Policy {
             space,
             log_std,
             normalizer: None,
+            squash: false,
         }
+    }
+
+    /// A tanh-squashed Gaussian policy around `net`, whose outputs are the `act_dim` means then
+    /// the `act_dim` log-stds of the pre-tanh u. Err(`Invalid`) unless `space` is a box with
+    /// finite bounds; panics if the network's width does not fit it.
+    pub fn squashed(net: Mlp, space: ActionSpace) -> irl::Result<Self> {
+        crate::rl::soft::Bounds::from_space(&space)?;
+        assert_eq!(
+            net.n_out(),
+            2 * space.act_dim(),
+            "Policy: a squashed policy's network gives means and log-stds"
+        );
+        Ok(Self {
+            net,
+            space,
+            log_std: Vec::new(),
+            normalizer: None,
+            squash: true,
+        })
+    }
+
+    /// Whether this is a tanh-squashed Gaussian ([`Policy::squashed`]).
+    pub fn is_squashed(&self) -> bool {
+        self.squash
     }
 
     /// The network.
@@ -175,8 +211,13 @@ impl Policy {
         }
     }
 
-    /// The action distributions for network inputs `x` `(batch, obs_dim)`.
+    /// The action distributions for network inputs `x` `(batch, obs_dim)`. Panics for a
+    /// squashed policy (its distribution is not a [`Dist`]; SAC works on its network).
     pub fn dist(&self, x: ArrayView2<'_, f64>, ws: &mut PolicyWorkspace) -> Dist {
+        assert!(
+            !self.squash,
+            "Policy::dist: a squashed policy's distribution is not a Dist"
+        );
         let out = self.net.forward(x, &mut ws.net);
         match self.space {
             ActionSpace::Discrete(_) => Dist::from_logits(out),
@@ -192,11 +233,26 @@ impl Policy {
         self.space.clip(acts.view_mut());
     }
 
-    /// Deterministic actions for raw observations `(batch, obs_dim)`: argmax of the logits, or
-    /// the mean clipped to the bounds (spec §5).
+    /// Deterministic actions for raw observations `(batch, obs_dim)`: argmax of the logits,
+    /// the mean clipped to the bounds, or low + (tanh(mean) + 1)(high − low)/2 for a squashed
+    /// policy (spec §5).
     pub fn act_deterministic(&self, obs: ArrayView2<'_, f64>) -> Array2<f64> {
         let x = self.normalize(obs);
         let mut ws = self.workspace();
+        if self.squash {
+            let out = self.net.forward(x.view(), &mut ws.net);
+            let m = self.act_dim();
+            let bounds = crate::rl::soft::Bounds::from_space(&self.space).expect("checked");
+            let mut a = Array2::zeros((out.nrows(), m));
+            let mut unit = vec![0.0; m];
+            for (row, mut dst) in out.rows().into_iter().zip(a.rows_mut()) {
+                for j in 0..m {
+                    unit[j] = crate::nn::tanh(row[j]);
+                }
+                bounds.to_env(&unit, dst.as_slice_mut().expect("contiguous"));
+            }
+            return a;
+        }
         let mut a = self.dist(x.view(), &mut ws).mode();
         self.clip_actions(&mut a);
         a
@@ -211,9 +267,43 @@ impl Policy {
     ) -> (Array2<f64>, Array1<f64>) {
         let x = self.normalize(obs);
         let mut ws = self.workspace();
+        if self.squash {
+            return self.sample_squashed(x.view(), rng, &mut ws);
+        }
         let d = self.dist(x.view(), &mut ws);
         let a = d.sample(rng);
         let lp = d.log_prob(a.view());
+        (a, lp)
+    }
+
+    /// A squashed policy's draws for network inputs `x`: a = low + (tanh u + 1)(high − low)/2
+    /// with u = μ + σ ε, and log π(a) in the environment's units (the box's log-det
+    /// subtracted).
+    fn sample_squashed<R: Rng + ?Sized>(
+        &self,
+        x: ArrayView2<'_, f64>,
+        rng: &mut R,
+        ws: &mut PolicyWorkspace,
+    ) -> (Array2<f64>, Array1<f64>) {
+        use crate::rl::soft::{Bounds, squashed_sample};
+        let out = self.net.forward(x, &mut ws.net);
+        let m = self.act_dim();
+        let bounds = Bounds::from_space(&self.space).expect("checked");
+        let mut a = Array2::zeros((out.nrows(), m));
+        let mut lp = Array1::zeros(out.nrows());
+        let mut unit = vec![0.0; m];
+        for ((row, mut dst), l) in out.rows().into_iter().zip(a.rows_mut()).zip(lp.iter_mut()) {
+            let mut sum = 0.0;
+            for j in 0..m {
+                let eps: f64 = rand_distr::StandardNormal.sample(rng);
+                let ls = row[m + j].clamp(LOG_STD_MIN, LOG_STD_MAX);
+                let s = squashed_sample(row[j], ls, eps);
+                unit[j] = s.action;
+                sum += s.log_prob;
+            }
+            bounds.to_env(&unit, dst.as_slice_mut().expect("contiguous"));
+            *l = sum - bounds.log_det();
+        }
         (a, lp)
     }
 
@@ -225,6 +315,10 @@ impl Policy {
         acts: ArrayView2<'_, f64>,
         ws: &'w mut PolicyWorkspace,
     ) -> (ArrayView1<'w, f64>, ArrayView1<'w, f64>) {
+        assert!(
+            !self.squash,
+            "Policy::logp_entropy: not for a squashed policy"
+        );
         let batch = x.nrows();
         assert_eq!(acts.dim(), (batch, self.act_dim()), "Policy: actions shape");
         let k = self.space.n_outputs();

@@ -32,6 +32,7 @@ pub mod on_policy;
 pub mod ppo;
 pub mod replay;
 pub mod rollout;
+pub mod sac;
 pub mod soft;
 pub mod td;
 pub mod trpo;
@@ -43,6 +44,7 @@ pub use ppo::{Ppo, train_ppo};
 pub use rollout::{
     Collector, ConstantReward, EnvReward, RewardSource, RolloutBuffer, TransitionBatch,
 };
+pub use sac::{SacConfig, SacTrained, train_sac};
 pub use trpo::{Trpo, train_trpo};
 
 use irl::{Error, Progress};
@@ -143,13 +145,7 @@ impl LogRow {
 
     /// The row as CSV (empty fields for what does not apply).
     pub fn csv(&self) -> String {
-        let f = |x: f64| {
-            if x.is_finite() {
-                format!("{x}")
-            } else {
-                String::new()
-            }
-        };
+        let f = csv_number;
         let u = &self.update;
         let (dl, da, de) = self.disc.map_or(
             (String::new(), String::new(), String::new()),
@@ -170,6 +166,15 @@ impl LogRow {
             f(u.clip_fraction),
             f(u.step_fraction),
         )
+    }
+}
+
+/// A number as a CSV field: empty when it is not finite (what does not apply, or no data).
+pub fn csv_number(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        String::new()
     }
 }
 
