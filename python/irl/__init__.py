@@ -233,8 +233,9 @@ def train(
     "constant:C" instead of the environment's. The policy's `.info` holds the training log.
     `checkpoint`: a directory to save the whole run to every `checkpoint_every` updates;
     with `resume=True` a killed run goes on from there and ends with the same policy as a
-    run never stopped (built-in simulators only), as `--checkpoint DIR --resume` (not yet
-    for "sac"). "sac" takes box actions only; its policy is a tanh-squashed Gaussian and its
+    run never stopped (built-in simulators only), as `--checkpoint DIR --resume` ("sac":
+    every `checkpoint_every` × 1000 steps, its replay buffer included). "sac" takes box
+    actions only; its policy is a tanh-squashed Gaussian and its
     `.info` adds `gradient_steps` and `ent_coef` (the temperature α at the end).
     """
     env, limit = _env_arg(env, max_episode_steps)

@@ -132,8 +132,8 @@ def test_sac_equals_the_cli_and_gymnasium_runs_its_file(tmp_path, cli):
         irl.train("sac", "CartPole-v1", 100)
     with pytest.raises(ValueError, match="tau"):
         irl.train("sac", "Pendulum-v1", 100, tau=0.0)
-    with pytest.raises(ValueError, match="checkpoint"):
-        irl.train("sac", "Pendulum-v1", 100, checkpoint=tmp_path / "ck")
+    with pytest.raises(ValueError, match="reward_entropy"):
+        irl.train("sac", "Pendulum-v1", 100, reward_entropy=0.1)
 
 
 def test_a_cli_checkpoint_resumes_in_python_to_the_same_bytes(tmp_path, cli):

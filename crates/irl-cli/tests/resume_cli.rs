@@ -33,9 +33,15 @@ fn run_on(args: &[String], threads: Option<usize>) {
 /// The updates (or epochs, rounds) a checkpoint has done, if it exists.
 fn done(ck: &Path) -> Option<u64> {
     let s = State::read(&ck.join("checkpoint.npz")).ok()?;
-    ["loop.updates", "loop.epochs", "loop.rounds", "loop.steps"]
-        .iter()
-        .find_map(|k| s.count(k, u64::MAX >> 1).ok())
+    [
+        "loop.updates",
+        "loop.epochs",
+        "loop.rounds",
+        "loop.steps",
+        "loop.rows",
+    ]
+    .iter()
+    .find_map(|k| s.count(k, u64::MAX >> 1).ok())
 }
 
 /// Start `args`, kill it (SIGKILL) once its checkpoint has done at least `at` updates.
@@ -130,6 +136,31 @@ fn train_ppo_killed_and_resumed_writes_the_same_policy() {
             steps,
             "--seed",
             "0",
+            "--quiet",
+        ],
+        &["--out.safetensors", "--log.csv"],
+    );
+}
+
+/// SAC's checkpoint holds the replay buffer (its own file, named in the checkpoint).
+#[test]
+fn train_sac_killed_and_resumed_writes_the_same_policy() {
+    killed_twice_and_resumed(
+        &[
+            "train",
+            "sac",
+            "--env",
+            "Pendulum-v1",
+            "--steps",
+            "24000",
+            "--seed",
+            "0",
+            "--set",
+            "hidden=[32,32]",
+            "--set",
+            "batch_size=64",
+            "--set",
+            "evaluations=0",
             "--quiet",
         ],
         &["--out.safetensors", "--log.csv"],

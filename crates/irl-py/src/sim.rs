@@ -746,11 +746,6 @@ fn train<'py>(
             (Cfg::Trpo(c), t)
         }
         "sac" => {
-            if ck.is_some() {
-                return Err(bad(
-                    "checkpoint: not available for sac yet (its replay buffer is not saved)",
-                ));
-            }
             if reward_entropy.is_some() {
                 return Err(bad(
                     "reward_entropy: sac adds its own entropy bonus (its temperature: ent_coef=A)",
@@ -798,8 +793,17 @@ fn train<'py>(
             Cfg::Ppo(c) => OnPolicy::Ppo(c.clone()),
             Cfg::Trpo(c) => OnPolicy::Trpo(c.clone()),
             Cfg::Sac(c) => {
-                return irl_deep::rl::train_sac(sim, c, steps, seed, source.as_mut(), p)
-                    .map(Out::Sac);
+                let ck = ck.as_ref().map(|(c, m)| (*c, m.as_str()));
+                return irl_deep::rl::sac::train_sac_with(
+                    sim,
+                    c,
+                    steps,
+                    seed,
+                    source.as_mut(),
+                    ck,
+                    p,
+                )
+                .map(Out::Sac);
             }
         };
         let ck = ck.as_ref().map(|(c, m)| (*c, m.as_str()));

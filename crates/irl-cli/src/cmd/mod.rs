@@ -97,7 +97,8 @@ pub struct CheckpointArgs {
     /// that `--resume` can go on after a kill with the same final bytes.
     #[arg(long, value_name = "DIR")]
     checkpoint: Option<std::path::PathBuf>,
-    /// Updates (rollouts; bc: epochs; dagger: rounds; deep-maxent: steps) between checkpoints.
+    /// Updates (rollouts; bc: epochs; dagger: rounds; deep-maxent: steps; sac: thousands of
+    /// environment steps) between checkpoints.
     #[arg(long, value_name = "N", default_value_t = 10, requires = "checkpoint")]
     checkpoint_every: u64,
     /// Go on from DIR's checkpoint, made by a run with the same flags, settings, seed and data.

@@ -19,7 +19,7 @@ use irl_deep::checkpoint::Checkpoint;
 use irl_deep::rl::on_policy::train_with;
 use irl_deep::rl::{
     ConstantReward, EnvReward, OnPolicy, PpoConfig, RewardSource, SacConfig, Trained, TrpoConfig,
-    train_sac,
+    sac::train_sac_with,
 };
 
 use super::settings::merged;
@@ -225,7 +225,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
             _ => None,
         };
         let mut reward = reward_source(args.reward.as_deref(), entropy, env)?;
-        return run_sac(&args, &settings, reward.as_mut(), ui);
+        return run_sac(&args, &settings, reward.as_mut(), entropy, ui);
     }
     let mut reward = reward_source(args.reward.as_deref(), args.reward_entropy, env)?;
     let checkpoint = args.checkpoint.get()?;
@@ -294,18 +294,29 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
 }
 
 /// `irl train sac`: the off-policy loop, its policy file and its result line.
-fn run_sac(args: &Args, settings: &str, reward: &mut dyn RewardSource, ui: &Ui) -> Result<()> {
+fn run_sac(
+    args: &Args,
+    settings: &str,
+    reward: &mut dyn RewardSource,
+    entropy: Option<f64>,
+    ui: &Ui,
+) -> Result<()> {
     let env = args.env.as_str();
-    if args.checkpoint.get()?.is_some() {
-        return Err(bad_input(
-            "--checkpoint: not available for sac yet (its replay buffer is not saved); run without it",
-        ));
-    }
+    let checkpoint = args.checkpoint.get()?;
+    let checkpoint = checkpoint_made_by(checkpoint.as_ref(), args.reward.as_deref(), entropy)?;
     let cfg: SacConfig = toml::from_str(settings)?;
     let out = args.out.clone().expect("clap requires --out");
     let start = Instant::now();
     let bar = ui.bar(args.steps, "train sac");
-    let trained = train_sac(env.into(), &cfg, args.steps, args.seed, reward, &bar)?;
+    let trained = train_sac_with(
+        env.into(),
+        &cfg,
+        args.steps,
+        args.seed,
+        reward,
+        checkpoint.as_ref().map(|(c, m)| (*c, m.as_str())),
+        &bar,
+    )?;
     bar.finish();
     if let Some(path) = &args.log {
         let rows: Vec<String> = trained.log.iter().map(|r| r.csv()).collect();

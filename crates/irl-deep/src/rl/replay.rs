@@ -393,6 +393,116 @@ impl ReplayBuffer {
         }
     }
 
+    /// Write every stored transition to the `.npz` at `path`, atomically, straight from the
+    /// lanes' arrays (no copy of the buffer is made: a checkpoint of a 10⁶-transition buffer
+    /// does not double the run's memory). Keys: `per_lane`, `obs_dim`, `act_dim`, and per lane
+    /// `e`: `{e}.obs`, `{e}.next_obs`, `{e}.acts`, `{e}.rewards` (flat f64), `{e}.flags`
+    /// (i64), `{e}.head`.
+    pub fn save_npz(&self, path: &std::path::Path) -> Result<()> {
+        use ndarray::ArrayView1;
+        irl::io::write_npz(path, |out| {
+            out.add_scalar("per_lane", self.per_lane as i64)?;
+            out.add_scalar("obs_dim", self.obs_dim as i64)?;
+            out.add_scalar("act_dim", self.act_dim as i64)?;
+            for (e, l) in self.lanes.iter().enumerate() {
+                out.add(&format!("{e}.obs"), &ArrayView1::from(&l.obs[..]))?;
+                out.add(&format!("{e}.next_obs"), &ArrayView1::from(&l.next_obs[..]))?;
+                out.add(&format!("{e}.acts"), &ArrayView1::from(&l.acts[..]))?;
+                out.add(&format!("{e}.rewards"), &ArrayView1::from(&l.rewards[..]))?;
+                let flags: ndarray::Array1<i64> = l.flags.iter().map(|&f| i64::from(f)).collect();
+                out.add(&format!("{e}.flags"), &flags)?;
+                out.add_scalar(&format!("{e}.head"), l.head as i64)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Replace the contents by a [`ReplayBuffer::save_npz`] file of a buffer of the same
+    /// shape. Err(`Invalid`) naming the file and the key when a size, a flag or a position
+    /// does not fit this buffer (the buffer is then unusable: the run stops).
+    pub fn load_npz(&mut self, path: &std::path::Path) -> Result<()> {
+        let mut f = irl::io::NpzIn::open(path)?;
+        for (key, want) in [
+            ("per_lane", self.per_lane),
+            ("obs_dim", self.obs_dim),
+            ("act_dim", self.act_dim),
+        ] {
+            let got = f.i64_scalar(key)?;
+            if got != want as i64 {
+                return Err(f.err(key, format!("is {got}, this buffer's is {want}")));
+            }
+        }
+        let (d, m, per) = (self.obs_dim, self.act_dim, self.per_lane);
+        for e in 0..self.lanes.len() {
+            let rewards = f
+                .f64_array::<ndarray::Ix1>(&format!("{e}.rewards"))?
+                .to_vec();
+            let rows = rewards.len();
+            if rows > per {
+                return Err(f.err(
+                    &format!("{e}.rewards"),
+                    format!("{rows} rows, more than a lane's {per}"),
+                ));
+            }
+            let mut take = |name: &str, width: usize| -> Result<Vec<f64>> {
+                let key = format!("{e}.{name}");
+                let v = f.f64_array::<ndarray::Ix1>(&key)?;
+                if v.len() != rows * width {
+                    return Err(f.err(
+                        &key,
+                        format!("{} values, expected {rows} × {width}", v.len()),
+                    ));
+                }
+                Ok(v.to_vec())
+            };
+            let obs = take("obs", d)?;
+            let next_obs = take("next_obs", d)?;
+            let acts = take("acts", m)?;
+            let key = format!("{e}.flags");
+            let flags = f.i64_array::<ndarray::Ix1>(&key)?;
+            if flags.len() != rows || flags.iter().any(|&x| !(0..8).contains(&x)) {
+                return Err(f.err(&key, format!("expected {rows} flags in 0..8")));
+            }
+            let key = format!("{e}.head");
+            let head = f.i64_scalar(&key)?;
+            let ok = if rows < per {
+                head == rows as i64
+            } else {
+                (0..per as i64).contains(&head)
+            };
+            if !ok {
+                return Err(f.err(&key, format!("{head} does not fit {rows} rows of {per}")));
+            }
+            let l = &mut self.lanes[e];
+            (l.obs, l.next_obs, l.acts, l.rewards) = (obs, next_obs, acts, rewards);
+            l.flags = flags.iter().map(|&x| x as u8).collect();
+            l.head = head as usize;
+            // Room for the rest of the lane, reserved now as `new` did (no growth by doubling).
+            let refuse = |_| {
+                Error::invalid(format!(
+                    "{}: no memory for the rest of lane {e}",
+                    path.display()
+                ))
+            };
+            l.obs
+                .try_reserve_exact(per * d - l.obs.len())
+                .map_err(refuse)?;
+            l.next_obs
+                .try_reserve_exact(per * d - l.next_obs.len())
+                .map_err(refuse)?;
+            l.acts
+                .try_reserve_exact(per * m - l.acts.len())
+                .map_err(refuse)?;
+            l.rewards
+                .try_reserve_exact(per - l.rewards.len())
+                .map_err(refuse)?;
+            l.flags
+                .try_reserve_exact(per - l.flags.len())
+                .map_err(refuse)?;
+        }
+        Ok(())
+    }
+
     /// Gather `slots` into `out` with their `n`-step returns (resized as needed; n = 1 for
     /// the one-step targets).
     pub fn gather(&self, slots: &[usize], n: usize, gamma: f64, out: &mut Batch) {

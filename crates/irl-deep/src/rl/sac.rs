@@ -40,6 +40,7 @@ use serde::{Deserialize, Serialize};
 use irl::{Error, Progress, Result};
 use irl_gym::{Actions, VecEnv, VecStep, VectorEnv};
 
+use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ActionSpace, LOG_STD_MAX, LOG_STD_MIN, Policy};
 use crate::rl::evaluation::{evaluate, is_due};
@@ -462,6 +463,43 @@ impl Sac {
         draw(out, self.act_dim, &eps).actions
     }
 
+    /// Everything the rest of the run's updates depend on, under `sac.`.
+    fn save_state(&self, st: &mut State) {
+        self.actor.save_state("sac.actor", st);
+        for k in 0..2 {
+            self.critics[k].save_state(&format!("sac.critic{k}"), st);
+            self.targets[k].save_state(&format!("sac.target{k}"), st);
+            self.critic_opt[k].save_state(&format!("sac.critic{k}_opt"), st);
+        }
+        self.actor_opt.save_state("sac.actor_opt", st);
+        if let Some(o) = &self.alpha_opt {
+            o.save_state("sac.alpha_opt", st);
+        }
+        st.put("sac.log_alpha", &[self.log_alpha]);
+        st.put_rng("sac.sampler", &self.sampler);
+        st.put_rng("sac.noise", &self.noise);
+        st.put_count("sac.gradient_steps", self.gradient_steps);
+    }
+
+    /// [`Sac::save_state`]'s keys back into a learner built from the same settings.
+    fn load_state(&mut self, st: &State) -> Result<()> {
+        self.actor.load_state("sac.actor", st)?;
+        for k in 0..2 {
+            self.critics[k].load_state(&format!("sac.critic{k}"), st)?;
+            self.targets[k].load_state(&format!("sac.target{k}"), st)?;
+            self.critic_opt[k].load_state(&format!("sac.critic{k}_opt"), st)?;
+        }
+        self.actor_opt.load_state("sac.actor_opt", st)?;
+        if let Some(o) = &mut self.alpha_opt {
+            o.load_state("sac.alpha_opt", st)?;
+        }
+        self.log_alpha = st.finite("sac.log_alpha", 1)?[0];
+        self.sampler = st.rng("sac.sampler")?;
+        self.noise = st.rng("sac.noise")?;
+        self.gradient_steps = st.count("sac.gradient_steps", u64::MAX >> 1)?;
+        Ok(())
+    }
+
     /// One gradient step on a minibatch of `buffer` (SB3's order, see the module docs).
     fn gradient_step(&mut self, buffer: &ReplayBuffer) -> Result<StepStats> {
         let (b, m) = (self.cfg.batch_size, self.act_dim);
@@ -657,6 +695,26 @@ pub fn train_sac(
     reward: &mut dyn RewardSource,
     progress: &dyn Progress,
 ) -> Result<SacTrained> {
+    train_sac_with(sim, cfg, steps, seed, reward, None, progress)
+}
+
+/// The columns of a [`SacLogRow`] in a checkpoint (the evaluation's NaN when there was none).
+const LOG_COLUMNS: usize = 10;
+
+/// [`train_sac`] with a checkpoint: every `every` × [`LOG_EVERY`] environment steps the run
+/// saves its state (`DIR/checkpoint.npz`) and its replay buffer (`DIR/replay.STEPS.npz`,
+/// written first and named in the state, so that a kill at any moment leaves a whole pair);
+/// with `resume` it goes on from there and ends with the bytes of a run never stopped.
+/// `checkpoint.1` names what else made the run (the reward's settings).
+pub fn train_sac_with(
+    sim: Simulator<'_>,
+    cfg: &SacConfig,
+    steps: u64,
+    seed: u64,
+    reward: &mut dyn RewardSource,
+    checkpoint: Option<(&Checkpoint, &str)>,
+    progress: &dyn Progress,
+) -> Result<SacTrained> {
     cfg.validate()
         .map_err(|m| Error::invalid(format!("sac settings: {m}")))?;
     let env_id = match &sim {
@@ -694,7 +752,76 @@ pub fn train_sac(
     let mut best: Option<(u64, f64, Policy)> = None;
     let mut next_log = LOG_EVERY;
     let mut total = 0u64;
-    for round in 0..rounds {
+    let name = env_id.as_deref().unwrap_or("custom");
+    let checkpoint = checkpoint.map(|(ck, other)| {
+        let made_by = format!("sac run on {name}\nsteps {steps}\nseed {seed}\n{cfg:?}\n{other}");
+        (ck, made_by, ck.every.saturating_mul(LOG_EVERY))
+    });
+    let mut next_ck = checkpoint.as_ref().map_or(u64::MAX, |c| c.2);
+    let mut start = 0;
+    if let Some((ck, made_by, _)) = &checkpoint {
+        if venv.snapshot().is_none() {
+            return Err(Error::invalid(
+                "these environments cannot be checkpointed (only the built-in simulators can)",
+            ));
+        }
+        if let Some(st) = ck.load(made_by)? {
+            start = st.count("loop.round", rounds)?;
+            total = st.count("loop.total", u64::MAX >> 1)?;
+            next_log = st.count("loop.next_log", u64::MAX >> 1)?;
+            next_ck = st.count("loop.next_ck", u64::MAX >> 1)?;
+            sac.load_state(&st)?;
+            act_rng = st.rng("loop.act_rng")?;
+            let snap = irl_gym::VecSnapshot {
+                words: st.words_any("loop.envs.words")?,
+                floats: st.floats_any("loop.envs.floats")?.to_vec(),
+            };
+            venv.restore(&snap)
+                .map_err(|e| Error::invalid(format!("checkpoint's environments: {e}")))?;
+            obs.as_slice_mut()
+                .expect("contiguous")
+                .copy_from_slice(st.finite("loop.obs", n * d)?);
+            episode_returns = st
+                .finite(
+                    "loop.episode_returns",
+                    st.floats_any("loop.episode_returns")?.len(),
+                )?
+                .to_vec();
+            let acc = st.floats("loop.since", 5)?;
+            since = (acc[0], acc[1], acc[2], acc[3], acc[4] as usize);
+            let rows = st.floats_any("loop.log")?;
+            if rows.len() % LOG_COLUMNS != 0 {
+                return Err(Error::invalid(format!(
+                    "{}: key `loop.log` has {} values, not rows of {LOG_COLUMNS}",
+                    ck.path().display(),
+                    rows.len()
+                )));
+            }
+            log = rows
+                .chunks(LOG_COLUMNS)
+                .map(|r| SacLogRow {
+                    steps: r[0] as u64,
+                    episodes: r[1] as usize,
+                    mean_return: r[2],
+                    actor_loss: r[3],
+                    critic_loss: r[4],
+                    entropy: r[5],
+                    ent_coef: r[6],
+                    eval: (r[9] != 0.0).then_some((r[7], r[8])),
+                })
+                .collect();
+            if st.has("loop.best.policy") {
+                let b = st.floats("loop.best.at", 2)?;
+                let mut p = sac.actor.clone();
+                p.load_state("loop.best.policy", &st)?;
+                best = Some((b[0] as u64, b[1], p));
+            }
+            reward.load_state("reward", &st)?;
+            buffer.load_npz(&ck.dir.join(st.text("loop.replay")?))?;
+            progress.inc(total);
+        }
+    }
+    for round in start..rounds {
         if total < cfg.learning_starts {
             unit.mapv_inplace(|_| act_rng.random::<f64>() * 2.0 - 1.0);
         } else {
@@ -810,6 +937,71 @@ pub fn train_sac(
                 progress.message(&format!("mean return {r:.1}{e} α {:.3}", sac.ent_coef()));
             }
         }
+        if let Some((ck, made_by, every)) = &checkpoint
+            && total >= next_ck
+            && round + 1 < rounds
+        {
+            while next_ck <= total {
+                next_ck = next_ck.saturating_add(*every);
+            }
+            let replay = format!("replay.{total}.npz");
+            std::fs::create_dir_all(&ck.dir).map_err(|e| Error::io(&ck.dir, e))?;
+            buffer.save_npz(&ck.dir.join(&replay))?;
+            let mut st = State::new();
+            st.put_count("loop.round", round + 1);
+            st.put_count("loop.rows", log.len() as u64);
+            st.put_count("loop.total", total);
+            st.put_count("loop.next_log", next_log);
+            st.put_count("loop.next_ck", next_ck);
+            sac.save_state(&mut st);
+            st.put_rng("loop.act_rng", &act_rng);
+            let snap = venv.snapshot().expect("checked at the start");
+            st.put_words("loop.envs.words", &snap.words);
+            st.put("loop.envs.floats", &snap.floats);
+            st.put("loop.obs", obs.as_slice().expect("contiguous"));
+            st.put("loop.episode_returns", &episode_returns);
+            st.put(
+                "loop.since",
+                &[since.0, since.1, since.2, since.3, since.4 as f64],
+            );
+            let rows: Vec<f64> = log
+                .iter()
+                .flat_map(|r: &SacLogRow| {
+                    let (em, es) = r.eval.unwrap_or((f64::NAN, f64::NAN));
+                    [
+                        r.steps as f64,
+                        r.episodes as f64,
+                        r.mean_return,
+                        r.actor_loss,
+                        r.critic_loss,
+                        r.entropy,
+                        r.ent_coef,
+                        em,
+                        es,
+                        f64::from(u8::from(r.eval.is_some())),
+                    ]
+                })
+                .collect();
+            st.put("loop.log", &rows);
+            if let Some((at, r, p)) = &best {
+                st.put("loop.best.at", &[*at as f64, *r]);
+                p.save_state("loop.best.policy", &mut st);
+            }
+            reward.save_state("reward", &mut st);
+            st.put_text("loop.replay", &replay);
+            ck.save(st, made_by)?;
+            // The older buffers: the checkpoint just written no longer names them.
+            if let Ok(dir) = std::fs::read_dir(&ck.dir) {
+                for e in dir.flatten() {
+                    let f = e.file_name();
+                    let f = f.to_string_lossy();
+                    if f.starts_with("replay.") && f.ends_with(".npz") && f != replay.as_str() {
+                        let _ = std::fs::remove_file(e.path());
+                    }
+                }
+            }
+        }
+        progress.check()?;
     }
     let (policy, best) = match best {
         Some((at, r, p)) => (p, Some((at, r))),
@@ -968,6 +1160,77 @@ mod tests {
         assert_eq!(one.policy, three.policy);
         assert_eq!(one.critics, three.critics);
         assert_eq!(one.ent_coef.to_bits(), three.ent_coef.to_bits());
+    }
+
+    /// A run stopped after a checkpoint (as by a kill: nothing after the checkpoint survives)
+    /// and resumed ends with the bytes of a run never stopped; the buffer's older files go.
+    #[test]
+    fn resume_after_a_stop_gives_the_same_bytes() {
+        let cfg = SacConfig {
+            hidden: vec![16, 16],
+            learning_starts: 100,
+            batch_size: 32,
+            evaluations: 3,
+            eval_episodes: 1,
+            keep_best: true,
+            ..SacConfig::for_env("Pendulum-v1")
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let ck = |resume: bool| Checkpoint {
+            dir: dir.path().to_path_buf(),
+            every: 1,
+            resume,
+        };
+        let run = |resume: bool, progress: &dyn Progress| {
+            let c = ck(resume);
+            train_sac_with(
+                "Pendulum-v1".into(),
+                &cfg,
+                3500,
+                5,
+                &mut crate::rl::EnvReward,
+                Some((&c, "reward env")),
+                progress,
+            )
+        };
+        let whole = train_sac(
+            "Pendulum-v1".into(),
+            &cfg,
+            3500,
+            5,
+            &mut crate::rl::EnvReward,
+            &irl::progress::NoProgress,
+        )
+        .unwrap();
+        let stopped = run(false, &crate::checkpoint::StopAfter::new(2500));
+        assert!(matches!(stopped, Err(Error::Interrupted)), "{stopped:?}");
+        let replays: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|f| f.starts_with("replay."))
+            .collect();
+        assert_eq!(replays, vec!["replay.2000.npz".to_string()]);
+        let resumed = run(true, &irl::progress::NoProgress).unwrap();
+        assert_eq!(resumed.policy, whole.policy);
+        assert_eq!(resumed.critics, whole.critics);
+        assert_eq!(resumed.episode_returns, whole.episode_returns);
+        // (as CSV: a row without finished episodes has a NaN mean, which is not == itself)
+        let csv = |t: &SacTrained| t.log.iter().map(SacLogRow::csv).collect::<Vec<_>>();
+        assert_eq!(csv(&resumed), csv(&whole));
+        assert_eq!(resumed.best, whole.best);
+        // Another seed's run refuses the checkpoint, naming what differs.
+        let c = ck(true);
+        let other = train_sac_with(
+            "Pendulum-v1".into(),
+            &cfg,
+            3500,
+            6,
+            &mut crate::rl::EnvReward,
+            Some((&c, "reward env")),
+            &irl::progress::NoProgress,
+        )
+        .unwrap_err();
+        assert!(other.to_string().contains("seed"), "{other}");
     }
 
     /// A short run on Pendulum-v1 beats the random policy (≈ −1200) by a clear margin:
