@@ -70,6 +70,7 @@ nav:
       - PPO: learners/ppo.md
       - TRPO: learners/trpo.md
       - SAC: learners/sac.md
+      - DQN and soft Q-learning: learners/dqn.md
   - Benchmarks: benchmarks/index.md
   - Reference:
       - Command line: reference/cli.md

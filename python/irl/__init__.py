@@ -222,7 +222,7 @@ def train(
     resume: bool = False,
     **settings: Any,
 ) -> Policy:
-    """Reinforcement learning ("ppo", "trpo" or "sac"), as `irl train`.
+    """Reinforcement learning ("ppo", "trpo", "sac", "dqn" or "soft-q"), as `irl train`.
 
     `env`: a Gymnasium id among ENV_IDS (the Rust simulators), or any
     `gymnasium.vector.VectorEnv` with same-step (or disabled) autoreset, stepped from Rust
@@ -233,10 +233,11 @@ def train(
     "constant:C" instead of the environment's. The policy's `.info` holds the training log.
     `checkpoint`: a directory to save the whole run to every `checkpoint_every` updates;
     with `resume=True` a killed run goes on from there and ends with the same policy as a
-    run never stopped (built-in simulators only), as `--checkpoint DIR --resume` ("sac":
-    every `checkpoint_every` × 1000 steps, its replay buffer included). "sac" takes box
-    actions only; its policy is a tanh-squashed Gaussian and its
-    `.info` adds `gradient_steps` and `ent_coef` (the temperature α at the end).
+    run never stopped (built-in simulators only), as `--checkpoint DIR --resume` (the
+    off-policy learners: every `checkpoint_every` × 1000 steps, the replay buffer included).
+    "sac" takes box actions only; its policy is a tanh-squashed Gaussian. "dqn" and "soft-q"
+    take discrete actions; their policies are categorical over Q or Q/α. The off-policy
+    learners' `.info` adds `gradient_steps`, and "sac"'s and "soft-q"'s `ent_coef` (α).
     """
     env, limit = _env_arg(env, max_episode_steps)
     spec = reward

@@ -136,6 +136,28 @@ def test_sac_equals_the_cli_and_gymnasium_runs_its_file(tmp_path, cli):
         irl.train("sac", "Pendulum-v1", 100, reward_entropy=0.1)
 
 
+@pytest.mark.parametrize("algo", ["dqn", "soft-q"])
+def test_dqn_and_soft_q_equal_the_cli(tmp_path, cli, algo):
+    small = ["--set", "hidden=[16,16]", "--set", "learning_starts=100", "--set", "train_freq=4",
+             "--set", "gradient_steps=1", "--set", "evaluations=1", "--set", "eval_episodes=2"]
+    cli("train", algo, "--env", "CartPole-v1", "--steps", 600, "--seed", 2, *small,
+        "--out", tmp_path / "cli.safetensors")
+    policy = irl.train(algo, "CartPole-v1", 600, seed=2, hidden=[16, 16], learning_starts=100,
+                       train_freq=4, gradient_steps=1, evaluations=1, eval_episodes=2)
+    policy.save(tmp_path / "py.safetensors")
+    assert (tmp_path / "py.safetensors").read_bytes() == (tmp_path / "cli.safetensors").read_bytes()
+    assert policy.info["gradient_steps"] == 125
+    meta = irl.Policy.load(tmp_path / "cli.safetensors").metadata
+    assert meta["action"] == "discrete" and meta["activation"] == "relu"
+    assert ("ent_coef" in meta) == (algo == "soft-q")
+    a = policy.act(np.zeros((3, 4)))
+    assert a.dtype == np.int64 and a.shape == (3,)
+    with pytest.raises(ValueError, match="discrete action space"):
+        irl.train(algo, "Pendulum-v1", 100)
+    with pytest.raises(ValueError, match="ent_coef"):
+        irl.train(algo, "CartPole-v1", 100, ent_coef=0.0 if algo == "soft-q" else 0.1)
+
+
 def test_a_cli_checkpoint_resumes_in_python_to_the_same_bytes(tmp_path, cli):
     common = ["--env", "CartPole-v1", "--steps", 20_000, "--seed", 3]
     cli("train", "ppo", *common, "--out", tmp_path / "full.safetensors")

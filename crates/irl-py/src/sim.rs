@@ -22,8 +22,9 @@ use irl_deep::checkpoint::Checkpoint;
 use irl_deep::dagger::{DaggerConfig, train_dagger};
 use irl_deep::expert::{TerminalTest, expert_data, expert_data_for};
 use irl_deep::policy::Policy;
+use irl_deep::rl::off_policy::LogRow;
 use irl_deep::rl::rollout::action_space_of;
-use irl_deep::rl::{OnPolicy, PpoConfig, SacConfig, SacTrained, Trained, TrpoConfig};
+use irl_deep::rl::{DqnConfig, OnPolicy, PpoConfig, SacConfig, Trained, TrpoConfig};
 use irl_deep::settings::{Layers, merge, split_generator};
 use irl_gym::{Action, Actions, Space, VecEnv, VecStep};
 
@@ -508,15 +509,18 @@ fn eval_items(
     d.set_item("seconds", seconds)
 }
 
-/// The info dict of a SAC run: [`info_of`]'s keys (its curve: (steps, mean return of the
-/// last 100 episodes) per log row), with `gradient_steps` and `ent_coef`.
-fn sac_info_of<'py>(py: Python<'py>, t: &SacTrained, seconds: f64) -> PyResult<Bound<'py, PyDict>> {
-    let d = episode_items(py, t.steps, &t.episode_returns)?;
-    let r = &t.episode_returns;
-    d.set_item("gradient_steps", t.gradient_steps)?;
-    d.set_item("ent_coef", t.ent_coef)?;
-    let curve: Vec<(u64, f64)> = t
-        .log
+/// The info dict of an off-policy run: [`info_of`]'s keys, its curve (steps, mean return
+/// of the last 100 episodes) per log row.
+fn off_info_of<'py>(
+    py: Python<'py>,
+    steps: u64,
+    r: &[f64],
+    log: &[LogRow],
+    best: Option<(u64, f64)>,
+    seconds: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = episode_items(py, steps, r)?;
+    let curve: Vec<(u64, f64)> = log
         .iter()
         .filter_map(|row| {
             let done = &r[..row.episodes];
@@ -525,12 +529,11 @@ fn sac_info_of<'py>(py: Python<'py>, t: &SacTrained, seconds: f64) -> PyResult<B
         })
         .collect();
     d.set_item("curve", curve)?;
-    let evals = t
-        .log
+    let evals = log
         .iter()
         .filter_map(|r| r.eval.map(|(m, s)| (r.steps, m, s)))
         .collect();
-    eval_items(&d, evals, t.best, seconds)?;
+    eval_items(&d, evals, best, seconds)?;
     Ok(d)
 }
 
@@ -727,6 +730,7 @@ fn train<'py>(
         Ppo(PpoConfig),
         Trpo(TrpoConfig),
         Sac(SacConfig),
+        Dqn(DqnConfig),
     }
     let (cfg, text) = match algo {
         "ppo" => {
@@ -745,12 +749,12 @@ fn train<'py>(
             let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
             (Cfg::Trpo(c), t)
         }
+        "sac" | "dqn" | "soft-q" if reward_entropy.is_some() => {
+            return Err(bad(format!(
+                "reward_entropy: not for {algo} (a learned reward goes in without its w·log π term; sac's and soft-q's temperature is ent_coef)"
+            )));
+        }
         "sac" => {
-            if reward_entropy.is_some() {
-                return Err(bad(
-                    "reward_entropy: sac adds its own entropy bonus (its temperature: ent_coef=A)",
-                ));
-            }
             let c: SacConfig =
                 merge(&SacConfig::for_env(&defaults), layers, algo).map_err(py_err)?;
             c.validate()
@@ -758,20 +762,54 @@ fn train<'py>(
             let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
             (Cfg::Sac(c), t)
         }
+        "dqn" | "soft-q" => {
+            let base = if algo == "dqn" {
+                DqnConfig::for_env(&defaults)
+            } else {
+                DqnConfig::soft_for_env(&defaults)
+            };
+            let c: DqnConfig = merge(&base, layers, algo).map_err(py_err)?;
+            match (algo, c.ent_coef) {
+                ("dqn", Some(_)) => {
+                    return Err(bad(
+                        "dqn settings: `ent_coef` is soft-q's temperature; dqn has none",
+                    ));
+                }
+                ("soft-q", None) => {
+                    return Err(bad("soft-q settings: `ent_coef` must be set"));
+                }
+                _ => {}
+            }
+            c.validate()
+                .map_err(|m| bad(format!("{algo} settings: {m}")))?;
+            let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
+            (Cfg::Dqn(c), t)
+        }
         _ => {
             return Err(bad(format!(
-                "unknown algorithm `{algo}`: expected ppo, trpo or sac"
+                "unknown algorithm `{algo}`: expected ppo, trpo, sac, dqn or soft-q"
             )));
         }
     };
-    // SAC's own entropy bonus is the soft problem's: a learned reward goes in without w·log π.
+    // The off-policy learners' entropy bonus is their own: a learned reward goes in without
+    // its w·log π term.
     let reward_entropy = match (&cfg, reward.as_deref()) {
-        (Cfg::Sac(_), Some(r)) if !r.starts_with("constant:") => Some(0.0),
+        (Cfg::Sac(_) | Cfg::Dqn(_), Some(r)) if !r.starts_with("constant:") => Some(0.0),
         _ => reward_entropy,
     };
+    /// An off-policy run's parts for the info dict.
+    struct OffRun {
+        policy: irl_deep::policy::Policy,
+        steps: u64,
+        gradient_steps: u64,
+        extra: Vec<(&'static str, f64)>,
+        log: Vec<LogRow>,
+        returns: Vec<f64>,
+        best: Option<(u64, f64)>,
+    }
     enum Out {
         On(Trained),
-        Sac(SacTrained),
+        Off(OffRun),
     }
     let raised = target.raised();
     let (env_id, user_env) = target.into_parts();
@@ -794,16 +832,30 @@ fn train<'py>(
             Cfg::Trpo(c) => OnPolicy::Trpo(c.clone()),
             Cfg::Sac(c) => {
                 let ck = ck.as_ref().map(|(c, m)| (*c, m.as_str()));
-                return irl_deep::rl::sac::train_sac_with(
-                    sim,
-                    c,
-                    steps,
-                    seed,
-                    source.as_mut(),
-                    ck,
-                    p,
-                )
-                .map(Out::Sac);
+                let t =
+                    irl_deep::rl::sac::train_sac_with(sim, c, steps, seed, source.as_mut(), ck, p)?;
+                return Ok(Out::Off(OffRun {
+                    policy: t.policy,
+                    steps: t.steps,
+                    gradient_steps: t.gradient_steps,
+                    extra: vec![("ent_coef", t.ent_coef)],
+                    log: t.log,
+                    returns: t.episode_returns,
+                    best: t.best,
+                }));
+            }
+            Cfg::Dqn(c) => {
+                let ck = ck.as_ref().map(|(c, m)| (*c, m.as_str()));
+                let t = irl_deep::rl::train_dqn(sim, c, steps, seed, source.as_mut(), ck, p)?;
+                return Ok(Out::Off(OffRun {
+                    policy: t.policy,
+                    steps: t.steps,
+                    gradient_steps: t.gradient_steps,
+                    extra: c.ent_coef.map(|a| ("ent_coef", a)).into_iter().collect(),
+                    log: t.log,
+                    returns: t.episode_returns,
+                    best: t.best,
+                }));
             }
         };
         let ck = ck.as_ref().map(|(c, m)| (*c, m.as_str()));
@@ -812,23 +864,28 @@ fn train<'py>(
     })
     .map_err(|e| raised_or(py, &raised, &format!("irl.train(\"{algo}\")"), e))?;
     let seconds = start.elapsed().as_secs_f64();
-    let meta = vec![
+    let done = match &trained {
+        Out::On(t) => t.steps,
+        Out::Off(t) => t.steps,
+    };
+    let mut meta = vec![
         ("algo".to_string(), algo.to_string()),
         ("seed".to_string(), seed.to_string()),
-        (
-            "steps".to_string(),
-            match &trained {
-                Out::On(t) => t.steps,
-                Out::Sac(t) => t.steps,
-            }
-            .to_string(),
-        ),
+        ("steps".to_string(), done.to_string()),
         ("config".to_string(), text),
         ("reward".to_string(), reward.unwrap_or_else(|| "env".into())),
     ];
     let (policy, info) = match trained {
         Out::On(t) => (t.policy.clone(), info_of(py, &t, seconds)?),
-        Out::Sac(t) => (t.policy.clone(), sac_info_of(py, &t, seconds)?),
+        Out::Off(t) => {
+            let d = off_info_of(py, t.steps, &t.returns, &t.log, t.best, seconds)?;
+            d.set_item("gradient_steps", t.gradient_steps)?;
+            for (k, v) in &t.extra {
+                d.set_item(*k, *v)?;
+                meta.push((k.to_string(), format!("{v:?}")));
+            }
+            (t.policy, d)
+        }
     };
     Ok((policy_of(policy, &env_id, meta), info))
 }

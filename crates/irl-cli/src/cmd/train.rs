@@ -1,5 +1,5 @@
-//! `irl train ppo|trpo|sac --env ID --steps N --seed S --out P.safetensors`: reinforcement
-//! learning on a simulator's true reward.
+//! `irl train ppo|trpo|sac|dqn|soft-q --env ID --steps N --seed S --out P.safetensors`:
+//! reinforcement learning on a simulator's true reward.
 //!
 //! Hyper-parameters: the per-environment defaults of `irl_deep::rl::config` and
 //! `irl_deep::rl::sac` (tuned from rl-baselines3-zoo), then a TOML file (`--config`, keys of
@@ -18,8 +18,8 @@ use irl_deep::adversarial::reward_file::{LearnedReward, LearnedRewardSource};
 use irl_deep::checkpoint::Checkpoint;
 use irl_deep::rl::on_policy::train_with;
 use irl_deep::rl::{
-    ConstantReward, EnvReward, OnPolicy, PpoConfig, RewardSource, SacConfig, Trained, TrpoConfig,
-    sac::train_sac_with,
+    ConstantReward, DqnConfig, EnvReward, OnPolicy, PpoConfig, RewardSource, SacConfig, Trained,
+    TrpoConfig, sac::train_sac_with, train_dqn,
 };
 
 use super::settings::merged;
@@ -34,6 +34,10 @@ pub enum Algo {
     Trpo,
     /// Soft actor-critic (off-policy, replay buffer; continuous actions).
     Sac,
+    /// Deep Q-network with double-Q targets (off-policy; discrete actions).
+    Dqn,
+    /// Soft Q-learning: the soft Bellman backup and a Boltzmann policy (discrete actions).
+    SoftQ,
 }
 
 impl Algo {
@@ -42,6 +46,8 @@ impl Algo {
             Algo::Ppo => "ppo",
             Algo::Trpo => "trpo",
             Algo::Sac => "sac",
+            Algo::Dqn => "dqn",
+            Algo::SoftQ => "soft-q",
         }
     }
 }
@@ -206,26 +212,45 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
             )?;
             (toml::to_string(&c)?, c.validate())
         }
+        Algo::Dqn | Algo::SoftQ => {
+            let defaults = if args.algo == Algo::Dqn {
+                DqnConfig::for_env(env)
+            } else {
+                DqnConfig::soft_for_env(env)
+            };
+            let c: DqnConfig = merged(&defaults, args.config.as_ref(), &args.set, algo)?;
+            let kind = match (args.algo, c.ent_coef) {
+                (Algo::Dqn, Some(_)) => Err(
+                    "`ent_coef` is soft-q's temperature; dqn has none (irl train soft-q)"
+                        .to_string(),
+                ),
+                (Algo::SoftQ, None) => {
+                    Err("`ent_coef` must be set: soft-q's temperature α".to_string())
+                }
+                _ => Ok(()),
+            };
+            (toml::to_string(&c)?, kind.and_then(|_| c.validate()))
+        }
     };
     validated.map_err(|m| bad_input(format!("{algo} settings: {m}")))?;
     if args.show_config {
         print!("{settings}");
         return Ok(());
     }
-    if args.algo == Algo::Sac {
-        // SAC's own entropy bonus (α) is the soft problem's: a learned reward goes in without
-        // the file's w·log π term.
+    if matches!(args.algo, Algo::Sac | Algo::Dqn | Algo::SoftQ) {
+        // The off-policy learners' own entropy bonus (SAC's and soft Q's α) is the soft
+        // problem's: a learned reward goes in without the file's w·log π term.
         if args.reward_entropy.is_some() {
-            return Err(bad_input(
-                "--reward-entropy: sac adds its own entropy bonus (its temperature α: --set ent_coef=A)",
-            ));
+            return Err(bad_input(format!(
+                "--reward-entropy: not for {algo} (a learned reward goes in without its w·log π term; sac's and soft-q's temperature is `ent_coef`)"
+            )));
         }
         let entropy = match args.reward.as_deref() {
             Some(s) if !s.starts_with("constant:") => Some(0.0),
             _ => None,
         };
         let mut reward = reward_source(args.reward.as_deref(), entropy, env)?;
-        return run_sac(&args, &settings, reward.as_mut(), entropy, ui);
+        return run_off_policy(&args, &settings, reward.as_mut(), entropy, ui);
     }
     let mut reward = reward_source(args.reward.as_deref(), args.reward_entropy, env)?;
     let checkpoint = args.checkpoint.get()?;
@@ -240,7 +265,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let algo_settings = match args.algo {
         Algo::Ppo => OnPolicy::Ppo(toml::from_str(&settings)?),
         Algo::Trpo => OnPolicy::Trpo(toml::from_str(&settings)?),
-        Algo::Sac => unreachable!("sac runs in run_sac"),
+        Algo::Sac | Algo::Dqn | Algo::SoftQ => unreachable!("off-policy runs in run_off_policy"),
     };
     let trained: Trained = train_with(
         env,
@@ -293,8 +318,8 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     Ok(())
 }
 
-/// `irl train sac`: the off-policy loop, its policy file and its result line.
-fn run_sac(
+/// `irl train sac|dqn|soft-q`: the off-policy loop, its policy file and its result line.
+fn run_off_policy(
     args: &Args,
     settings: &str,
     reward: &mut dyn RewardSource,
@@ -302,63 +327,87 @@ fn run_sac(
     ui: &Ui,
 ) -> Result<()> {
     let env = args.env.as_str();
+    let algo = args.algo.name();
     let checkpoint = args.checkpoint.get()?;
     let checkpoint = checkpoint_made_by(checkpoint.as_ref(), args.reward.as_deref(), entropy)?;
-    let cfg: SacConfig = toml::from_str(settings)?;
+    let ck = checkpoint.as_ref().map(|(c, m)| (*c, m.as_str()));
     let out = args.out.clone().expect("clap requires --out");
     let start = Instant::now();
-    let bar = ui.bar(args.steps, "train sac");
-    let trained = train_sac_with(
-        env.into(),
-        &cfg,
-        args.steps,
-        args.seed,
-        reward,
-        checkpoint.as_ref().map(|(c, m)| (*c, m.as_str())),
-        &bar,
-    )?;
+    let bar = ui.bar(args.steps, &format!("train {algo}"));
+    let (steps, seed) = (args.steps, args.seed);
+    // What every learner gives: policy, log, header, returns, steps, gradient steps, best,
+    // evaluation episodes, and its own fields of the result line and the file's metadata.
+    let (policy, log, header, returns, done, grads, best, episodes, extra) = match args.algo {
+        Algo::Sac => {
+            let cfg: SacConfig = toml::from_str(settings)?;
+            let t = train_sac_with(env.into(), &cfg, steps, seed, reward, ck, &bar)?;
+            let extra = vec![("ent_coef", t.ent_coef)];
+            let ep = (cfg.evaluations > 0).then_some(cfg.eval_episodes);
+            let h = irl_deep::rl::sac::LOG_HEADER;
+            (
+                t.policy,
+                t.log,
+                h,
+                t.episode_returns,
+                t.steps,
+                t.gradient_steps,
+                t.best,
+                ep,
+                extra,
+            )
+        }
+        _ => {
+            let cfg: DqnConfig = toml::from_str(settings)?;
+            let t = train_dqn(env.into(), &cfg, steps, seed, reward, ck, &bar)?;
+            let extra = cfg.ent_coef.map(|a| ("ent_coef", a)).into_iter().collect();
+            let ep = (cfg.evaluations > 0).then_some(cfg.eval_episodes);
+            let h = irl_deep::rl::dqn::LOG_HEADER;
+            (
+                t.policy,
+                t.log,
+                h,
+                t.episode_returns,
+                t.steps,
+                t.gradient_steps,
+                t.best,
+                ep,
+                extra,
+            )
+        }
+    };
     bar.finish();
     if let Some(path) = &args.log {
-        let rows: Vec<String> = trained.log.iter().map(|r| r.csv()).collect();
-        super::write_csv(path, irl_deep::rl::sac::SacLogRow::HEADER, &rows)?;
+        let rows: Vec<String> = log.iter().map(|r| r.csv()).collect();
+        super::write_csv(path, header, &rows)?;
     }
-    let seed = args.seed.to_string();
-    let steps = trained.steps.to_string();
-    trained.policy.save(
-        &out,
-        env,
-        &[
-            ("algo", "sac"),
-            ("seed", &seed),
-            ("steps", &steps),
-            ("config", settings),
-            ("reward", args.reward.as_deref().unwrap_or("env")),
-        ],
-    )?;
-    let r = &trained.episode_returns;
-    let tail = &r[r.len().saturating_sub(100)..];
+    let seed_s = seed.to_string();
+    let steps_s = done.to_string();
+    let extra_s: Vec<(&str, String)> = extra.iter().map(|(k, v)| (*k, format!("{v:?}"))).collect();
+    let mut meta: Vec<(&str, &str)> = vec![
+        ("algo", algo),
+        ("seed", &seed_s),
+        ("steps", &steps_s),
+        ("config", settings),
+        ("reward", args.reward.as_deref().unwrap_or("env")),
+    ];
+    meta.extend(extra_s.iter().map(|(k, v)| (*k, v.as_str())));
+    policy.save(&out, env, &meta)?;
+    let tail = &returns[returns.len().saturating_sub(100)..];
     let last100 = (!tail.is_empty()).then(|| tail.iter().sum::<f64>() / tail.len() as f64);
     let mut line = serde_json::json!({
-        "algo": "sac",
+        "algo": algo,
         "env": env,
         "reward": args.reward.as_deref().unwrap_or("env"),
-        "steps": trained.steps,
-        "gradient_steps": trained.gradient_steps,
-        "episodes": r.len(),
+        "steps": done,
+        "gradient_steps": grads,
+        "episodes": returns.len(),
         "train_mean_return_last100": last100,
-        "ent_coef": trained.ent_coef,
     });
-    let last = trained.log.iter().rev().find_map(|r| r.eval);
-    let episodes = (cfg.evaluations > 0).then_some(cfg.eval_episodes);
-    super::eval_fields_of(
-        &mut line,
-        episodes,
-        last,
-        trained.best,
-        &out,
-        env,
-        args.seed,
-    )?;
+    for (k, v) in &extra {
+        line[*k] = serde_json::json!(v);
+    }
+    let last = log.iter().rev().find_map(|r| r.eval);
+    super::eval_fields_of(&mut line, episodes, last, best, &out, env, seed)?;
     line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
     line["out"] = serde_json::json!(out.display().to_string());
     println!("{line}");

@@ -22,12 +22,14 @@
 
 pub mod cg;
 pub mod config;
+pub mod dqn;
 pub mod episodes;
 pub mod evaluation;
 pub mod gae;
 pub mod linesearch;
 pub mod normalize;
 pub mod objectives;
+pub mod off_policy;
 pub mod on_policy;
 pub mod ppo;
 pub mod replay;
@@ -38,6 +40,7 @@ pub mod td;
 pub mod trpo;
 
 pub use config::{PpoConfig, TrpoConfig};
+pub use dqn::{DqnConfig, DqnTrained, train_dqn};
 pub use episodes::{EpisodeSet, run_episodes, run_episodes_with};
 pub use on_policy::{OnPolicy, train};
 pub use ppo::{Ppo, train_ppo};

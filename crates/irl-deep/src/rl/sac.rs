@@ -32,23 +32,22 @@
 #![allow(clippy::needless_range_loop)]
 
 use ndarray::{Array2, ArrayView2, s};
-use rand::{Rng, RngExt, SeedableRng};
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use irl::{Error, Progress, Result};
-use irl_gym::{Actions, VecEnv, VecStep, VectorEnv};
 
 use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ActionSpace, LOG_STD_MAX, LOG_STD_MIN, Policy};
-use crate::rl::evaluation::{evaluate, is_due};
-use crate::rl::replay::{self, ActionRef, Batch, ReplayBuffer, Transition};
-use crate::rl::rollout::{RewardSource, TransitionBatch, action_space_of};
+use crate::rl::Simulator;
+use crate::rl::off_policy::{self, LogRow, LoopSettings, OffPolicyLearner, Stats};
+use crate::rl::replay::{self, Batch, ReplayBuffer};
+use crate::rl::rollout::RewardSource;
 use crate::rl::soft::{Bounds, squashed_sample, target_entropy};
 use crate::rl::td::{polyak, td_target};
-use crate::rl::{Simulator, gym_err};
 
 /// SAC's settings: Stable-Baselines3's `SAC` defaults ([`SacConfig::default`]), and
 /// rl-baselines3-zoo's tuned entries per task ([`SacConfig::for_env`]).
@@ -150,6 +149,19 @@ impl SacConfig {
         }
     }
 
+    /// The loop's settings.
+    pub fn loop_settings(&self) -> LoopSettings {
+        LoopSettings {
+            buffer_size: self.buffer_size,
+            learning_starts: self.learning_starts,
+            train_freq: self.train_freq,
+            gradient_steps: self.gradient_steps,
+            evaluations: self.evaluations,
+            eval_episodes: self.eval_episodes,
+            keep_best: self.keep_best,
+        }
+    }
+
     /// Check the settings; the message names the first bad field and what it must be.
     pub fn validate(&self) -> std::result::Result<(), String> {
         let pos = |name: &str, v: usize| {
@@ -159,39 +171,22 @@ impl SacConfig {
                 Ok(())
             }
         };
-        pos("n_envs", self.n_envs)?;
-        pos("buffer_size", self.buffer_size)?;
-        pos("batch_size", self.batch_size)?;
-        pos("train_freq", self.train_freq)?;
-        pos("gradient_steps", self.gradient_steps)?;
         pos("target_update_interval", self.target_update_interval)?;
         pos("n_step", self.n_step)?;
-        if self.batch_size > self.buffer_size {
+        self.loop_settings().check(
+            self.n_envs,
+            self.batch_size,
+            self.tau,
+            self.gamma,
+            self.learning_rate,
+            self.adam_eps,
+            &self.hidden,
+        )?;
+        if !(self.ent_coef_init > 0.0 && self.ent_coef_init.is_finite()) {
             return Err(format!(
-                "`batch_size` {} exceeds `buffer_size` {}",
-                self.batch_size, self.buffer_size
+                "`ent_coef_init` is {}; it must be a finite number > 0",
+                self.ent_coef_init
             ));
-        }
-        if self.buffer_size < self.n_envs {
-            return Err(format!(
-                "`buffer_size` {} cannot hold one transition per environment of {}",
-                self.buffer_size, self.n_envs
-            ));
-        }
-        if !(self.tau > 0.0 && self.tau <= 1.0) {
-            return Err(format!("`tau` is {}; it must be in (0, 1]", self.tau));
-        }
-        if !(self.gamma >= 0.0 && self.gamma < 1.0) {
-            return Err(format!("`gamma` is {}; it must be in [0, 1)", self.gamma));
-        }
-        for (name, v) in [
-            ("learning_rate", self.learning_rate),
-            ("adam_eps", self.adam_eps),
-            ("ent_coef_init", self.ent_coef_init),
-        ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(format!("`{name}` is {v}; it must be a finite number > 0"));
-            }
         }
         if let Some(a) = self.ent_coef
             && !(a > 0.0 && a.is_finite())
@@ -203,68 +198,15 @@ impl SacConfig {
         {
             return Err(format!("`target_entropy` is {h}; it must be finite"));
         }
-        if self.hidden.is_empty() || self.hidden.contains(&0) {
-            return Err("`hidden` must list at least one width, each at least 1".into());
-        }
-        if self.evaluations > 0 && self.eval_episodes == 0 {
-            return Err("`eval_episodes` must be at least 1 when `evaluations` is".into());
-        }
-        if self.keep_best && self.evaluations == 0 {
-            return Err("`keep_best` needs `evaluations` of at least 1".into());
-        }
         Ok(())
     }
 }
 
-/// One row of SAC's learning curve (`--log`), every [`LOG_EVERY`] environment steps and at
-/// the end.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SacLogRow {
-    /// Environment steps so far.
-    pub steps: u64,
-    /// Episodes finished so far.
-    pub episodes: usize,
-    /// Mean (simulator) return of the episodes finished since the previous row (NaN: none).
-    pub mean_return: f64,
-    /// Means over the gradient steps since the previous row (NaN: none yet): the actor's
-    /// loss, the critics' loss, the policy's entropy −log π, the temperature α.
-    pub actor_loss: f64,
-    /// See `actor_loss`.
-    pub critic_loss: f64,
-    /// See `actor_loss`.
-    pub entropy: f64,
-    /// See `actor_loss`.
-    pub ent_coef: f64,
-    /// The evaluation due at this row, if one was: mean and standard deviation of the
-    /// deterministic episodes' returns.
-    pub eval: Option<(f64, f64)>,
-}
-
-/// Environment steps between rows of the learning curve.
-pub const LOG_EVERY: u64 = 1000;
-
-impl SacLogRow {
-    /// The CSV header of [`SacLogRow::csv`].
-    pub const HEADER: &'static str = "steps,episodes,mean_return,actor_loss,critic_loss,entropy,ent_coef,eval_mean_return,eval_std_return";
-
-    /// The row as CSV (empty fields for what is not a number).
-    pub fn csv(&self) -> String {
-        let f = crate::rl::csv_number;
-        let (em, es) = self
-            .eval
-            .map_or((String::new(), String::new()), |(m, s)| (f(m), f(s)));
-        format!(
-            "{},{},{},{},{},{},{},{em},{es}",
-            self.steps,
-            self.episodes,
-            f(self.mean_return),
-            f(self.actor_loss),
-            f(self.critic_loss),
-            f(self.entropy),
-            f(self.ent_coef),
-        )
-    }
-}
+/// The CSV header of SAC's learning curve (`--log`): the loop's columns
+/// ([`off_policy::LogRow::csv`]) with SAC's statistics, means over the gradient steps since
+/// the previous row: the actor's loss, the critics' loss, the policy's entropy −log π of the
+/// fresh actions, the temperature α.
+pub const LOG_HEADER: &str = "steps,episodes,mean_return,actor_loss,critic_loss,entropy,ent_coef,eval_mean_return,eval_std_return";
 
 /// What a SAC run produced.
 #[derive(Clone, Debug)]
@@ -281,8 +223,8 @@ pub struct SacTrained {
     pub steps: u64,
     /// Gradient steps taken.
     pub gradient_steps: u64,
-    /// The learning curve.
-    pub log: Vec<SacLogRow>,
+    /// The learning curve (columns: [`LOG_HEADER`]).
+    pub log: Vec<LogRow>,
     /// With `keep_best`: the steps at which the returned policy was evaluated best, and the
     /// evaluation's mean return.
     pub best: Option<(u64, f64)>,
@@ -400,7 +342,7 @@ impl Sac {
             .map_err(|m| Error::invalid(format!("sac settings: {m}")))?;
         Bounds::from_space(space).map_err(|e| {
             Error::invalid(format!(
-                "sac: {e} (SAC needs a continuous action space; for discrete actions use ppo or trpo)"
+                "sac: {e} (SAC needs a continuous action space; for discrete actions use dqn, soft-q, ppo or trpo)"
             ))
         })?;
         let m = space.act_dim();
@@ -698,14 +640,8 @@ pub fn train_sac(
     train_sac_with(sim, cfg, steps, seed, reward, None, progress)
 }
 
-/// The columns of a [`SacLogRow`] in a checkpoint (the evaluation's NaN when there was none).
-const LOG_COLUMNS: usize = 10;
-
-/// [`train_sac`] with a checkpoint: every `every` × [`LOG_EVERY`] environment steps the run
-/// saves its state (`DIR/checkpoint.npz`) and its replay buffer (`DIR/replay.STEPS.npz`,
-/// written first and named in the state, so that a kill at any moment leaves a whole pair);
-/// with `resume` it goes on from there and ends with the bytes of a run never stopped.
-/// `checkpoint.1` names what else made the run (the reward's settings).
+/// [`train_sac`] with a checkpoint (`checkpoint.1` names what else made the run: the
+/// reward's settings): see [`off_policy`] for what is saved and when.
 pub fn train_sac_with(
     sim: Simulator<'_>,
     cfg: &SacConfig,
@@ -717,306 +653,61 @@ pub fn train_sac_with(
 ) -> Result<SacTrained> {
     cfg.validate()
         .map_err(|m| Error::invalid(format!("sac settings: {m}")))?;
-    let env_id = match &sim {
-        Simulator::Id(id) => Some(id.to_string()),
-        Simulator::Custom(_) => None,
-    };
-    let mut venv: Box<dyn VectorEnv> = match sim {
-        Simulator::Id(id) => Box::new(VecEnv::new(id, cfg.n_envs, seed).map_err(gym_err)?),
-        Simulator::Custom(v) => v,
-    };
-    let n = venv.num_envs();
-    let d = venv.obs_dim();
-    let space = action_space_of(&venv.action_space());
-    let bounds = Bounds::from_space(&space).map_err(|e| {
-        Error::invalid(format!(
-            "sac: {e} (SAC needs a continuous action space; for discrete actions use ppo or trpo)"
-        ))
-    })?;
-    let mut sac = Sac::new(cfg, d, &space, seed)?;
-    let mut buffer = ReplayBuffer::new(cfg.buffer_size, n, d, &space)?;
-    let m = space.act_dim();
-    let mut step = VecStep::new(n, d);
-    venv.reset(&mut step).map_err(gym_err)?;
-    let mut act_rng = ChaCha8Rng::seed_from_u64(seed);
-    act_rng.set_stream(1 << 32);
-
-    let rounds = steps.div_ceil(n as u64);
-    let mut obs = Array2::from_shape_vec((n, d), step.obs.clone()).expect("shape");
-    let mut unit = Array2::<f64>::zeros((n, m));
-    let mut env_acts = vec![0.0; n * m];
-    let mut rewards = vec![0.0; n];
-    let mut episode_returns = Vec::new();
-    let mut log = Vec::new();
-    let mut since = (0.0, 0.0, 0.0, 0.0, 0usize);
-    let mut best: Option<(u64, f64, Policy)> = None;
-    let mut next_log = LOG_EVERY;
-    let mut total = 0u64;
-    let name = env_id.as_deref().unwrap_or("custom");
-    let checkpoint = checkpoint.map(|(ck, other)| {
-        let made_by = format!("sac run on {name}\nsteps {steps}\nseed {seed}\n{cfg:?}\n{other}");
-        (ck, made_by, ck.every.saturating_mul(LOG_EVERY))
-    });
-    let mut next_ck = checkpoint.as_ref().map_or(u64::MAX, |c| c.2);
-    let mut start = 0;
-    if let Some((ck, made_by, _)) = &checkpoint {
-        if venv.snapshot().is_none() {
-            return Err(Error::invalid(
-                "these environments cannot be checkpointed (only the built-in simulators can)",
-            ));
-        }
-        if let Some(st) = ck.load(made_by)? {
-            start = st.count("loop.round", rounds)?;
-            total = st.count("loop.total", u64::MAX >> 1)?;
-            next_log = st.count("loop.next_log", u64::MAX >> 1)?;
-            next_ck = st.count("loop.next_ck", u64::MAX >> 1)?;
-            sac.load_state(&st)?;
-            act_rng = st.rng("loop.act_rng")?;
-            let snap = irl_gym::VecSnapshot {
-                words: st.words_any("loop.envs.words")?,
-                floats: st.floats_any("loop.envs.floats")?.to_vec(),
-            };
-            venv.restore(&snap)
-                .map_err(|e| Error::invalid(format!("checkpoint's environments: {e}")))?;
-            obs.as_slice_mut()
-                .expect("contiguous")
-                .copy_from_slice(st.finite("loop.obs", n * d)?);
-            episode_returns = st
-                .finite(
-                    "loop.episode_returns",
-                    st.floats_any("loop.episode_returns")?.len(),
-                )?
-                .to_vec();
-            let acc = st.floats("loop.since", 5)?;
-            since = (acc[0], acc[1], acc[2], acc[3], acc[4] as usize);
-            let rows = st.floats_any("loop.log")?;
-            if rows.len() % LOG_COLUMNS != 0 {
-                return Err(Error::invalid(format!(
-                    "{}: key `loop.log` has {} values, not rows of {LOG_COLUMNS}",
-                    ck.path().display(),
-                    rows.len()
-                )));
-            }
-            log = rows
-                .chunks(LOG_COLUMNS)
-                .map(|r| SacLogRow {
-                    steps: r[0] as u64,
-                    episodes: r[1] as usize,
-                    mean_return: r[2],
-                    actor_loss: r[3],
-                    critic_loss: r[4],
-                    entropy: r[5],
-                    ent_coef: r[6],
-                    eval: (r[9] != 0.0).then_some((r[7], r[8])),
-                })
-                .collect();
-            if st.has("loop.best.policy") {
-                let b = st.floats("loop.best.at", 2)?;
-                let mut p = sac.actor.clone();
-                p.load_state("loop.best.policy", &st)?;
-                best = Some((b[0] as u64, b[1], p));
-            }
-            reward.load_state("reward", &st)?;
-            buffer.load_npz(&ck.dir.join(st.text("loop.replay")?))?;
-            progress.inc(total);
-        }
-    }
-    for round in start..rounds {
-        if total < cfg.learning_starts {
-            unit.mapv_inplace(|_| act_rng.random::<f64>() * 2.0 - 1.0);
-        } else {
-            unit = sac.act(obs.view(), &mut act_rng);
-        }
-        for (i, row) in unit.rows().into_iter().enumerate() {
-            bounds.to_env(
-                row.as_slice().expect("contiguous"),
-                &mut env_acts[i * m..(i + 1) * m],
-            );
-        }
-        let prev = obs.clone();
-        venv.step(Actions::Continuous(&env_acts), &mut step)
-            .map_err(gym_err)?;
-        let next = ArrayView2::from_shape((n, d), &step.final_obs).expect("shape");
-        let env_acts_view = ArrayView2::from_shape((n, m), &env_acts).expect("shape");
-        reward.rewards(
-            &TransitionBatch {
-                obs: prev.view(),
-                acts: env_acts_view,
-                next_obs: next,
-                env_rewards: &step.rewards,
-                terminated: &step.terminated,
-                truncated: &step.truncated,
-                episode_len: &step.episode_len,
-            },
-            &mut rewards,
-        );
-        for i in 0..n {
-            buffer.push(
-                i,
-                &Transition {
-                    obs: prev.row(i).to_slice().expect("contiguous"),
-                    action: ActionRef::Continuous(unit.row(i).to_slice().expect("contiguous")),
-                    reward: rewards[i],
-                    next_obs: &step.final_obs[i * d..(i + 1) * d],
-                    terminated: step.terminated[i],
-                    truncated: step.truncated[i],
-                    absorbing: false,
-                },
-            )?;
-            if step.terminated[i] || step.truncated[i] {
-                episode_returns.push(step.episode_return[i]);
-            }
-        }
-        obs.as_slice_mut()
-            .expect("contiguous")
-            .copy_from_slice(&step.obs);
-        total += n as u64;
-        progress.inc(n as u64);
-
-        // SB3 trains once more than `learning_starts` steps were taken, every train_freq.
-        if total > cfg.learning_starts && (round + 1) % cfg.train_freq as u64 == 0 {
-            for _ in 0..cfg.gradient_steps {
-                let st = sac.gradient_step(&buffer)?;
-                if !(st.actor_loss.is_finite() && st.critic_loss.is_finite()) {
-                    return Err(Error::invalid(format!(
-                        "sac diverged after {total} steps (actor loss {}, critic loss {}); \
-                         try a smaller learning_rate",
-                        st.actor_loss, st.critic_loss
-                    )));
-                }
-                since.0 += st.actor_loss;
-                since.1 += st.critic_loss;
-                since.2 += st.entropy;
-                since.3 += st.alpha;
-                since.4 += 1;
-            }
-        }
-
-        let eval_due = env_id.is_some() && is_due(round, rounds, cfg.evaluations);
-        let eval = if eval_due {
-            let id = env_id.as_deref().expect("checked");
-            let e = evaluate(&sac.actor, id, cfg.eval_episodes, seed)?;
-            if cfg.keep_best && best.as_ref().is_none_or(|(_, b, _)| e.0 > *b) {
-                best = Some((total, e.0, sac.actor.clone()));
-            }
-            Some(e)
-        } else {
-            None
-        };
-        if total >= next_log || round + 1 == rounds || eval.is_some() {
-            let before = log.last().map_or(0, |r: &SacLogRow| r.episodes);
-            let fresh = &episode_returns[before..];
-            let k = since.4 as f64;
-            let mean = |x: f64| if since.4 == 0 { f64::NAN } else { x / k };
-            log.push(SacLogRow {
-                steps: total,
-                episodes: episode_returns.len(),
-                mean_return: if fresh.is_empty() {
-                    f64::NAN
-                } else {
-                    fresh.iter().sum::<f64>() / fresh.len() as f64
-                },
-                actor_loss: mean(since.0),
-                critic_loss: mean(since.1),
-                entropy: mean(since.2),
-                ent_coef: mean(since.3),
-                eval,
-            });
-            since = (0.0, 0.0, 0.0, 0.0, 0);
-            while next_log <= total {
-                next_log += LOG_EVERY;
-            }
-            let recent = &episode_returns[episode_returns.len().saturating_sub(100)..];
-            if !recent.is_empty() {
-                let r = recent.iter().sum::<f64>() / recent.len() as f64;
-                let e = log
-                    .iter()
-                    .rev()
-                    .find_map(|r| r.eval)
-                    .map_or(String::new(), |(e, _)| format!(" eval {e:.1}"));
-                progress.message(&format!("mean return {r:.1}{e} α {:.3}", sac.ent_coef()));
-            }
-        }
-        if let Some((ck, made_by, every)) = &checkpoint
-            && total >= next_ck
-            && round + 1 < rounds
-        {
-            while next_ck <= total {
-                next_ck = next_ck.saturating_add(*every);
-            }
-            let replay = format!("replay.{total}.npz");
-            std::fs::create_dir_all(&ck.dir).map_err(|e| Error::io(&ck.dir, e))?;
-            buffer.save_npz(&ck.dir.join(&replay))?;
-            let mut st = State::new();
-            st.put_count("loop.round", round + 1);
-            st.put_count("loop.rows", log.len() as u64);
-            st.put_count("loop.total", total);
-            st.put_count("loop.next_log", next_log);
-            st.put_count("loop.next_ck", next_ck);
-            sac.save_state(&mut st);
-            st.put_rng("loop.act_rng", &act_rng);
-            let snap = venv.snapshot().expect("checked at the start");
-            st.put_words("loop.envs.words", &snap.words);
-            st.put("loop.envs.floats", &snap.floats);
-            st.put("loop.obs", obs.as_slice().expect("contiguous"));
-            st.put("loop.episode_returns", &episode_returns);
-            st.put(
-                "loop.since",
-                &[since.0, since.1, since.2, since.3, since.4 as f64],
-            );
-            let rows: Vec<f64> = log
-                .iter()
-                .flat_map(|r: &SacLogRow| {
-                    let (em, es) = r.eval.unwrap_or((f64::NAN, f64::NAN));
-                    [
-                        r.steps as f64,
-                        r.episodes as f64,
-                        r.mean_return,
-                        r.actor_loss,
-                        r.critic_loss,
-                        r.entropy,
-                        r.ent_coef,
-                        em,
-                        es,
-                        f64::from(u8::from(r.eval.is_some())),
-                    ]
-                })
-                .collect();
-            st.put("loop.log", &rows);
-            if let Some((at, r, p)) = &best {
-                st.put("loop.best.at", &[*at as f64, *r]);
-                p.save_state("loop.best.policy", &mut st);
-            }
-            reward.save_state("reward", &mut st);
-            st.put_text("loop.replay", &replay);
-            ck.save(st, made_by)?;
-            // The older buffers: the checkpoint just written no longer names them.
-            if let Ok(dir) = std::fs::read_dir(&ck.dir) {
-                for e in dir.flatten() {
-                    let f = e.file_name();
-                    let f = f.to_string_lossy();
-                    if f.starts_with("replay.") && f.ends_with(".npz") && f != replay.as_str() {
-                        let _ = std::fs::remove_file(e.path());
-                    }
-                }
-            }
-        }
-        progress.check()?;
-    }
-    let (policy, best) = match best {
-        Some((at, r, p)) => (p, Some((at, r))),
-        None => (sac.actor.clone(), None),
-    };
+    let (sac, run) = off_policy::train(
+        sim,
+        cfg.n_envs,
+        "sac",
+        &format!("{cfg:?}"),
+        &cfg.loop_settings(),
+        steps,
+        seed,
+        reward,
+        checkpoint,
+        progress,
+        |obs_dim, space| {
+            Bounds::from_space(space).map_err(|e| {
+                Error::invalid(format!(
+                    "sac: {e} (SAC needs a continuous action space; for discrete actions use dqn, soft-q, ppo or trpo)"
+                ))
+            })?;
+            Sac::new(cfg, obs_dim, space, seed)
+        },
+    )?;
     Ok(SacTrained {
-        policy,
+        policy: run.policy,
         ent_coef: sac.ent_coef(),
         critics: sac.critics.clone(),
-        episode_returns,
-        steps: total,
+        episode_returns: run.episode_returns,
+        steps: run.steps,
         gradient_steps: sac.gradient_steps,
-        log,
-        best,
+        log: run.log,
+        best: run.best,
     })
+}
+
+impl OffPolicyLearner for Sac {
+    fn act(&mut self, x: ArrayView2<'_, f64>, _progress: f64, rng: &mut ChaCha8Rng) -> Array2<f64> {
+        Sac::act(self, x, rng)
+    }
+    fn gradient_step(&mut self, buffer: &ReplayBuffer) -> Result<Stats> {
+        let st = Sac::gradient_step(self, buffer)?;
+        Ok([st.actor_loss, st.critic_loss, st.entropy, st.alpha])
+    }
+    fn policy(&self) -> Policy {
+        self.actor.clone()
+    }
+    fn gradient_steps(&self) -> u64 {
+        self.gradient_steps
+    }
+    fn status(&self) -> String {
+        format!("α {:.3}", self.ent_coef())
+    }
+    fn save_state(&self, st: &mut State) {
+        Sac::save_state(self, st)
+    }
+    fn load_state(&mut self, st: &State) -> Result<()> {
+        Sac::load_state(self, st)
+    }
 }
 
 #[cfg(test)]
@@ -1215,7 +906,7 @@ mod tests {
         assert_eq!(resumed.critics, whole.critics);
         assert_eq!(resumed.episode_returns, whole.episode_returns);
         // (as CSV: a row without finished episodes has a NaN mean, which is not == itself)
-        let csv = |t: &SacTrained| t.log.iter().map(SacLogRow::csv).collect::<Vec<_>>();
+        let csv = |t: &SacTrained| t.log.iter().map(LogRow::csv).collect::<Vec<_>>();
         assert_eq!(csv(&resumed), csv(&whole));
         assert_eq!(resumed.best, whole.best);
         // Another seed's run refuses the checkpoint, naming what differs.
