@@ -111,6 +111,7 @@ smoke gym_steps.py "numpy gymnasium" "cargo" {py} bench/gym_steps.py --smoke
 smoke fuzz_readers.sh "" "cargo" bash bench/fuzz_readers.sh --smoke
 # Policies judged in Gymnasium from their files (safetensors).
 smoke imitation_table.py "numpy gymnasium safetensors" "" {py} bench/imitation_table.py --smoke --irl "$irl"
+smoke offpolicy_table.py "numpy gymnasium safetensors" "" {py} bench/offpolicy_table.py --smoke --irl "$irl"
 smoke rl_table.sh "numpy gymnasium safetensors" "/usr/bin/time bc" \
     env "PY={py}" "IRL=$irl" bash bench/rl_table.sh --smoke
 # The peers: imitation, torch, Stable-Baselines3.

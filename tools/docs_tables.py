@@ -1190,6 +1190,15 @@ EXPECTED = [
               "MountainCar-v0 and Pendulum-v1, seeds 0–2, each saved policy run by Gymnasium for 50 "
               "deterministic episodes; wall-clock and CPU seconds.",
          cmd="bash bench/rl_table.sh 0 1 2 > bench/results/rl_table.txt", env="a venv with Gymnasium"),
+    dict(file="offpolicy_rl.json", script="bench/offpolicy_table.py", learners=["sac", "dqn"],
+         title="SAC, DQN and soft Q-learning",
+         what="`irl train sac|dqn|soft-q` with the built-in defaults at rl-baselines3-zoo's "
+              "budgets, each saved file run by Gymnasium with numpy alone for 50 deterministic "
+              "episodes, beside a reference: the zoo's published SAC mean, and for DQN and soft Q "
+              "the bars CartPole-v1 500, Acrobot-v1 −90, MountainCar-v0 −120.",
+         cmd="python bench/offpolicy_table.py --algos dqn,soft-q,sac --seeds 0,1,2 --irl "
+             "target/release/irl --out bench/results/offpolicy_rl.json",
+         env="a venv with gymnasium (and mujoco for the MuJoCo tasks), safetensors"),
     dict(file="rl_vs_sb3.jsonl", script="bench/rl_vs_sb3.py", learners=["ppo"],
          title="PPO against Stable-Baselines3 on CartPole-v1",
          what="`irl train ppo` against SB3's PPO with rl-baselines3-zoo's settings, 100k steps, in "

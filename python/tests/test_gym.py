@@ -128,6 +128,13 @@ def test_sac_equals_the_cli_and_gymnasium_runs_its_file(tmp_path, cli):
     np.testing.assert_allclose(numpy_only, ours, rtol=1e-5)
     a = policy.act(np.zeros((3, 3)))
     assert a.shape == (3, 1) and np.all(np.abs(a) < 2.0)
+    # A user's Gymnasium VectorEnv, stepped from Rust: SAC learns from it too (two lanes).
+    venv = gymnasium.make_vec("Pendulum-v1", num_envs=2, vectorization_mode="sync",
+                              vector_kwargs={"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP})
+    mine = irl.train("sac", venv, 400, seed=0, tuned_for="Pendulum-v1", hidden=[16, 16],
+                     learning_starts=100, batch_size=32)
+    assert mine.info["steps"] == 400 and mine.info["gradient_steps"] == 150
+    assert np.all(np.abs(mine.act(np.zeros((2, 3)))) <= 2.0)
     with pytest.raises(ValueError, match="continuous action space"):
         irl.train("sac", "CartPole-v1", 100)
     with pytest.raises(ValueError, match="tau"):
