@@ -70,6 +70,7 @@ nav:
       - PPO: learners/ppo.md
       - TRPO: learners/trpo.md
       - SAC: learners/sac.md
+      - TD3: learners/td3.md
       - DQN and soft Q-learning: learners/dqn.md
   - Benchmarks: benchmarks/index.md
   - Reference:

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""The off-policy RL table: `irl train sac|dqn|soft-q --env ID --steps N --seed S` with the
+"""The off-policy RL table: `irl train sac|td3|dqn|soft-q --env ID --steps N --seed S` with the
 built-in defaults, each saved file judged by Gymnasium running it with numpy alone
 (tools/eval_policy_gymnasium.py, deterministic episodes), beside a reference: rl-baselines3-zoo's
-published mean for SAC at the same budget, the bar this project holds DQN and soft Q to.
+published mean for SAC and TD3 at the same budget, the bar this project holds DQN and soft Q to.
 
     python bench/offpolicy_table.py [--algos dqn,soft-q,sac] [--tasks CartPole-v1,...]
         [--seeds 0,1,2] [--steps TASK=N ...] [--episodes 50] [--irl target/release/irl]
@@ -43,6 +43,10 @@ REFERENCE = {
     ("sac", "HalfCheetah-v5"): (1_000_000, 9535.5, "zoo"),
     ("sac", "Walker2d-v5"): (1_000_000, 3863.2, "zoo"),
     ("sac", "Ant-v5"): (1_000_000, 4615.8, "zoo"),
+    ("td3", "Hopper-v5"): (1_000_000, 3606.4, "zoo"),
+    ("td3", "HalfCheetah-v5"): (1_000_000, 9655.7, "zoo"),
+    ("td3", "Walker2d-v5"): (1_000_000, 4717.8, "zoo"),
+    ("td3", "Ant-v5"): (1_000_000, 5813.3, "zoo"),
 }
 for (a, t), v in list(REFERENCE.items()):
     if a == "dqn":
@@ -51,7 +55,7 @@ for (a, t), v in list(REFERENCE.items()):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--algos", default="dqn,soft-q,sac")
+    p.add_argument("--algos", default="dqn,soft-q,sac,td3")
     p.add_argument("--tasks", default=None, help="comma-separated; default: every task of the algos")
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument("--steps", nargs="*", default=[], help="TASK=N overrides of the zoo's budgets")

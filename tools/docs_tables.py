@@ -42,7 +42,7 @@ LEARNERS = {
     "maxent": "MaxEnt IRL", "mce": "maximum causal entropy IRL",
     "apprenticeship": "projection and max-margin", "deep-maxent": "deep MaxEnt IRL",
     "psi": "the ψ family", "bc": "behaviour cloning", "dagger": "DAgger", "gail": "GAIL",
-    "airl": "AIRL", "ppo": "PPO", "trpo": "TRPO", "sac": "SAC", "dqn": "DQN and soft Q-learning",
+    "airl": "AIRL", "ppo": "PPO", "trpo": "TRPO", "sac": "SAC", "td3": "TD3", "dqn": "DQN and soft Q-learning",
 }
 # bench/imitation_table.py's algos → the learner page its rows belong to (the `const±1`
 # controls are `irl train ppo --reward constant:±1`; `X→ppo` is PPO on X's learned reward).
@@ -1190,13 +1190,13 @@ EXPECTED = [
               "MountainCar-v0 and Pendulum-v1, seeds 0–2, each saved policy run by Gymnasium for 50 "
               "deterministic episodes; wall-clock and CPU seconds.",
          cmd="bash bench/rl_table.sh 0 1 2 > bench/results/rl_table.txt", env="a venv with Gymnasium"),
-    dict(file="offpolicy_rl.json", script="bench/offpolicy_table.py", learners=["sac", "dqn"],
-         title="SAC, DQN and soft Q-learning",
-         what="`irl train sac|dqn|soft-q` with the built-in defaults at rl-baselines3-zoo's "
+    dict(file="offpolicy_rl.json", script="bench/offpolicy_table.py", learners=["sac", "td3", "dqn"],
+         title="SAC, TD3, DQN and soft Q-learning",
+         what="`irl train sac|td3|dqn|soft-q` with the built-in defaults at rl-baselines3-zoo's "
               "budgets, each saved file run by Gymnasium with numpy alone for 50 deterministic "
-              "episodes, beside a reference: the zoo's published SAC mean, and for DQN and soft Q "
+              "episodes, beside a reference: the zoo's published SAC and TD3 means, and for DQN and soft Q "
               "the bars CartPole-v1 500, Acrobot-v1 −90, MountainCar-v0 −120.",
-         cmd="python bench/offpolicy_table.py --algos dqn,soft-q,sac --seeds 0,1,2 --irl "
+         cmd="python bench/offpolicy_table.py --algos dqn,soft-q,sac,td3 --seeds 0,1,2 --irl "
              "target/release/irl --out bench/results/offpolicy_rl.json",
          env="a venv with gymnasium (and mujoco for the MuJoCo tasks), safetensors"),
     dict(file="rl_vs_sb3.jsonl", script="bench/rl_vs_sb3.py", learners=["ppo"],

@@ -137,6 +137,18 @@ def test_sac_equals_the_cli_and_gymnasium_runs_its_file(tmp_path, cli):
     assert np.all(np.abs(mine.act(np.zeros((2, 3)))) <= 2.0)
     with pytest.raises(ValueError, match="continuous action space"):
         irl.train("sac", "CartPole-v1", 100)
+    # TD3: the same bytes from both sides; a deterministic squashed file (no log-std head).
+    cli("train", "td3", "--env", "Pendulum-v1", "--steps", 600, "--seed", 2, *small,
+        "--out", tmp_path / "td3.safetensors")
+    td3 = irl.train("td3", "Pendulum-v1", 600, seed=2, hidden=[16, 16], learning_starts=200,
+                    batch_size=32, evaluations=1, eval_episodes=2)
+    td3.save(tmp_path / "td3py.safetensors")
+    assert (tmp_path / "td3py.safetensors").read_bytes() == (tmp_path / "td3.safetensors").read_bytes()
+    meta = irl.Policy.load(tmp_path / "td3.safetensors").metadata
+    assert meta["squash"] == "tanh" and "log_std_min" not in meta
+    numpy_only = ev.episode_returns(str(tmp_path / "td3.safetensors"), "Pendulum-v1", 2, 4)
+    ours = ev.returns_of(lambda obs, space: td3.act(obs).astype(space.dtype), "Pendulum-v1", 2, 4)
+    np.testing.assert_allclose(numpy_only, ours, rtol=1e-5)
     with pytest.raises(ValueError, match="tau"):
         irl.train("sac", "Pendulum-v1", 100, tau=0.0)
     with pytest.raises(ValueError, match="reward_entropy"):

@@ -313,7 +313,11 @@ fn bad_files_are_one_line_invalid_errors() {
             "metadata `squash` is `cosh`, expected `tanh`",
         ),
         (
-            vec![w0.clone(), b0.clone()],
+            vec![
+                w0.clone(),
+                b0.clone(),
+                ("log_std_layer.bias", vec![2], vec![0.0; 2]),
+            ],
             vec![
                 ("action", "continuous"),
                 ("squash", "tanh"),

@@ -24,7 +24,7 @@ use irl_deep::expert::{TerminalTest, expert_data, expert_data_for};
 use irl_deep::policy::Policy;
 use irl_deep::rl::off_policy::LogRow;
 use irl_deep::rl::rollout::action_space_of;
-use irl_deep::rl::{DqnConfig, OnPolicy, PpoConfig, SacConfig, Trained, TrpoConfig};
+use irl_deep::rl::{DqnConfig, OnPolicy, PpoConfig, SacConfig, Td3Config, Trained, TrpoConfig};
 use irl_deep::settings::{Layers, merge, split_generator};
 use irl_gym::{Action, Actions, Space, VecEnv, VecStep};
 
@@ -730,6 +730,7 @@ fn train<'py>(
         Ppo(PpoConfig),
         Trpo(TrpoConfig),
         Sac(SacConfig),
+        Td3(Td3Config),
         Dqn(DqnConfig),
     }
     let (cfg, text) = match algo {
@@ -749,7 +750,7 @@ fn train<'py>(
             let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
             (Cfg::Trpo(c), t)
         }
-        "sac" | "dqn" | "soft-q" if reward_entropy.is_some() => {
+        "sac" | "td3" | "dqn" | "soft-q" if reward_entropy.is_some() => {
             return Err(bad(format!(
                 "reward_entropy: not for {algo} (a learned reward goes in without its w·log π term; sac's and soft-q's temperature is ent_coef)"
             )));
@@ -761,6 +762,14 @@ fn train<'py>(
                 .map_err(|m| bad(format!("sac settings: {m}")))?;
             let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
             (Cfg::Sac(c), t)
+        }
+        "td3" => {
+            let c: Td3Config =
+                merge(&Td3Config::for_env(&defaults), layers, algo).map_err(py_err)?;
+            c.validate()
+                .map_err(|m| bad(format!("td3 settings: {m}")))?;
+            let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
+            (Cfg::Td3(c), t)
         }
         "dqn" | "soft-q" => {
             let base = if algo == "dqn" {
@@ -787,14 +796,16 @@ fn train<'py>(
         }
         _ => {
             return Err(bad(format!(
-                "unknown algorithm `{algo}`: expected ppo, trpo, sac, dqn or soft-q"
+                "unknown algorithm `{algo}`: expected ppo, trpo, sac, td3, dqn or soft-q"
             )));
         }
     };
     // The off-policy learners' entropy bonus is their own: a learned reward goes in without
     // its w·log π term.
     let reward_entropy = match (&cfg, reward.as_deref()) {
-        (Cfg::Sac(_) | Cfg::Dqn(_), Some(r)) if !r.starts_with("constant:") => Some(0.0),
+        (Cfg::Sac(_) | Cfg::Td3(_) | Cfg::Dqn(_), Some(r)) if !r.starts_with("constant:") => {
+            Some(0.0)
+        }
         _ => reward_entropy,
     };
     /// An off-policy run's parts for the info dict.
@@ -839,6 +850,19 @@ fn train<'py>(
                     steps: t.steps,
                     gradient_steps: t.gradient_steps,
                     extra: vec![("ent_coef", t.ent_coef)],
+                    log: t.log,
+                    returns: t.episode_returns,
+                    best: t.best,
+                }));
+            }
+            Cfg::Td3(c) => {
+                let ck = ck.as_ref().map(|(c, m)| (*c, m.as_str()));
+                let t = irl_deep::rl::train_td3(sim, c, steps, seed, source.as_mut(), ck, p)?;
+                return Ok(Out::Off(OffRun {
+                    policy: t.policy,
+                    steps: t.steps,
+                    gradient_steps: t.gradient_steps,
+                    extra: vec![],
                     log: t.log,
                     returns: t.episode_returns,
                     best: t.best,

@@ -1,4 +1,4 @@
-//! `irl train ppo|trpo|sac|dqn|soft-q --env ID --steps N --seed S --out P.safetensors`:
+//! `irl train ppo|trpo|sac|td3|dqn|soft-q --env ID --steps N --seed S --out P.safetensors`:
 //! reinforcement learning on a simulator's true reward.
 //!
 //! Hyper-parameters: the per-environment defaults of `irl_deep::rl::config` and
@@ -18,8 +18,8 @@ use irl_deep::adversarial::reward_file::{LearnedReward, LearnedRewardSource};
 use irl_deep::checkpoint::Checkpoint;
 use irl_deep::rl::on_policy::train_with;
 use irl_deep::rl::{
-    ConstantReward, DqnConfig, EnvReward, OnPolicy, PpoConfig, RewardSource, SacConfig, Trained,
-    TrpoConfig, sac::train_sac_with, train_dqn,
+    ConstantReward, DqnConfig, EnvReward, OnPolicy, PpoConfig, RewardSource, SacConfig, Td3Config,
+    Trained, TrpoConfig, sac::train_sac_with, train_dqn, train_td3,
 };
 
 use super::settings::merged;
@@ -34,6 +34,8 @@ pub enum Algo {
     Trpo,
     /// Soft actor-critic (off-policy, replay buffer; continuous actions).
     Sac,
+    /// Twin delayed DDPG (off-policy, deterministic actor; continuous actions).
+    Td3,
     /// Deep Q-network with double-Q targets (off-policy; discrete actions).
     Dqn,
     /// Soft Q-learning: the soft Bellman backup and a Boltzmann policy (discrete actions).
@@ -46,6 +48,7 @@ impl Algo {
             Algo::Ppo => "ppo",
             Algo::Trpo => "trpo",
             Algo::Sac => "sac",
+            Algo::Td3 => "td3",
             Algo::Dqn => "dqn",
             Algo::SoftQ => "soft-q",
         }
@@ -212,6 +215,15 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
             )?;
             (toml::to_string(&c)?, c.validate())
         }
+        Algo::Td3 => {
+            let c: Td3Config = merged(
+                &Td3Config::for_env(env),
+                args.config.as_ref(),
+                &args.set,
+                algo,
+            )?;
+            (toml::to_string(&c)?, c.validate())
+        }
         Algo::Dqn | Algo::SoftQ => {
             let defaults = if args.algo == Algo::Dqn {
                 DqnConfig::for_env(env)
@@ -237,7 +249,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
         print!("{settings}");
         return Ok(());
     }
-    if matches!(args.algo, Algo::Sac | Algo::Dqn | Algo::SoftQ) {
+    if matches!(args.algo, Algo::Sac | Algo::Td3 | Algo::Dqn | Algo::SoftQ) {
         // The off-policy learners' own entropy bonus (SAC's and soft Q's α) is the soft
         // problem's: a learned reward goes in without the file's w·log π term.
         if args.reward_entropy.is_some() {
@@ -265,7 +277,9 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     let algo_settings = match args.algo {
         Algo::Ppo => OnPolicy::Ppo(toml::from_str(&settings)?),
         Algo::Trpo => OnPolicy::Trpo(toml::from_str(&settings)?),
-        Algo::Sac | Algo::Dqn | Algo::SoftQ => unreachable!("off-policy runs in run_off_policy"),
+        Algo::Sac | Algo::Td3 | Algo::Dqn | Algo::SoftQ => {
+            unreachable!("off-policy runs in run_off_policy")
+        }
     };
     let trained: Trained = train_with(
         env,
@@ -318,7 +332,7 @@ pub fn run(args: Args, ui: &Ui) -> Result<()> {
     Ok(())
 }
 
-/// `irl train sac|dqn|soft-q`: the off-policy loop, its policy file and its result line.
+/// `irl train sac|td3|dqn|soft-q`: the off-policy loop, its policy file and its result line.
 fn run_off_policy(
     args: &Args,
     settings: &str,
@@ -354,6 +368,23 @@ fn run_off_policy(
                 t.best,
                 ep,
                 extra,
+            )
+        }
+        Algo::Td3 => {
+            let cfg: Td3Config = toml::from_str(settings)?;
+            let t = train_td3(env.into(), &cfg, steps, seed, reward, ck, &bar)?;
+            let ep = (cfg.evaluations > 0).then_some(cfg.eval_episodes);
+            let h = irl_deep::rl::td3::LOG_HEADER;
+            (
+                t.policy,
+                t.log,
+                h,
+                t.episode_returns,
+                t.steps,
+                t.gradient_steps,
+                t.best,
+                ep,
+                vec![],
             )
         }
         _ => {

@@ -36,7 +36,9 @@ impl Policy {
     /// give the mean, as every policy file's do), `log_std_layer.weight` / `.bias` the
     /// log-std rows; metadata `squash` = `tanh`, `log_std_min` / `log_std_max`.
     pub fn save(&self, path: &Path, env: &str, extra: &[(&str, &str)]) -> Result<()> {
-        let mut blobs = if self.squash {
+        let mut blobs = if self.is_deterministic() {
+            mlp_blobs(&self.net, "layers")
+        } else if self.squash {
             let (mean, w, b) = split_last_layer(&self.net, self.act_dim());
             let mut blobs = mlp_blobs(&mean, "layers");
             blobs.push(matrix_blob(
@@ -61,6 +63,8 @@ impl Policy {
         meta.insert("activation".into(), self.net.activation().name().into());
         if self.squash {
             meta.insert("squash".into(), "tanh".into());
+        }
+        if self.squash && !self.is_deterministic() {
             meta.insert("log_std_min".into(), format!("{:?}", super::LOG_STD_MIN));
             meta.insert("log_std_max".into(), format!("{:?}", super::LOG_STD_MAX));
         }
@@ -126,9 +130,16 @@ impl Policy {
         let (space, log_std) = match action.as_str() {
             "discrete" => (ActionSpace::Discrete(n_out), Vec::new()),
             "continuous" if squash => {
-                let (ws, w) = need("log_std_layer.weight")?;
-                let (bs, b) = need("log_std_layer.bias")?;
+                let deterministic =
+                    get("log_std_layer.weight")?.is_none() && get("log_std_layer.bias")?.is_none();
                 let n_hidden = net.sizes()[net.n_layers() - 1];
+                let (ws, w, bs, b) = if deterministic {
+                    (vec![n_out, n_hidden], Vec::new(), vec![n_out], Vec::new())
+                } else {
+                    let (ws, w) = need("log_std_layer.weight")?;
+                    let (bs, b) = need("log_std_layer.bias")?;
+                    (ws, w, bs, b)
+                };
                 if ws != [n_out, n_hidden] || bs != [n_out] {
                     return Err(Error::invalid(format!(
                         "{p}: tensors `log_std_layer.weight` {ws:?} and `.bias` {bs:?}, expected \
@@ -148,7 +159,9 @@ impl Policy {
                     low: bound("action_low")?,
                     high: bound("action_high")?,
                 };
-                net = join_last_layer(&net, &w, &b);
+                if !deterministic {
+                    net = join_last_layer(&net, &w, &b);
+                }
                 crate::rl::soft::Bounds::from_space(&space)
                     .map_err(|e| Error::invalid(format!("{p}: {e}")))?;
                 (space, Vec::new())

@@ -115,15 +115,16 @@ impl Policy {
         }
     }
 
-    /// A tanh-squashed Gaussian policy around `net`, whose outputs are the `act_dim` means then
-    /// the `act_dim` log-stds of the pre-tanh u. Err(`Invalid`) unless `space` is a box with
-    /// finite bounds; panics if the network's width does not fit it.
+    /// A tanh-squashed policy around `net`: a Gaussian whose outputs are the `act_dim` means
+    /// then the `act_dim` log-stds of the pre-tanh u (SAC), or, with `act_dim` outputs, the
+    /// deterministic a = tanh(net(x)) (TD3). Err(`Invalid`) unless `space` is a box with finite
+    /// bounds; panics if the network's width is neither.
     pub fn squashed(net: Mlp, space: ActionSpace) -> irl::Result<Self> {
         crate::rl::soft::Bounds::from_space(&space)?;
-        assert_eq!(
-            net.n_out(),
-            2 * space.act_dim(),
-            "Policy: a squashed policy's network gives means and log-stds"
+        let m = space.act_dim();
+        assert!(
+            net.n_out() == 2 * m || net.n_out() == m,
+            "Policy: a squashed policy's network gives means (and log-stds)"
         );
         Ok(Self {
             net,
@@ -134,9 +135,14 @@ impl Policy {
         })
     }
 
-    /// Whether this is a tanh-squashed Gaussian ([`Policy::squashed`]).
+    /// Whether this is a tanh-squashed policy ([`Policy::squashed`]).
     pub fn is_squashed(&self) -> bool {
         self.squash
+    }
+
+    /// Whether this is a deterministic squashed policy (TD3's: no log-std head).
+    pub fn is_deterministic(&self) -> bool {
+        self.squash && self.net.n_out() == self.act_dim()
     }
 
     /// The network.
@@ -267,6 +273,12 @@ impl Policy {
     ) -> (Array2<f64>, Array1<f64>) {
         let x = self.normalize(obs);
         let mut ws = self.workspace();
+        if self.is_deterministic() {
+            // Nothing to draw: the action is the policy's, its log-density not defined (0).
+            let a = self.act_deterministic(obs);
+            let n = a.nrows();
+            return (a, Array1::zeros(n));
+        }
         if self.squash {
             return self.sample_squashed(x.view(), rng, &mut ws);
         }

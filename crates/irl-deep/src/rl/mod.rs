@@ -37,6 +37,7 @@ pub mod rollout;
 pub mod sac;
 pub mod soft;
 pub mod td;
+pub mod td3;
 pub mod trpo;
 
 pub use config::{PpoConfig, TrpoConfig};
@@ -48,6 +49,7 @@ pub use rollout::{
     Collector, ConstantReward, EnvReward, RewardSource, RolloutBuffer, TransitionBatch,
 };
 pub use sac::{SacConfig, SacTrained, train_sac};
+pub use td3::{Td3Config, Td3Trained, train_td3};
 pub use trpo::{Trpo, train_trpo};
 
 use irl::{Error, Progress};
