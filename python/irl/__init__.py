@@ -222,7 +222,7 @@ def train(
     resume: bool = False,
     **settings: Any,
 ) -> Policy:
-    """Reinforcement learning ("ppo", "trpo", "sac", "dqn" or "soft-q"), as `irl train`.
+    """Reinforcement learning ("ppo", "trpo", "sac", "td3", "dqn" or "soft-q"), as `irl train`.
 
     `env`: a Gymnasium id among ENV_IDS (the Rust simulators), or any
     `gymnasium.vector.VectorEnv` with same-step (or disabled) autoreset, stepped from Rust
@@ -235,8 +235,9 @@ def train(
     with `resume=True` a killed run goes on from there and ends with the same policy as a
     run never stopped (built-in simulators only), as `--checkpoint DIR --resume` (the
     off-policy learners: every `checkpoint_every` × 1000 steps, the replay buffer included).
-    "sac" takes box actions only; its policy is a tanh-squashed Gaussian. "dqn" and "soft-q"
-    take discrete actions; their policies are categorical over Q or Q/α. The off-policy
+    "sac" and "td3" take box actions only; their policies are tanh-squashed (a Gaussian, a
+    deterministic one). "dqn" and "soft-q" take discrete actions; their policies are
+    categorical over Q or Q/α. The off-policy
     learners' `.info` adds `gradient_steps`, and "sac"'s and "soft-q"'s `ent_coef` (α).
     """
     env, limit = _env_arg(env, max_episode_steps)
