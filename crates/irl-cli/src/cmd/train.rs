@@ -36,7 +36,7 @@ pub enum Algo {
     Sac,
     /// Twin delayed DDPG (off-policy, deterministic actor; continuous actions).
     Td3,
-    /// Deep Q-network with double-Q targets (off-policy; discrete actions).
+    /// Deep Q-network (off-policy, replay buffer, target network; discrete actions).
     Dqn,
     /// Soft Q-learning: the soft Bellman backup and a Boltzmann policy (discrete actions).
     SoftQ,

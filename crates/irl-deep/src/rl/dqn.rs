@@ -1,12 +1,12 @@
-//! DQN (Mnih et al. 2015) with double-Q targets (van Hasselt et al. 2016), and soft
-//! Q-learning (Haarnoja et al. 2017), for discrete actions, on a replay buffer.
+//! DQN (Mnih et al. 2015), with double-Q targets (van Hasselt et al. 2016) as an option, and
+//! soft Q-learning (Haarnoja et al. 2017), for discrete actions, on a replay buffer.
 //!
 //! ```text
 //! every environment step: act ε-greedily (DQN; ε annealed linearly from 1 to its final
 //!   value over `exploration_fraction` of the run) or from the Boltzmann policy
 //!   π(a|s) ∝ exp(Q(s, a)/α) (soft Q); store the transition
 //! every `train_freq` steps, `gradient_steps` times on a uniform minibatch:
-//!   DQN:    y = r + γ (1 − terminated) Q′(s′, argmax_a Q(s′, a))     (double Q; SB3: max_a Q′)
+//!   DQN:    y = r + γ (1 − terminated) max_a Q′(s′, a)   (double_q: Q′(s′, argmax_a Q(s′, a)))
 //!   soft Q: y = r + γ (1 − terminated) α log Σ_a exp(Q′(s′, a)/α)
 //!   Q ← Adam on mean Huber(Q(s, a) − y), the gradient's norm clipped to `max_grad_norm`
 //! every `target_update_interval` environment steps: Q′ ← τ Q + (1 − τ) Q′ (τ = 1: a copy)
@@ -14,8 +14,10 @@
 //!
 //! The defaults are Stable-Baselines3's `DQN`'s (ReLU 64 × 64, Adam at 1e-4, batch 32, train
 //! every 4 steps, the target copied every 10 000, ε from 1 to 0.05 over the first 10 %),
-//! with rl-baselines3-zoo's `dqn.yml` entries per task ([`DqnConfig::for_env`]); the one
-//! departure is the double-Q target (`double_q = false` gives SB3's). The soft backup is
+//! with rl-baselines3-zoo's `dqn.yml` entries per task ([`DqnConfig::for_env`]), which were
+//! tuned for SB3's target: `double_q = true` is there, not the default (on CartPole-v1 with
+//! the zoo's settings it ended at 115 where SB3's target ended at 500, seed 0:
+//! docs/design/defaults.md). The soft backup is
 //! [`crate::rl::soft::soft_value`], the target [`crate::rl::td::td_target`].
 //!
 //! The policy file is the categorical policy of every discrete `irl` policy (interfaces §5):
@@ -79,7 +81,7 @@ pub struct DqnConfig {
     /// Clip the gradient's norm to this.
     pub max_grad_norm: f64,
     /// Double-Q targets (van Hasselt et al. 2016): the online network picks the action, the
-    /// target network values it (DQN; SB3's DQN has `false`).
+    /// target network values it (DQN; `false`, SB3's: the target network's max).
     pub double_q: bool,
     /// Soft Q-learning's temperature α (`irl train soft-q`; unset for DQN).
     pub ent_coef: Option<f64>,
@@ -97,7 +99,7 @@ pub struct DqnConfig {
 }
 
 impl Default for DqnConfig {
-    /// Stable-Baselines3's `DQN` defaults (with double-Q targets).
+    /// Stable-Baselines3's `DQN` defaults.
     fn default() -> Self {
         DqnConfig {
             n_envs: 1,
@@ -115,7 +117,7 @@ impl Default for DqnConfig {
             exploration_initial_eps: 1.0,
             exploration_final_eps: 0.05,
             max_grad_norm: 10.0,
-            double_q: true,
+            double_q: false,
             ent_coef: None,
             n_step: 1,
             hidden: vec![64, 64],
@@ -176,12 +178,10 @@ impl DqnConfig {
         }
     }
 
-    /// The defaults of `irl train soft-q`: [`DqnConfig::for_env`] with α = 0.01 and the
-    /// soft backup's own target (no double-Q).
+    /// The defaults of `irl train soft-q`: [`DqnConfig::for_env`] with α = 0.01.
     pub fn soft_for_env(id: &str) -> Self {
         DqnConfig {
             ent_coef: Some(0.01),
-            double_q: false,
             ..DqnConfig::for_env(id)
         }
     }
@@ -637,14 +637,13 @@ mod tests {
         }
     }
 
-    /// DQN with the zoo's CartPole-v1 settings solves it in the zoo's 50 000 steps (the
-    /// greedy policy's evaluation reaches 500 on some evaluation; the last must be ≥ 400).
+    /// DQN with the zoo's CartPole-v1 settings solves it in the zoo's 50 000 steps: the last
+    /// evaluation of the greedy policy (the saved file's) reaches 475.
     #[test]
     fn dqn_learns_cartpole() {
         let cfg = DqnConfig {
             evaluations: 5,
             eval_episodes: 5,
-            keep_best: true,
             ..DqnConfig::for_env("CartPole-v1")
         };
         let t = train_dqn(
@@ -657,11 +656,9 @@ mod tests {
             &irl::progress::NoProgress,
         )
         .unwrap();
-        let best = t.best.unwrap().1;
-        eprintln!(
-            "DQN CartPole-v1, 50k steps: best eval {best}, evals {:?}",
-            t.log.iter().filter_map(|r| r.eval).collect::<Vec<_>>()
-        );
-        assert!(best >= 475.0, "best evaluation {best}");
+        let evals: Vec<_> = t.log.iter().filter_map(|r| r.eval).collect();
+        eprintln!("DQN CartPole-v1, 50k steps: evaluations {evals:?}");
+        let last = evals.last().unwrap().0;
+        assert!(last >= 475.0, "last evaluation {last}");
     }
 }
