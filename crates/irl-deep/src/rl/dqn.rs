@@ -38,7 +38,7 @@ use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ActionSpace, Policy};
 use crate::rl::Simulator;
-use crate::rl::off_policy::{self, LogRow, LoopSettings, OffPolicyLearner, Stats};
+use crate::rl::off_policy::{self, LoopSettings, OffPolicyLearner, Run, Stats};
 use crate::rl::replay::{self, Batch, ReplayBuffer};
 use crate::rl::rollout::RewardSource;
 use crate::rl::soft::{soft_policy, soft_value};
@@ -507,25 +507,6 @@ impl OffPolicyLearner for Dqn {
     }
 }
 
-/// What a DQN / soft-Q run produced.
-#[derive(Clone, Debug)]
-pub struct DqnTrained {
-    /// The categorical policy over Q (DQN) or Q/α (soft Q) logits.
-    pub policy: Policy,
-    /// The Q network.
-    pub q: Mlp,
-    /// Return of every finished training episode (simulator reward), in order.
-    pub episode_returns: Vec<f64>,
-    /// Environment steps taken.
-    pub steps: u64,
-    /// Gradient steps taken.
-    pub gradient_steps: u64,
-    /// The learning curve (columns: [`LOG_HEADER`]).
-    pub log: Vec<LogRow>,
-    /// With `keep_best`: the steps of the policy returned and its evaluation's mean return.
-    pub best: Option<(u64, f64)>,
-}
-
 /// Train DQN (`cfg.ent_coef` unset) or soft Q-learning (set) on `sim` for `steps`
 /// environment steps; with a checkpoint as [`off_policy`] saves it (`checkpoint.1` names
 /// what else made the run).
@@ -537,11 +518,11 @@ pub fn train_dqn(
     reward: &mut dyn RewardSource,
     checkpoint: Option<(&Checkpoint, &str)>,
     progress: &dyn Progress,
-) -> Result<DqnTrained> {
+) -> Result<Run> {
     let what = name(cfg);
     cfg.validate()
         .map_err(|m| Error::invalid(format!("{what} settings: {m}")))?;
-    let (dqn, run) = off_policy::train(
+    let (_, run) = off_policy::train(
         sim,
         cfg.n_envs,
         what,
@@ -559,15 +540,7 @@ pub fn train_dqn(
             ))),
         },
     )?;
-    Ok(DqnTrained {
-        policy: run.policy,
-        q: dqn.q.clone(),
-        episode_returns: run.episode_returns,
-        steps: run.steps,
-        gradient_steps: dqn.gradient_steps,
-        log: run.log,
-        best: run.best,
-    })
+    Ok(run)
 }
 
 #[cfg(test)]

@@ -41,7 +41,7 @@ pub mod td3;
 pub mod trpo;
 
 pub use config::{PpoConfig, TrpoConfig};
-pub use dqn::{DqnConfig, DqnTrained, train_dqn};
+pub use dqn::{DqnConfig, train_dqn};
 pub use episodes::{EpisodeSet, run_episodes, run_episodes_with};
 pub use on_policy::{OnPolicy, train};
 pub use ppo::{Ppo, train_ppo};
@@ -49,7 +49,7 @@ pub use rollout::{
     Collector, ConstantReward, EnvReward, RewardSource, RolloutBuffer, TransitionBatch,
 };
 pub use sac::{SacConfig, SacTrained, train_sac};
-pub use td3::{Td3Config, Td3Trained, train_td3};
+pub use td3::{Td3Config, train_td3};
 pub use trpo::{Trpo, train_trpo};
 
 use irl::{Error, Progress};

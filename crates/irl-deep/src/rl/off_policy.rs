@@ -188,7 +188,8 @@ impl LogRow {
     }
 }
 
-/// What a run produced (the learner itself stays with the caller).
+/// What a run produced (the learner itself stays with the caller): what `train_td3` and
+/// `train_dqn` return.
 #[derive(Clone, Debug)]
 pub struct Run {
     /// The policy (the best-evaluated one with `keep_best`).
@@ -197,6 +198,8 @@ pub struct Run {
     pub episode_returns: Vec<f64>,
     /// Environment steps taken.
     pub steps: u64,
+    /// Gradient steps taken.
+    pub gradient_steps: u64,
     /// The learning curve.
     pub log: Vec<LogRow>,
     /// With `keep_best`: the steps at which the returned policy was evaluated best, and the
@@ -573,6 +576,7 @@ pub fn run<L: OffPolicyLearner>(
         policy,
         episode_returns,
         steps: total,
+        gradient_steps: learner.gradient_steps(),
         log,
         best,
     })

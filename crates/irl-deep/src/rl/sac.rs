@@ -679,7 +679,7 @@ pub fn train_sac_with(
         critics: sac.critics.clone(),
         episode_returns: run.episode_returns,
         steps: run.steps,
-        gradient_steps: sac.gradient_steps,
+        gradient_steps: run.gradient_steps,
         log: run.log,
         best: run.best,
     })

@@ -37,7 +37,7 @@ use crate::checkpoint::{Checkpoint, State, Stateful};
 use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Workspace, tanh};
 use crate::policy::{ActionSpace, Policy};
 use crate::rl::Simulator;
-use crate::rl::off_policy::{self, LogRow, LoopSettings, OffPolicyLearner, Stats};
+use crate::rl::off_policy::{self, LoopSettings, OffPolicyLearner, Run, Stats};
 use crate::rl::replay::{self, Batch, ReplayBuffer};
 use crate::rl::rollout::RewardSource;
 use crate::rl::soft::Bounds;
@@ -462,23 +462,6 @@ impl OffPolicyLearner for Td3 {
     }
 }
 
-/// What a TD3 run produced.
-#[derive(Clone, Debug)]
-pub struct Td3Trained {
-    /// The deterministic squashed policy.
-    pub policy: Policy,
-    /// Return of every finished training episode (simulator reward), in order.
-    pub episode_returns: Vec<f64>,
-    /// Environment steps taken.
-    pub steps: u64,
-    /// Gradient steps taken.
-    pub gradient_steps: u64,
-    /// The learning curve (columns: [`LOG_HEADER`]).
-    pub log: Vec<LogRow>,
-    /// With `keep_best`: the steps of the policy returned and its evaluation's mean return.
-    pub best: Option<(u64, f64)>,
-}
-
 /// Train TD3 on `sim` for `steps` environment steps; with a checkpoint as [`off_policy`]
 /// saves it (`checkpoint.1` names what else made the run).
 pub fn train_td3(
@@ -489,10 +472,10 @@ pub fn train_td3(
     reward: &mut dyn RewardSource,
     checkpoint: Option<(&Checkpoint, &str)>,
     progress: &dyn Progress,
-) -> Result<Td3Trained> {
+) -> Result<Run> {
     cfg.validate()
         .map_err(|m| Error::invalid(format!("td3 settings: {m}")))?;
-    let (td3, run) = off_policy::train(
+    let (_, run) = off_policy::train(
         sim,
         cfg.n_envs,
         "td3",
@@ -505,14 +488,7 @@ pub fn train_td3(
         progress,
         |obs_dim, space| Td3::new(cfg, obs_dim, space, seed),
     )?;
-    Ok(Td3Trained {
-        policy: run.policy,
-        episode_returns: run.episode_returns,
-        steps: run.steps,
-        gradient_steps: td3.gradient_steps,
-        log: run.log,
-        best: run.best,
-    })
+    Ok(run)
 }
 
 #[cfg(test)]
