@@ -316,7 +316,11 @@ fn normals<R: Rng + ?Sized>(n: usize, rng: &mut R) -> Vec<f64> {
 }
 
 /// [s, a] rows into `sa` `(batch, obs_dim + act_dim)`.
-fn concat_into(obs: ArrayView2<'_, f64>, acts: ArrayView2<'_, f64>, sa: &mut Array2<f64>) {
+pub(crate) fn concat_into(
+    obs: ArrayView2<'_, f64>,
+    acts: ArrayView2<'_, f64>,
+    sa: &mut Array2<f64>,
+) {
     let (b, d, m) = (obs.nrows(), obs.ncols(), acts.ncols());
     if sa.dim() != (b, d + m) {
         *sa = Array2::zeros((b, d + m));

@@ -40,6 +40,7 @@ use crate::rl::Simulator;
 use crate::rl::off_policy::{self, LoopSettings, OffPolicyLearner, Run, Stats};
 use crate::rl::replay::{self, Batch, ReplayBuffer};
 use crate::rl::rollout::RewardSource;
+use crate::rl::sac::concat_into;
 use crate::rl::soft::Bounds;
 use crate::rl::td::{polyak, td_target};
 
@@ -205,16 +206,6 @@ struct Ws {
     sa: Array2<f64>,
     grad: [Vec<f64>; 2],
     grad_actor: Vec<f64>,
-}
-
-/// [s, a] rows into `sa`.
-fn concat_into(obs: ArrayView2<'_, f64>, acts: ArrayView2<'_, f64>, sa: &mut Array2<f64>) {
-    let (b, d, m) = (obs.nrows(), obs.ncols(), acts.ncols());
-    if sa.dim() != (b, d + m) {
-        *sa = Array2::zeros((b, d + m));
-    }
-    sa.slice_mut(s![.., ..d]).assign(&obs);
-    sa.slice_mut(s![.., d..]).assign(&acts);
 }
 
 /// TD3's actor loss L = −mean_i Q₁(s_i, tanh μ(s_i)) from the actor's output `mu` (its forward
