@@ -124,6 +124,8 @@ smoke rl_vs_sb3.py "numpy torch stable_baselines3 gymnasium safetensors" "" \
     {py} bench/rl_vs_sb3.py --smoke --irl "$irl" --eval-python {py}
 smoke mujoco_rl.py "numpy torch stable_baselines3 gymnasium mujoco safetensors" "irl-mujoco" \
     {py} bench/mujoco_rl.py --smoke --irl "$IRL_MUJOCO_BIN"
+smoke sac_vs_sb3.py "torch stable_baselines3 gymnasium mujoco" "irl-mujoco" \
+    {py} bench/sac_vs_sb3.py --smoke --irl "$IRL_MUJOCO_BIN"
 
 # Every script of bench/ has its line above.
 for f in bench/*.py bench/*.sh; do

@@ -11,11 +11,20 @@
 //! on-policy learners', SB3's PPO default) or ReLU (SB3's SAC / TD3 / DQN default) between
 //! layers, none after the last. Activations live in a [`Workspace`] that is reused between calls, so the
 //! training loop does not allocate.
+//!
+//! Precision ([`Precision`]): the parameters are always f64 (what optimisers, files and
+//! checkpoints see); a network set to [`Precision::F32`] runs its forward and reverse passes on
+//! an f32 copy of them, made once after each change, with f32 activations. That halves the
+//! bytes and doubles the SIMD lanes of the matrix products, which is most of an off-policy
+//! update at 256 × 256 (docs/design/defaults.md). The passes' inputs and outputs stay f64.
+//! TRPO's Fisher-vector products ([`Mlp::jvp`]) and the discriminator's gradient penalty
+//! keep f64 throughout.
 
 use ndarray::linalg::general_mat_mul;
-use ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis};
+use ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis, LinalgScalar};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+use std::sync::OnceLock;
 
 /// tanh as `1 − 2/(e^{2x} + 1)` with an inlined, branch-free `exp` (so that loops over slices
 /// vectorise; see [`tanh_inplace`]): cheaper than libm's `tanh` (docs/design/defaults.md).
@@ -152,40 +161,171 @@ impl Activation {
         }
     }
 
-    /// Apply in place.
-    fn apply(self, xs: &mut [f64]) {
-        match self {
-            Activation::Tanh => tanh_inplace(xs),
-            Activation::Relu => xs.iter_mut().for_each(|x| *x = x.max(0.0)),
-        }
-    }
-
     /// The derivative at an output `h` of this activation.
     #[inline(always)]
-    fn deriv(self, h: f64) -> f64 {
+    fn deriv<T: Real>(self, h: T) -> T {
         match self {
-            Activation::Tanh => 1.0 - h * h,
+            Activation::Tanh => T::one() - h * h,
             Activation::Relu => {
-                if h > 0.0 {
-                    1.0
+                if h > T::zero() {
+                    T::one()
                 } else {
-                    0.0
+                    T::zero()
                 }
             }
         }
     }
 }
 
+/// The arithmetic the passes run in: f64 or f32 ([`Precision`]).
+pub(crate) trait Real: LinalgScalar + PartialOrd + Send + Sync + std::fmt::Debug {
+    /// The activation, in place.
+    fn activate(a: Activation, xs: &mut [Self]);
+    /// out[j] = Σ_r x[r, j], for a bias's gradient.
+    fn column_sums(x: &ArrayView2<'_, Self>, out: &mut [Self]);
+    /// c ← a b + β c.
+    fn matmul(
+        a: &ArrayView2<'_, Self>,
+        b: &ArrayView2<'_, Self>,
+        beta: Self,
+        c: &mut ArrayViewMut2<'_, Self>,
+    );
+}
+
+impl Real for f64 {
+    fn activate(a: Activation, xs: &mut [f64]) {
+        match a {
+            Activation::Tanh => tanh_inplace(xs),
+            Activation::Relu => xs.iter_mut().for_each(|x| *x = x.max(0.0)),
+        }
+    }
+    /// Each column summed by ndarray, in the order every f64 result was made with.
+    fn column_sums(x: &ArrayView2<'_, f64>, out: &mut [f64]) {
+        for (g, col) in out.iter_mut().zip(x.axis_iter(Axis(1))) {
+            *g = col.sum();
+        }
+    }
+    /// matrixmultiply's (through ndarray), which every f64 result was made with.
+    fn matmul(
+        a: &ArrayView2<'_, f64>,
+        b: &ArrayView2<'_, f64>,
+        beta: f64,
+        c: &mut ArrayViewMut2<'_, f64>,
+    ) {
+        general_mat_mul(1.0, a, b, beta, c);
+    }
+}
+
+impl Real for f32 {
+    fn activate(a: Activation, xs: &mut [f32]) {
+        match a {
+            Activation::Tanh => xs.iter_mut().for_each(|x| *x = x.tanh()),
+            Activation::Relu => xs.iter_mut().for_each(|x| *x = x.max(0.0)),
+        }
+    }
+    /// Row by row (x is row-major): the inner loop runs along memory and vectorises.
+    fn column_sums(x: &ArrayView2<'_, f32>, out: &mut [f32]) {
+        out.fill(0.0);
+        for row in x.rows() {
+            for (g, &v) in out.iter_mut().zip(row) {
+                *g += v;
+            }
+        }
+    }
+    /// The `gemm` crate's, single-threaded (the learners run independent passes side by side
+    /// instead): its AVX-512 kernels beat matrixmultiply's AVX2 ones at every shape of a
+    /// 256 × 256 update, most on the thin ones (a one-output layer, a batch of one).
+    fn matmul(
+        a: &ArrayView2<'_, f32>,
+        b: &ArrayView2<'_, f32>,
+        beta: f32,
+        c: &mut ArrayViewMut2<'_, f32>,
+    ) {
+        let ((m, k), (k2, n)) = (a.dim(), b.dim());
+        assert!(
+            k == k2 && c.dim() == (m, n),
+            "matmul: shapes {:?} {:?} {:?}",
+            a.dim(),
+            b.dim(),
+            c.dim()
+        );
+        let (sa, sb) = (a.strides(), b.strides());
+        let (sc0, sc1) = (c.strides()[0], c.strides()[1]);
+        // SAFETY: each pointer and its (row, column) strides describe its view's memory, as
+        // ndarray guarantees for a view of these dimensions; `c` is borrowed mutably, so it
+        // aliases neither input; `gemm` reads c only when β ≠ 0 (`read_dst`).
+        unsafe {
+            gemm::gemm(
+                m,
+                n,
+                k,
+                c.as_mut_ptr(),
+                sc1,
+                sc0,
+                beta != 0.0,
+                a.as_ptr(),
+                sa[1],
+                sa[0],
+                b.as_ptr(),
+                sb[1],
+                sb[0],
+                beta,
+                1.0,
+                false,
+                false,
+                false,
+                gemm::Parallelism::None,
+            );
+        }
+    }
+}
+
+/// The arithmetic of a network's forward and reverse passes (its parameters are f64 either
+/// way; see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// f64 throughout (the default; TRPO's exact products need it).
+    #[default]
+    F64,
+    /// Passes on an f32 copy of the parameters, with f32 activations.
+    F32,
+}
+
 /// A multilayer perceptron `sizes[0] → sizes[1] → … → sizes[L]`: an [`Activation`] (tanh
 /// unless set) between layers, linear output. Parameters are one flat vector; see the module
 /// docs for the layout.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone)]
 pub struct Mlp {
     sizes: Vec<usize>,
     params: Vec<f64>,
     activation: Activation,
     /// Start of layer `i`'s weight in `params`; `offsets[L]` = number of parameters.
     offsets: Vec<usize>,
+    precision: Precision,
+    /// With [`Precision::F32`]: `params` rounded to f32, made on the first pass after a
+    /// change (every `&mut self` method that can change `params` clears it).
+    params32: OnceLock<Vec<f32>>,
+}
+
+impl PartialEq for Mlp {
+    fn eq(&self, other: &Self) -> bool {
+        self.sizes == other.sizes
+            && self.params == other.params
+            && self.activation == other.activation
+            && self.precision == other.precision
+    }
+}
+
+impl std::fmt::Debug for Mlp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mlp")
+            .field("sizes", &self.sizes)
+            .field("activation", &self.activation)
+            .field("precision", &self.precision)
+            .field("params", &self.params)
+            .finish()
+    }
 }
 
 impl Mlp {
@@ -240,6 +380,8 @@ impl Mlp {
             params: vec![0.0; n],
             activation: Activation::Tanh,
             offsets,
+            precision: Precision::F64,
+            params32: OnceLock::new(),
         }
     }
 
@@ -252,6 +394,29 @@ impl Mlp {
     /// The activation between layers.
     pub fn activation(&self) -> Activation {
         self.activation
+    }
+
+    /// The same network with its passes in another [`Precision`].
+    pub fn with_precision(mut self, precision: Precision) -> Self {
+        self.set_precision(precision);
+        self
+    }
+
+    /// Run the passes in another [`Precision`] from now on.
+    pub fn set_precision(&mut self, precision: Precision) {
+        self.precision = precision;
+        self.params32 = OnceLock::new();
+    }
+
+    /// The arithmetic of the passes.
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
+    /// The parameters rounded to f32 (made once per change).
+    fn params32(&self) -> &[f32] {
+        self.params32
+            .get_or_init(|| self.params.iter().map(|&p| p as f32).collect())
     }
 
     /// Layer sizes: input, hidden…, output.
@@ -280,10 +445,12 @@ impl Mlp {
     }
     /// All parameters, flat, mutable (for optimisers).
     pub fn params_mut(&mut self) -> &mut [f64] {
+        self.params32 = OnceLock::new();
         &mut self.params
     }
     /// Overwrite all parameters. Panics on a length mismatch.
     pub fn set_params(&mut self, p: &[f64]) {
+        self.params32 = OnceLock::new();
         self.params.copy_from_slice(p);
     }
     /// Range of layer `i`'s weight in the flat parameter vector.
@@ -330,8 +497,15 @@ impl Mlp {
         ws: &'w mut Workspace,
     ) -> ArrayView2<'w, f64> {
         assert_eq!(x.ncols(), self.n_in(), "MLP input width");
-        ws.prepare(&self.sizes, x.nrows(), false);
-        ws.view_mut(0).assign(&x);
+        ws.prepare(&self.sizes, x.nrows(), false, self.precision);
+        match self.precision {
+            Precision::F64 => ws.view_mut(0).assign(&x),
+            Precision::F32 => {
+                for (h, &v) in ws.h32[0].iter_mut().zip(x.iter()) {
+                    *h = v as f32;
+                }
+            }
+        }
         self.forward_layers(ws)
     }
 
@@ -340,42 +514,48 @@ impl Mlp {
     /// n_in × n_in input is never built (a tabular reward network over 10⁶ states). The
     /// following [`Mlp::vjp`] / [`Mlp::jvp`] know the input from `ws`.
     pub fn forward_identity<'w>(&self, ws: &'w mut Workspace) -> ArrayView2<'w, f64> {
-        ws.prepare(&self.sizes, self.n_in(), true);
+        ws.prepare(&self.sizes, self.n_in(), true, self.precision);
         self.forward_layers(ws)
     }
 
     fn forward_layers<'w>(&self, ws: &'w mut Workspace) -> ArrayView2<'w, f64> {
-        let batch = ws.batch;
-        let layers = self.n_layers();
-        for i in 0..layers {
-            let w = self.weight(i);
-            let b = self.bias(i);
-            let (lo, hi) = ws.h.split_at_mut(i + 1);
-            let n_out = self.sizes[i + 1];
-            let mut y =
-                ArrayViewMut2::from_shape((batch, n_out), &mut hi[0][..batch * n_out]).unwrap();
-            for mut row in y.rows_mut() {
-                row.assign(&b);
+        let (batch, identity) = (ws.batch, ws.identity);
+        match self.precision {
+            Precision::F64 => {
+                let net = self.layers(&self.params);
+                net.forward(&mut ws.h, batch, identity);
             }
-            if i == 0 && ws.identity {
-                y += &w.t();
-            } else {
-                let h_in =
-                    ArrayView2::from_shape((batch, self.sizes[i]), &lo[i][..batch * self.sizes[i]])
-                        .unwrap();
-                general_mat_mul(1.0, &h_in, &w.t(), 1.0, &mut y);
-            }
-            if i + 1 < layers {
-                self.activation
-                    .apply(y.as_slice_mut().expect("contiguous activations"));
+            Precision::F32 => {
+                let net = self.layers(self.params32());
+                net.forward(&mut ws.h32, batch, identity);
+                let n = batch * self.n_out();
+                let last = &ws.h32[self.n_layers()][..n];
+                ws.out.clear();
+                ws.out.extend(last.iter().map(|&v| f64::from(v)));
             }
         }
-        ws.view(layers)
+        self.output(ws)
     }
 
     /// Outputs of the last [`Mlp::forward`] in `ws`.
     pub fn output<'w>(&self, ws: &'w Workspace) -> ArrayView2<'w, f64> {
-        ws.view(self.n_layers())
+        match self.precision {
+            Precision::F64 => ws.view(self.n_layers()),
+            Precision::F32 => {
+                ArrayView2::from_shape((ws.batch, self.n_out()), &ws.out[..ws.batch * self.n_out()])
+                    .unwrap()
+            }
+        }
+    }
+
+    /// The layer structure over parameters `p` (self's, or their f32 copy).
+    fn layers<'p, T: Real>(&'p self, p: &'p [T]) -> Layers<'p, T> {
+        Layers {
+            sizes: &self.sizes,
+            offsets: &self.offsets,
+            p,
+            activation: self.activation,
+        }
     }
 
     /// Reverse mode (vector–Jacobian product) after [`Mlp::forward`] on the same `ws`: given
@@ -408,49 +588,55 @@ impl Mlp {
         &self,
         ws: &mut Workspace,
         dout: ArrayView2<'_, f64>,
-        mut grad: Option<&mut [f64]>,
-        mut dx: Option<ArrayViewMut2<'_, f64>>,
+        grad: Option<&mut [f64]>,
+        dx: Option<ArrayViewMut2<'_, f64>>,
     ) {
-        let batch = ws.batch;
+        let (batch, identity) = (ws.batch, ws.identity);
         assert_eq!(dout.dim(), (batch, self.n_out()), "MLP vjp: dout shape");
-        let layers = self.n_layers();
-        let n_out = self.n_out();
-        ArrayViewMut2::from_shape((batch, n_out), &mut ws.d_a[..batch * n_out])
-            .unwrap()
-            .assign(&dout);
-        for i in (0..layers).rev() {
-            let (n_in, n_out) = (self.sizes[i], self.sizes[i + 1]);
-            let delta = ArrayView2::from_shape((batch, n_out), &ws.d_a[..batch * n_out]).unwrap();
-            if let Some(grad) = grad.as_deref_mut() {
-                let o = self.offsets[i];
-                let (gw, gb) = grad[o..o + n_out * n_in + n_out].split_at_mut(n_out * n_in);
-                let mut gw = ArrayViewMut2::from_shape((n_out, n_in), gw).unwrap();
-                if i == 0 && ws.identity {
-                    gw.assign(&delta.t()); // δᵀ I
-                } else {
-                    let h_in =
-                        ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
-                    general_mat_mul(1.0, &delta.t(), &h_in, 0.0, &mut gw);
-                }
-                for (g, col) in gb.iter_mut().zip(delta.axis_iter(Axis(1))) {
-                    *g = col.sum();
-                }
+        if let Some(dx) = &dx {
+            assert_eq!(dx.dim(), (batch, self.n_in()), "MLP vjp: dx shape");
+        }
+        let n = batch * self.n_out();
+        match self.precision {
+            Precision::F64 => {
+                ArrayViewMut2::from_shape((batch, self.n_out()), &mut ws.d_a[..n])
+                    .unwrap()
+                    .assign(&dout);
+                let net = self.layers(&self.params);
+                net.backward(&ws.h, &mut ws.d_a, &mut ws.d_b, batch, identity, grad, dx);
             }
-            let w = self.weight(i);
-            if i > 0 {
-                let mut prev =
-                    ArrayViewMut2::from_shape((batch, n_in), &mut ws.d_b[..batch * n_in]).unwrap();
-                general_mat_mul(1.0, &delta, &w, 0.0, &mut prev);
-                // Through the activation, from its output h (the input of this layer).
-                let h_in = ArrayView2::from_shape((batch, n_in), &ws.h[i][..batch * n_in]).unwrap();
-                let act = self.activation;
-                ndarray::Zip::from(&mut prev)
-                    .and(&h_in)
-                    .for_each(|d, &h| *d *= act.deriv(h));
-                std::mem::swap(&mut ws.d_a, &mut ws.d_b);
-            } else if let Some(dx) = dx.as_mut() {
-                assert_eq!(dx.dim(), (batch, n_in), "MLP vjp: dx shape");
-                general_mat_mul(1.0, &delta, &w, 0.0, dx);
+            Precision::F32 => {
+                for (d, &v) in ws.d_a32[..n].iter_mut().zip(dout.iter()) {
+                    *d = v as f32;
+                }
+                let net = self.layers(self.params32());
+                let want_grad = grad.is_some();
+                if want_grad {
+                    ws.grad32.resize(self.n_params(), 0.0);
+                }
+                let mut dx32 = dx.as_ref().map(|_| {
+                    ws.dx32.resize(batch * self.n_in(), 0.0);
+                    ArrayViewMut2::from_shape((batch, self.n_in()), &mut ws.dx32[..]).unwrap()
+                });
+                net.backward(
+                    &ws.h32,
+                    &mut ws.d_a32,
+                    &mut ws.d_b32,
+                    batch,
+                    identity,
+                    want_grad.then_some(&mut ws.grad32[..]),
+                    dx32.as_mut().map(|v| v.view_mut()),
+                );
+                if let Some(grad) = grad {
+                    for (g, &v) in grad.iter_mut().zip(&ws.grad32) {
+                        *g = f64::from(v);
+                    }
+                }
+                if let Some(mut dx) = dx {
+                    for (d, &v) in dx.iter_mut().zip(&ws.dx32) {
+                        *d = f64::from(v);
+                    }
+                }
             }
         }
     }
@@ -460,6 +646,7 @@ impl Mlp {
     /// `v` (inputs held fixed). Panics if `v` has the wrong length.
     pub fn jvp<'w>(&self, ws: &'w mut Workspace, v: &[f64]) -> ArrayView2<'w, f64> {
         assert_eq!(v.len(), self.n_params(), "MLP jvp: direction length");
+        assert_eq!(self.precision, Precision::F64, "MLP jvp: f64 networks only");
         let batch = ws.batch;
         let layers = self.n_layers();
         for i in 0..layers {
@@ -513,6 +700,11 @@ impl Mlp {
         grad: &mut [f64],
     ) -> f64 {
         assert_eq!(self.n_out(), 1, "input_grad_penalty: one output");
+        assert_eq!(
+            self.precision,
+            Precision::F64,
+            "input_grad_penalty: f64 networks only"
+        );
         assert_eq!(
             self.activation,
             Activation::Tanh,
@@ -602,6 +794,106 @@ impl Mlp {
     }
 }
 
+/// A network's layers over its parameters in f64 or in their f32 copy: the passes, written
+/// once for both precisions.
+struct Layers<'p, T> {
+    sizes: &'p [usize],
+    offsets: &'p [usize],
+    p: &'p [T],
+    activation: Activation,
+}
+
+impl<T: Real> Layers<'_, T> {
+    fn weight(&self, i: usize) -> ArrayView2<'_, T> {
+        let (n_in, n_out) = (self.sizes[i], self.sizes[i + 1]);
+        let o = self.offsets[i];
+        ArrayView2::from_shape((n_out, n_in), &self.p[o..o + n_out * n_in]).unwrap()
+    }
+
+    fn bias(&self, i: usize) -> ArrayView1<'_, T> {
+        let o = self.offsets[i] + self.sizes[i + 1] * self.sizes[i];
+        ArrayView1::from(&self.p[o..o + self.sizes[i + 1]])
+    }
+
+    /// h[i + 1] = act(h[i] Wᵢᵀ + bᵢ) layer by layer (no activation after the last); with
+    /// `identity` the input is the identity batch and h[0] is not read.
+    fn forward(&self, h: &mut [Vec<T>], batch: usize, identity: bool) {
+        let layers = self.sizes.len() - 1;
+        for i in 0..layers {
+            let w = self.weight(i);
+            let b = self.bias(i);
+            let (lo, hi) = h.split_at_mut(i + 1);
+            let n_out = self.sizes[i + 1];
+            let mut y =
+                ArrayViewMut2::from_shape((batch, n_out), &mut hi[0][..batch * n_out]).unwrap();
+            for mut row in y.rows_mut() {
+                row.assign(&b);
+            }
+            if i == 0 && identity {
+                y.zip_mut_with(&w.t(), |a, &b| *a = *a + b);
+            } else {
+                let h_in =
+                    ArrayView2::from_shape((batch, self.sizes[i]), &lo[i][..batch * self.sizes[i]])
+                        .unwrap();
+                T::matmul(&h_in, &w.t(), T::one(), &mut y);
+            }
+            if i + 1 < layers {
+                T::activate(
+                    self.activation,
+                    y.as_slice_mut().expect("contiguous activations"),
+                );
+            }
+        }
+    }
+
+    /// The reverse pass from ∂L/∂output in `d_a` (`(batch, n_out)` at its start): the
+    /// parameters' gradient into `grad`, the input's into `dx`; `d_a`, `d_b` are scratch.
+    #[allow(clippy::too_many_arguments)]
+    fn backward(
+        &self,
+        h: &[Vec<T>],
+        d_a: &mut Vec<T>,
+        d_b: &mut Vec<T>,
+        batch: usize,
+        identity: bool,
+        mut grad: Option<&mut [T]>,
+        mut dx: Option<ArrayViewMut2<'_, T>>,
+    ) {
+        let layers = self.sizes.len() - 1;
+        for i in (0..layers).rev() {
+            let (n_in, n_out) = (self.sizes[i], self.sizes[i + 1]);
+            let delta = ArrayView2::from_shape((batch, n_out), &d_a[..batch * n_out]).unwrap();
+            if let Some(grad) = grad.as_deref_mut() {
+                let o = self.offsets[i];
+                let (gw, gb) = grad[o..o + n_out * n_in + n_out].split_at_mut(n_out * n_in);
+                let mut gw = ArrayViewMut2::from_shape((n_out, n_in), gw).unwrap();
+                if i == 0 && identity {
+                    gw.assign(&delta.t()); // δᵀ I
+                } else {
+                    let h_in =
+                        ArrayView2::from_shape((batch, n_in), &h[i][..batch * n_in]).unwrap();
+                    T::matmul(&delta.t(), &h_in, T::zero(), &mut gw);
+                }
+                T::column_sums(&delta, gb);
+            }
+            let w = self.weight(i);
+            if i > 0 {
+                let mut prev =
+                    ArrayViewMut2::from_shape((batch, n_in), &mut d_b[..batch * n_in]).unwrap();
+                T::matmul(&delta, &w, T::zero(), &mut prev);
+                // Through the activation, from its output h (the input of this layer).
+                let act = self.activation;
+                for (d, &hv) in d_b[..batch * n_in].iter_mut().zip(&h[i][..batch * n_in]) {
+                    *d = *d * act.deriv(hv);
+                }
+                std::mem::swap(d_a, d_b);
+            } else if let Some(dx) = dx.as_mut() {
+                T::matmul(&delta, &w, T::zero(), dx);
+            }
+        }
+    }
+}
+
 /// Err(`Invalid`) when an MLP of `n_in` → `hidden` → `n_out` would not fit in memory with its
 /// gradient and Adam's two moments (the size it would need named in the error).
 pub fn ensure_fits(n_in: usize, hidden: &[usize], n_out: usize) -> irl::Result<()> {
@@ -629,27 +921,44 @@ pub struct Workspace {
     d_b: Vec<f64>,
     t_a: Vec<f64>,
     t_b: Vec<f64>,
+    /// [`Precision::F32`]'s activations, backward scratch, parameter and input gradients,
+    /// and the f64 copy of its outputs.
+    h32: Vec<Vec<f32>>,
+    d_a32: Vec<f32>,
+    d_b32: Vec<f32>,
+    grad32: Vec<f32>,
+    dx32: Vec<f32>,
+    out: Vec<f64>,
 }
 
 impl Workspace {
-    fn prepare(&mut self, sizes: &[usize], batch: usize, identity: bool) {
+    fn prepare(&mut self, sizes: &[usize], batch: usize, identity: bool, precision: Precision) {
         self.batch = batch;
         self.identity = identity;
         if self.widths != sizes {
             self.widths = sizes.to_vec();
             self.h = vec![Vec::new(); sizes.len()];
-        }
-        for (k, (h, &n)) in self.h.iter_mut().zip(sizes).enumerate() {
-            if !(identity && k == 0) && h.len() < batch * n {
-                h.resize(batch * n, 0.0);
-            }
+            self.h32 = vec![Vec::new(); sizes.len()];
         }
         // The backward and tangent scratch holds layer outputs (the input's gradient goes
         // to the caller's buffer), so the input width does not size it.
         let widest = batch * sizes.iter().skip(1).copied().max().unwrap_or(0);
-        for b in [&mut self.d_a, &mut self.d_b, &mut self.t_a, &mut self.t_b] {
-            if b.len() < widest {
-                b.resize(widest, 0.0);
+        match precision {
+            Precision::F64 => {
+                grow_layers(&mut self.h, sizes, batch, identity);
+                for b in [&mut self.d_a, &mut self.d_b, &mut self.t_a, &mut self.t_b] {
+                    if b.len() < widest {
+                        b.resize(widest, 0.0);
+                    }
+                }
+            }
+            Precision::F32 => {
+                grow_layers(&mut self.h32, sizes, batch, identity);
+                for b in [&mut self.d_a32, &mut self.d_b32] {
+                    if b.len() < widest {
+                        b.resize(widest, 0.0);
+                    }
+                }
             }
         }
     }
@@ -667,6 +976,15 @@ impl Workspace {
     fn view_mut(&mut self, layer: usize) -> ArrayViewMut2<'_, f64> {
         let n = self.widths[layer];
         ArrayViewMut2::from_shape((self.batch, n), &mut self.h[layer][..self.batch * n]).unwrap()
+    }
+}
+
+/// Grow each layer's buffer to `batch` rows (the input's too, unless `identity`).
+fn grow_layers<T: Real>(h: &mut [Vec<T>], sizes: &[usize], batch: usize, identity: bool) {
+    for (k, (h, &n)) in h.iter_mut().zip(sizes).enumerate() {
+        if !(identity && k == 0) && h.len() < batch * n {
+            h.resize(batch * n, T::zero());
+        }
     }
 }
 

@@ -3,7 +3,9 @@
 // Index loops read like the formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-use irl_deep::nn::{Activation, Adam, AdamConfig, Init, Mlp, linear_schedule, tanh, tanh_inplace};
+use irl_deep::nn::{
+    Activation, Adam, AdamConfig, Init, Mlp, Precision, linear_schedule, tanh, tanh_inplace,
+};
 use ndarray::{Array1, Array2};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -124,6 +126,71 @@ fn vjp_matches_finite_differences_with(act: Activation) {
     eprintln!("vjp vs central differences ({act:?}): params {worst:e}, inputs {worst_x:e}");
     assert!(worst < 1e-8, "param gradient error {worst:e}");
     assert!(worst_x < 1e-8, "input gradient error {worst_x:e}");
+}
+
+/// The f32 passes are the f64 ones (checked against finite differences above) to f32's
+/// rounding: outputs, parameter and input gradients, and the input gradient alone; a change
+/// of parameters reaches the f32 copy.
+#[test]
+fn f32_passes_match_the_f64_ones() {
+    for act in [Activation::Tanh, Activation::Relu] {
+        let (mut exact, mut rng) = net_with(&[5, 64, 32, 3], 4, act);
+        let x = randn(&mut rng, (40, 5));
+        let c = randn(&mut rng, (40, 3));
+        let mut fast = exact.clone().with_precision(Precision::F32);
+        assert_eq!(fast.precision(), Precision::F32);
+        for round in 0..2 {
+            if round == 1 {
+                // A parameter change (an optimiser's step) must reach the f32 copy.
+                let p: Vec<f64> = randv(&mut rng, exact.n_params())
+                    .iter()
+                    .map(|v| 0.7 * v)
+                    .collect();
+                exact.set_params(&p);
+                fast.params_mut().copy_from_slice(&p);
+            }
+            let (mut we, mut wf) = (exact.workspace(), fast.workspace());
+            let ye = exact.forward(x.view(), &mut we).to_owned();
+            let yf = fast.forward(x.view(), &mut wf).to_owned();
+            let rel = |a: f64, b: f64| (a - b).abs() / (1.0 + a.abs());
+            let worst_y = ye
+                .iter()
+                .zip(&yf)
+                .map(|(&a, &b)| rel(a, b))
+                .fold(0.0, f64::max);
+            assert_eq!(fast.output(&wf), yf.view());
+            let mut ge = vec![0.0; exact.n_params()];
+            let mut gf = vec![0.0; exact.n_params()];
+            let (mut dxe, mut dxf, mut dxi) = (
+                Array2::zeros((40, 5)),
+                Array2::zeros((40, 5)),
+                Array2::zeros((40, 5)),
+            );
+            exact.vjp(&mut we, c.view(), &mut ge, Some(dxe.view_mut()));
+            fast.vjp(&mut wf, c.view(), &mut gf, Some(dxf.view_mut()));
+            fast.vjp_input(&mut wf, c.view(), dxi.view_mut());
+            let scale = ge.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+            let worst_g = ge
+                .iter()
+                .zip(&gf)
+                .map(|(a, b)| (a - b).abs() / scale)
+                .fold(0.0, f64::max);
+            let worst_x = dxe
+                .iter()
+                .zip(&dxf)
+                .map(|(&a, &b)| rel(a, b))
+                .fold(0.0, f64::max);
+            eprintln!(
+                "f32 vs f64 ({act:?}, round {round}): outputs {worst_y:e}, params {worst_g:e}, inputs {worst_x:e}"
+            );
+            assert!(worst_y < 1e-5, "outputs {worst_y:e}");
+            assert!(worst_g < 1e-5, "parameter gradient {worst_g:e}");
+            assert!(worst_x < 1e-5, "input gradient {worst_x:e}");
+            assert_eq!(dxi, dxf, "vjp_input is vjp's input gradient");
+            // Rounding to f32 really happened (the test would not see a silent f64 path).
+            assert!(worst_y > 0.0);
+        }
+    }
 }
 
 #[test]

@@ -10,6 +10,8 @@
 //! Simulators live in `irl-gym`, neural networks, RL and adversarial imitation in `irl-deep`,
 //! the command line in `irl-cli`.
 
+#[macro_use]
+mod multiversion;
 pub mod demos;
 pub mod error;
 pub mod io;

@@ -40,7 +40,7 @@ use serde::{Deserialize, Serialize};
 use irl::{Error, Progress, Result};
 
 use crate::checkpoint::{Checkpoint, State, Stateful};
-use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Workspace};
+use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Precision, Workspace};
 use crate::policy::{ActionSpace, LOG_STD_MAX, LOG_STD_MIN, Policy};
 use crate::rl::Simulator;
 use crate::rl::off_policy::{self, LogRow, LoopSettings, OffPolicyLearner, Stats};
@@ -87,6 +87,9 @@ pub struct SacConfig {
     pub n_step: usize,
     /// Hidden widths of the actor and of each critic.
     pub hidden: Vec<usize>,
+    /// The networks' arithmetic: `f32` (the default, several times faster) or `f64`; the
+    /// parameters, files and checkpoints are f64 either way.
+    pub precision: Precision,
     /// Evaluations of the current policy over the run, evenly spaced, the last at the end
     /// (deterministic episodes on their own seeds; 0: none; only on the built-in simulators).
     pub evaluations: usize,
@@ -116,6 +119,7 @@ impl Default for SacConfig {
             target_update_interval: 1,
             n_step: 1,
             hidden: vec![256, 256],
+            precision: Precision::F32,
             evaluations: 20,
             eval_episodes: 10,
             keep_best: false,
@@ -310,6 +314,13 @@ fn draw(out: ArrayView2<'_, f64>, m: usize, eps: &[f64]) -> Draw {
     }
 }
 
+/// A copy of `actor` whose passes run in f64, as its file's readers run it.
+pub(crate) fn f64_policy(actor: &Policy) -> Policy {
+    let mut p = actor.clone();
+    p.net_mut().set_precision(Precision::F64);
+    p
+}
+
 /// `n` standard normal draws.
 fn normals<R: Rng + ?Sized>(n: usize, rng: &mut R) -> Vec<f64> {
     (0..n).map(|_| StandardNormal.sample(rng)).collect()
@@ -359,10 +370,13 @@ impl Sac {
             v
         };
         let actor_net = Mlp::new(&sizes(obs_dim, 2 * m), Init::Uniform, &mut init)
-            .with_activation(Activation::Relu);
+            .with_activation(Activation::Relu)
+            .with_precision(cfg.precision);
         let actor = Policy::squashed(actor_net, space.clone())?;
         let critic = |rng: &mut ChaCha8Rng| {
-            Mlp::new(&sizes(obs_dim + m, 1), Init::Uniform, rng).with_activation(Activation::Relu)
+            Mlp::new(&sizes(obs_dim + m, 1), Init::Uniform, rng)
+                .with_activation(Activation::Relu)
+                .with_precision(cfg.precision)
         };
         let critics = [critic(&mut init), critic(&mut init)];
         let targets = critics.clone();
@@ -698,7 +712,7 @@ impl OffPolicyLearner for Sac {
         Ok([st.actor_loss, st.critic_loss, st.entropy, st.alpha])
     }
     fn policy(&self) -> Policy {
-        self.actor.clone()
+        f64_policy(&self.actor)
     }
     fn gradient_steps(&self) -> u64 {
         self.gradient_steps

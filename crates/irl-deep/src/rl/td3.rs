@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 use irl::{Error, Progress, Result};
 
 use crate::checkpoint::{Checkpoint, State, Stateful};
-use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Workspace, tanh};
+use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Precision, Workspace, tanh};
 use crate::policy::{ActionSpace, Policy};
 use crate::rl::Simulator;
 use crate::rl::off_policy::{self, LoopSettings, OffPolicyLearner, Run, Stats};
@@ -81,6 +81,9 @@ pub struct Td3Config {
     pub n_step: usize,
     /// Hidden widths of the actor and of each critic.
     pub hidden: Vec<usize>,
+    /// The networks' arithmetic: `f32` (the default, several times faster) or `f64`; the
+    /// parameters, files and checkpoints are f64 either way.
+    pub precision: Precision,
     /// Evaluations of the current policy over the run (0: none; built-in simulators only).
     pub evaluations: usize,
     /// Episodes per evaluation.
@@ -110,6 +113,7 @@ impl Default for Td3Config {
             target_noise_clip: 0.5,
             n_step: 1,
             hidden: vec![400, 300],
+            precision: Precision::F32,
             evaluations: 20,
             eval_episodes: 10,
             keep_best: false,
@@ -260,7 +264,9 @@ impl Td3 {
             v
         };
         let net = |n_in, n_out, rng: &mut ChaCha8Rng| {
-            Mlp::new(&sizes(n_in, n_out), Init::Uniform, rng).with_activation(Activation::Relu)
+            Mlp::new(&sizes(n_in, n_out), Init::Uniform, rng)
+                .with_activation(Activation::Relu)
+                .with_precision(cfg.precision)
         };
         let actor_net = net(obs_dim, m, &mut init);
         let critics = [
@@ -417,7 +423,7 @@ impl OffPolicyLearner for Td3 {
         Ok(st)
     }
     fn policy(&self) -> Policy {
-        self.actor.clone()
+        crate::rl::sac::f64_policy(&self.actor)
     }
     fn gradient_steps(&self) -> u64 {
         self.gradient_steps

@@ -605,15 +605,26 @@ pub fn adam_update(
     let t = t.min(i32::MAX as u64) as i32;
     let step = lr / (1.0 - beta1.powi(t));
     let bc2_sqrt = (1.0 - beta2.powi(t)).sqrt();
-    for ((p, g), (m, v)) in params.iter_mut().zip(g).zip(m.iter_mut().zip(v.iter_mut())) {
-        *m = beta1 * *m + (1.0 - beta1) * g;
-        *v = beta2 * *v + (1.0 - beta2) * g * g;
-        let u = step * *m / (v.sqrt() / bc2_sqrt + eps);
-        if descend {
-            *p -= u;
-        } else {
-            *p += u;
-        }
+    let sign = if descend { -1.0 } else { 1.0 };
+    adam_moves(params, g, m, v, [beta1, beta2, eps, step, bc2_sqrt, sign]);
+}
+
+multiversion! {
+    /// [`adam_update`]'s loop (vectorised: it runs over every parameter every step).
+    fn adam_moves(p: &mut [f64], g: &[f64], m: &mut [f64], v: &mut [f64], c: [f64; 6])
+        => adam_moves_any
+}
+
+#[inline(always)]
+fn adam_moves_any(p: &mut [f64], g: &[f64], m: &mut [f64], v: &mut [f64], c: [f64; 6]) {
+    let [beta1, beta2, eps, step, bc2_sqrt, sign] = c;
+    let n = p.len();
+    let (g, m, v) = (&g[..n], &mut m[..n], &mut v[..n]);
+    for i in 0..n {
+        m[i] = beta1 * m[i] + (1.0 - beta1) * g[i];
+        v[i] = beta2 * v[i] + (1.0 - beta2) * g[i] * g[i];
+        // ±u exactly: multiplying by ±1 only sets the sign.
+        p[i] += sign * (step * m[i] / (v[i].sqrt() / bc2_sqrt + eps));
     }
 }
 
