@@ -53,7 +53,7 @@ nav:
       - Scoring rewards (irl eval): guides/eval.md
       - Simulators (irl simulate): guides/simulate.md
       - Reinforcement learning (irl train, irl evaluate): guides/train.md
-      - MuJoCo locomotion: guides/mujoco.md
+      - MuJoCo tasks: guides/mujoco.md
       - Pictures (irl plot) and the tour: guides/plot-tour.md
       - Checkpoints and resume: guides/checkpoints.md
       - Python: guides/python.md

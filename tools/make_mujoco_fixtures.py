@@ -4,7 +4,8 @@ Run with a venv that has them (pip install "mujoco==3.17.0" "gymnasium[mujoco]==
     python tools/make_mujoco_fixtures.py
 writes crates/irl-gym/tests/fixtures/mujoco/<env id>.npz with, for each case k:
   case{k}_state    float64 (nq+nv,)  qpos then qvel, set with env.unwrapped.set_state
-  case{k}_actions  float32 or float64 (T, nu)  uniform in ±1.5 (beyond the ±1 bounds)
+  case{k}_actions  float32 or float64 (T, nu)  uniform in ±1.5 × the control range's bound
+                   (beyond the bounds)
   case{k}_obs      float64 (T+1, obs_dim)  observation of the set state, then after each step
   case{k}_rews     float64 (T,)
   case{k}_terminated  bool (T,)
@@ -31,7 +32,8 @@ import numpy as np
 
 warnings.filterwarnings("ignore")
 OUT = os.path.join(os.path.dirname(__file__), "..", "crates", "irl-gym", "tests", "fixtures", "mujoco")
-IDS = ["Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Swimmer-v5", "Ant-v5"]
+IDS = ["Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Swimmer-v5", "Ant-v5",
+       "InvertedPendulum-v5", "InvertedDoublePendulum-v5", "Reacher-v5", "Humanoid-v5"]
 
 
 def draw_state(env, rng, k):
@@ -61,18 +63,24 @@ def run(env, state, actions, stop):
 
 def cases(env, rng, n, steps):
     nu = env.unwrapped.model.nu
+    bound = env.unwrapped.model.actuator_ctrlrange[:, 1]
     for k in range(n):
         state = draw_state(env, rng, k)
-        actions = rng.uniform(-1.5, 1.5, (steps, nu))
+        actions = rng.uniform(-1.5, 1.5, (steps, nu)) * bound
         if k % 2 == 0:
             actions = actions.astype(np.float32)
         yield state, actions
 
 
-def write(n, steps, seed, out=OUT):
+def write(n, steps, seed, out=OUT, only=None):
     os.makedirs(out, exist_ok=True)
     rng = np.random.default_rng(seed)
     for env_id in IDS:
+        if only and env_id not in only:
+            # Draw what its cases would, so the other tasks' cases stay the same.
+            for _ in cases(gym.make(env_id), rng, n, steps):
+                pass
+            continue
         env = gym.make(env_id)
         z = {"ncases": np.int64(n)}
         ends = 0
@@ -123,14 +131,15 @@ def check_cli(irl, n, seed):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--check-cli", metavar="IRL")
-    ap.add_argument("--cases", type=int, default=4)
-    ap.add_argument("--steps", type=int, default=40)
+    ap.add_argument("--cases", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=OUT, help="folder of the fixture files (default: the committed ones)")
+    ap.add_argument("--only", nargs="*", metavar="ID", help="write these tasks' files alone")
     args = ap.parse_args()
     if args.check_cli:
         sys.exit(1 if check_cli(args.check_cli, args.cases, args.seed) else 0)
-    write(args.cases, args.steps, args.seed, args.out)
+    write(args.cases, args.steps, args.seed, args.out, args.only)
 
 
 if __name__ == "__main__":

@@ -80,19 +80,23 @@ pub const CLASSIC_IDS: [&str; 7] = [
     "seals/MountainCar-v0",
 ];
 
-/// Gymnasium's MuJoCo locomotion ids, built with the `mujoco` feature (the `mujoco` module).
-pub const MUJOCO_IDS: [&str; 5] = [
+/// Gymnasium's MuJoCo ids, built with the `mujoco` feature (the `mujoco` module).
+pub const MUJOCO_IDS: [&str; 9] = [
     "Hopper-v5",
     "HalfCheetah-v5",
     "Walker2d-v5",
     "Swimmer-v5",
     "Ant-v5",
+    "Humanoid-v5",
+    "InvertedPendulum-v5",
+    "InvertedDoublePendulum-v5",
+    "Reacher-v5",
 ];
 
 /// The environment ids [`make`] knows: [`CLASSIC_IDS`], then [`MUJOCO_IDS`] when built
 /// with the `mujoco` feature.
 #[cfg(feature = "mujoco")]
-pub const ENV_IDS: &[&str] = &concat_ids::<12>(&CLASSIC_IDS, &MUJOCO_IDS);
+pub const ENV_IDS: &[&str] = &concat_ids::<16>(&CLASSIC_IDS, &MUJOCO_IDS);
 /// The environment ids [`make`] knows: [`CLASSIC_IDS`] (the MuJoCo tasks need the
 /// `mujoco` feature).
 #[cfg(not(feature = "mujoco"))]

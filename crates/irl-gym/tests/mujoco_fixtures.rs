@@ -23,7 +23,15 @@ fn steps_equal_gymnasiums() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/mujoco");
     for id in MUJOCO_IDS {
         let ends = compare(&dir, id);
-        if id == "Hopper-v5" || id == "Walker2d-v5" || id == "Ant-v5" {
+        if matches!(
+            id,
+            "Hopper-v5"
+                | "Walker2d-v5"
+                | "Ant-v5"
+                | "Humanoid-v5"
+                | "InvertedPendulum-v5"
+                | "InvertedDoublePendulum-v5"
+        ) {
             assert!(ends > 0, "{id}: the fixtures should include terminations");
         }
     }
@@ -134,21 +142,27 @@ fn compare(dir: &std::path::Path, id: &str) -> usize {
 /// in the model's control range), and the time limit.
 #[test]
 fn spaces_are_gymnasiums() {
+    // (observation, action, state) sizes, the control range's bound, the time limit.
     let dims = [
-        (11, 3, 12),
-        (17, 6, 18),
-        (17, 6, 18),
-        (8, 2, 10),
-        (105, 8, 29),
+        (11, 3, 12, 1.0, 1000),
+        (17, 6, 18, 1.0, 1000),
+        (17, 6, 18, 1.0, 1000),
+        (8, 2, 10, 1.0, 1000),
+        (105, 8, 29, 1.0, 1000),
+        (348, 17, 47, f64::from(0.4f32), 1000),
+        (4, 1, 4, 3.0, 1000),
+        (9, 1, 6, 1.0, 1000),
+        (10, 2, 8, 1.0, 50),
     ];
-    for (id, (od, ad, sd)) in MUJOCO_IDS.iter().zip(dims) {
+    assert_eq!(dims.len(), MUJOCO_IDS.len());
+    for (id, (od, ad, sd, bound, limit)) in MUJOCO_IDS.iter().zip(dims) {
         let env = make(id).unwrap();
         assert_eq!(
             (env.obs_dim(), env.action_space().dim(), env.state_dim()),
             (od, ad, sd),
             "{id}"
         );
-        assert_eq!(env.max_episode_steps(), 1000);
+        assert_eq!(env.max_episode_steps(), limit, "{id}");
         match env.observation_space() {
             Space::Box { low, high } => {
                 assert!(low.iter().all(|v| *v == f64::NEG_INFINITY));
@@ -159,16 +173,18 @@ fn spaces_are_gymnasiums() {
         assert_eq!(
             env.action_space(),
             Space::Box {
-                low: vec![-1.0; ad],
-                high: vec![1.0; ad]
-            }
+                low: vec![-bound; ad],
+                high: vec![bound; ad]
+            },
+            "{id}"
         );
     }
 }
 
 /// Reset noise as Gymnasium draws it: qpos uniform around the initial state (±0.005 for
-/// Hopper and Walker2d, ±0.1 for the others); qvel uniform for those three, and
-/// `0.1 · N(0, 1)` for HalfCheetah and Ant.
+/// Hopper and Walker2d, ±0.01 for Humanoid and InvertedPendulum, ±0.1 for the others); qvel
+/// uniform of the same scale for Hopper, Walker2d, Swimmer, Humanoid and InvertedPendulum, and `0.1 · N(0, 1)` for
+/// HalfCheetah, Ant and InvertedDoublePendulum. Reacher's reset has a test of its own.
 #[test]
 fn reset_noise_is_gymnasiums() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
@@ -178,6 +194,9 @@ fn reset_noise_is_gymnasiums() {
         ("Walker2d-v5", 0.005, false),
         ("Swimmer-v5", 0.1, false),
         ("Ant-v5", 0.1, true),
+        ("Humanoid-v5", 0.01, false),
+        ("InvertedPendulum-v5", 0.01, false),
+        ("InvertedDoublePendulum-v5", 0.1, true),
     ] {
         let mut env = make(id).unwrap();
         let mut o = vec![0.0; env.obs_dim()];
@@ -200,12 +219,19 @@ fn reset_noise_is_gymnasiums() {
                 init[2] = 0.75;
                 init[3] = 1.0;
             }
+            "Humanoid-v5" => {
+                init[2] = 1.4;
+                init[3] = 1.0;
+            }
             _ => {}
         }
         let nq = match id {
             "Hopper-v5" => 6,
             "Ant-v5" => 15,
             "Swimmer-v5" => 5,
+            "Humanoid-v5" => 24,
+            "InvertedPendulum-v5" => 2,
+            "InvertedDoublePendulum-v5" => 3,
             _ => 9,
         };
         for j in 0..sd {
@@ -225,5 +251,41 @@ fn reset_noise_is_gymnasiums() {
                 "{id} {j}: var {var} vs {want}"
             );
         }
+    }
+}
+
+/// Reacher's reset as Gymnasium's: joint angles uniform ±0.1, the target uniform in the disc
+/// of radius 0.2, joint velocities uniform ±0.005, the target's velocity 0.
+#[test]
+fn reacher_reset_is_gymnasiums() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut env = make("Reacher-v5").unwrap();
+    let mut o = vec![0.0; env.obs_dim()];
+    let n = 4000;
+    let (mut sum, mut sq) = ([0.0; 8], [0.0; 8]);
+    for _ in 0..n {
+        env.reset(&mut rng, &mut o);
+        let s = env.state();
+        assert!(s[2].hypot(s[3]) < 0.2, "target outside the disc: {s:?}");
+        assert_eq!((s[6], s[7]), (0.0, 0.0), "the target moves");
+        for j in 0..8 {
+            sum[j] += s[j];
+            sq[j] += s[j] * s[j];
+        }
+    }
+    // Variances: uniform ±a is a²/3; a uniform point of the disc of radius r has r²/4 per axis.
+    let want = [
+        0.01 / 3.0,
+        0.01 / 3.0,
+        0.01,
+        0.01,
+        0.005f64.powi(2) / 3.0,
+        0.005f64.powi(2) / 3.0,
+    ];
+    for (j, &w) in want.iter().enumerate() {
+        let mean = sum[j] / n as f64;
+        let var = sq[j] / n as f64 - mean * mean;
+        assert!(mean.abs() < 5.0 * (w / n as f64).sqrt(), "{j}: mean {mean}");
+        assert!((var - w).abs() < 0.12 * w, "{j}: var {var} vs {w}");
     }
 }

@@ -31,7 +31,8 @@ use crate::ui::{Ui, bad_input};
 pub struct Args {
     /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
     /// Pendulum-v1, seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0, or (built
-    /// with `--features mujoco`) Hopper-v5, HalfCheetah-v5, Walker2d-v5, Swimmer-v5, Ant-v5.
+    /// with `--features mujoco`) Hopper-v5, HalfCheetah-v5, Walker2d-v5, Swimmer-v5, Ant-v5,
+    /// Humanoid-v5, InvertedPendulum-v5, InvertedDoublePendulum-v5, Reacher-v5.
     #[arg(long)]
     env: String,
     /// Internal state, `.npy` (state_dim,) in Gymnasium's `env.unwrapped.state` layout.
@@ -277,9 +278,15 @@ fn state_layout(id: &str) -> &'static str {
         "CartPole-v1" | "seals/CartPole-v0" => "x, x_dot, theta, theta_dot",
         "Acrobot-v1" => "theta1, theta2, dtheta1, dtheta2",
         "Pendulum-v1" => "theta, theta_dot",
-        "Hopper-v5" | "HalfCheetah-v5" | "Walker2d-v5" | "Swimmer-v5" | "Ant-v5" => {
-            "MuJoCo's qpos, then qvel"
-        }
+        "Hopper-v5"
+        | "HalfCheetah-v5"
+        | "Walker2d-v5"
+        | "Swimmer-v5"
+        | "Ant-v5"
+        | "Humanoid-v5"
+        | "InvertedPendulum-v5"
+        | "InvertedDoublePendulum-v5"
+        | "Reacher-v5" => "MuJoCo's qpos, then qvel",
         _ => "position, velocity",
     }
 }

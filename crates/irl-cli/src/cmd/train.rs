@@ -63,7 +63,8 @@ pub struct Args {
     algo: Algo,
     /// Gymnasium id: CartPole-v1, Acrobot-v1, MountainCar-v0, MountainCarContinuous-v0,
     /// Pendulum-v1, seals' fixed-horizon seals/CartPole-v0, seals/MountainCar-v0, or (built
-    /// with `--features mujoco`) Hopper-v5, HalfCheetah-v5, Walker2d-v5, Swimmer-v5, Ant-v5.
+    /// with `--features mujoco`) Hopper-v5, HalfCheetah-v5, Walker2d-v5, Swimmer-v5, Ant-v5,
+    /// Humanoid-v5, InvertedPendulum-v5, InvertedDoublePendulum-v5, Reacher-v5.
     #[arg(long)]
     env: String,
     /// Environment steps to train for (rounded up to whole rollouts; sac: to a step of every

@@ -102,16 +102,5 @@ impl Dynamics for Ant {
     fn terminal_obs(obs: &[f64]) -> bool {
         !healthy(obs[0], obs[..27].iter().all(|x| x.is_finite()))
     }
-    fn state(&self) -> Vec<f64> {
-        self.sim.state()
-    }
-    fn set_state(&mut self, state: &[f64]) {
-        self.sim.set_state(state);
-    }
-    fn snapshot(&self) -> Vec<f64> {
-        self.sim.snapshot()
-    }
-    fn restore(&mut self, snapshot: &[f64]) {
-        self.sim.restore(snapshot);
-    }
+    sim_state!();
 }

@@ -54,16 +54,5 @@ impl Dynamics for HalfCheetah {
     fn terminal_obs(_obs: &[f64]) -> bool {
         false
     }
-    fn state(&self) -> Vec<f64> {
-        self.sim.state()
-    }
-    fn set_state(&mut self, state: &[f64]) {
-        self.sim.set_state(state);
-    }
-    fn snapshot(&self) -> Vec<f64> {
-        self.sim.snapshot()
-    }
-    fn restore(&mut self, snapshot: &[f64]) {
-        self.sim.restore(snapshot);
-    }
+    sim_state!();
 }

@@ -1,5 +1,6 @@
-//! Gymnasium 1.4.0's MuJoCo locomotion tasks (`Hopper-v5`, `HalfCheetah-v5`, `Walker2d-v5`,
-//! `Swimmer-v5`, `Ant-v5`, default arguments), on MuJoCo 3.17.0 through `mujoco-rs`.
+//! Gymnasium 1.4.0's MuJoCo tasks (`Hopper-v5`, `HalfCheetah-v5`, `Walker2d-v5`,
+//! `Swimmer-v5`, `Ant-v5`, `Humanoid-v5`, `InvertedPendulum-v5`, `InvertedDoublePendulum-v5`,
+//! `Reacher-v5`, default arguments), on MuJoCo 3.17.0 through `mujoco-rs`.
 //!
 //! Why these are exact: the physics is MuJoCo's own library, the very file the PyPI wheel
 //! ships (the build script links it), loaded from Gymnasium's own model files, and stepped
@@ -18,15 +19,42 @@
 //! package the build found; they are not copied into this repository. A model is loaded once
 //! per process and shared by every environment (MuJoCo only reads `mjModel` while stepping).
 
+/// The [`crate::Dynamics`] methods every task hands to its `sim`: the state (qpos then
+/// qvel) and the snapshot of MuJoCo's integration state.
+macro_rules! sim_state {
+    () => {
+        fn state(&self) -> Vec<f64> {
+            self.sim.state()
+        }
+        fn set_state(&mut self, state: &[f64]) {
+            self.sim.set_state(state);
+        }
+        fn snapshot(&self) -> Vec<f64> {
+            self.sim.snapshot()
+        }
+        fn restore(&mut self, snapshot: &[f64]) {
+            self.sim.restore(snapshot);
+        }
+    };
+}
+
 mod ant;
 mod half_cheetah;
 mod hopper;
+mod humanoid;
+mod inverted_double_pendulum;
+mod inverted_pendulum;
+mod reacher;
 mod swimmer;
 mod walker2d;
 
 pub use ant::Ant;
 pub use half_cheetah::HalfCheetah;
 pub use hopper::Hopper;
+pub use humanoid::Humanoid;
+pub use inverted_double_pendulum::InvertedDoublePendulum;
+pub use inverted_pendulum::InvertedPendulum;
+pub use reacher::Reacher;
 pub use swimmer::Swimmer;
 pub use walker2d::Walker2d;
 
@@ -110,9 +138,9 @@ pub(crate) struct Sim {
 /// How a task draws its reset noise on `qvel`.
 #[derive(Clone, Copy)]
 pub(crate) enum VelNoise {
-    /// `uniform(-scale, scale)` (Hopper, Walker2d, Swimmer).
+    /// `uniform(-scale, scale)` (Hopper, Walker2d, Swimmer, Humanoid, InvertedPendulum).
     Uniform,
-    /// `scale * standard_normal()` (HalfCheetah, Ant).
+    /// `scale * standard_normal()` (HalfCheetah, Ant, InvertedDoublePendulum).
     Normal,
 }
 
@@ -143,13 +171,23 @@ impl Sim {
         &self.data
     }
 
+    /// `mj_resetData`, the start of every reset (a task's own `reset_model` follows).
+    pub(crate) fn reset_data(&mut self) {
+        self.data.reset();
+    }
+
+    /// The model's initial qpos and qvel (`init_qpos`, `init_qvel`).
+    pub(crate) fn initial_state(&self) -> (&[f64], &[f64]) {
+        (&self.init_qpos, &self.init_qvel)
+    }
+
     /// `mj_resetData`, then `reset_model`: `init + uniform(-scale, scale)` on qpos, the
     /// task's noise on qvel, `set_state`.
     pub(crate) fn reset(&mut self, rng: &mut ChaCha8Rng, scale: f64, vel: VelNoise) {
         use rand::RngExt;
-        self.data.reset();
+        self.reset_data();
         let (nq, nv) = (self.init_qpos.len(), self.init_qvel.len());
-        let mut state = [0.0; 64]; // nq + nv: at most 29 (Ant)
+        let mut state = [0.0; 64]; // nq + nv: at most 47 (Humanoid)
         for (s, q0) in state.iter_mut().zip(self.init_qpos.iter()) {
             *s = q0 + uniform(rng, -scale, scale);
         }
@@ -290,8 +328,8 @@ pub(crate) fn unbounded(dim: usize) -> Space {
     }
 }
 
-/// The action box `[-1, 1]^dim`: every task's `actuator_ctrlrange` (a test reads it from the
-/// model files).
+/// The action box `[-1, 1]^dim`: the `actuator_ctrlrange` of every task but
+/// InvertedPendulum's and Humanoid's (a test reads them from the model files).
 pub(crate) fn unit_actions(dim: usize) -> Space {
     Space::Box {
         low: vec![-1.0; dim],
@@ -299,7 +337,7 @@ pub(crate) fn unit_actions(dim: usize) -> Space {
     }
 }
 
-/// Load a task for [`crate::make`], with the registered time limit (1000 for all five).
+/// Load a task for [`crate::make`], with the registered time limit (1000, Reacher's 50).
 pub(crate) fn make(id: &str) -> Option<Result<Box<dyn crate::Env>, Error>> {
     use crate::TimeLimit;
     fn boxed<D: crate::Dynamics + 'static>(
@@ -313,6 +351,10 @@ pub(crate) fn make(id: &str) -> Option<Result<Box<dyn crate::Env>, Error>> {
         "Walker2d-v5" => boxed(Walker2d::new()),
         "Swimmer-v5" => boxed(Swimmer::new()),
         "Ant-v5" => boxed(Ant::new()),
+        "Humanoid-v5" => boxed(Humanoid::new()),
+        "InvertedPendulum-v5" => boxed(InvertedPendulum::new()),
+        "InvertedDoublePendulum-v5" => boxed(InvertedDoublePendulum::new()),
+        "Reacher-v5" => boxed(Reacher::new()),
         _ => return None,
     })
 }
