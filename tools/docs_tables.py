@@ -1199,6 +1199,15 @@ EXPECTED = [
          cmd="python bench/offpolicy_table.py --algos dqn,soft-q,sac,td3 --seeds 0,1,2 --irl "
              "target/release/irl --out bench/results/offpolicy_rl.json",
          env="a venv with gymnasium (and mujoco for the MuJoCo tasks), safetensors"),
+    dict(file="sac_vs_sb3.jsonl", script="bench/sac_vs_sb3.py", learners=["sac"],
+         title="SAC's speed against Stable-Baselines3 on Hopper-v5",
+         what="`irl train sac` against SB3's SAC with rl-baselines3-zoo's settings (256 × 256, "
+              "batch 256, 10 000 random steps first), both on 2 threads in the same run: "
+              "seconds for 30 000 steps and for the random steps alone, and the update phase's "
+              "environment steps per second (one gradient step each).",
+         cmd="python bench/sac_vs_sb3.py --irl target/release/irl > bench/results/sac_vs_sb3.jsonl",
+         env="a venv with stable-baselines3, gymnasium[mujoco] 1.4.0, mujoco 3.17.0; irl built "
+             "with --features mujoco"),
     dict(file="rl_vs_sb3.jsonl", script="bench/rl_vs_sb3.py", learners=["ppo"],
          title="PPO against Stable-Baselines3 on CartPole-v1",
          what="`irl train ppo` against SB3's PPO with rl-baselines3-zoo's settings, 100k steps, in "
@@ -1235,7 +1244,9 @@ EXPECTED = [
          title="The network core against PyTorch",
          what="Forward + backward of an 8 → 64 → 64 → 2 tanh MLP at batch 64, 2048 and 4096, and "
               "the Fisher-vector product of a categorical policy, in PyTorch (CPU, float64, one "
-              "thread), to compare with `cargo bench -p irl-deep --bench nn` on the same machine.",
+              "thread), to compare with `cargo bench -p irl-deep --bench nn` on the same machine; "
+              "the cargo bench also times an off-policy critic's passes (14 → 256 → 256 → 1, "
+              "batch 256) in f64 and f32 in FLOP/s, beside the CPU's f32 multiply-add peak.",
          cmd="cargo bench -p irl-deep --bench nn > bench/results/nn_cargo_bench.txt; "
              "python bench/nn_vs_torch.py > bench/results/nn_vs_torch.jsonl",
          env="a venv with torch", also=["nn_cargo_bench.txt"]),
