@@ -67,6 +67,7 @@ nav:
       - DAgger: learners/dagger.md
       - GAIL: learners/gail.md
       - AIRL: learners/airl.md
+      - SQIL: learners/sqil.md
       - PPO: learners/ppo.md
       - TRPO: learners/trpo.md
       - SAC: learners/sac.md

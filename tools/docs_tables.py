@@ -42,7 +42,7 @@ LEARNERS = {
     "maxent": "MaxEnt IRL", "mce": "maximum causal entropy IRL",
     "apprenticeship": "projection and max-margin", "deep-maxent": "deep MaxEnt IRL",
     "psi": "the ψ family", "bc": "behaviour cloning", "dagger": "DAgger", "gail": "GAIL",
-    "airl": "AIRL", "ppo": "PPO", "trpo": "TRPO", "sac": "SAC", "td3": "TD3", "dqn": "DQN and soft Q-learning",
+    "airl": "AIRL", "ppo": "PPO", "trpo": "TRPO", "sac": "SAC", "td3": "TD3", "dqn": "DQN and soft Q-learning", "sqil": "SQIL",
 }
 # bench/imitation_table.py's algos → the learner page its rows belong to (the `const±1`
 # controls are `irl train ppo --reward constant:±1`; `X→ppo` is PPO on X's learned reward).

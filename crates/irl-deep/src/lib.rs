@@ -11,4 +11,5 @@ pub mod nn;
 pub mod policy;
 pub mod rl;
 pub mod settings;
+pub mod sqil;
 pub mod tabular;

@@ -6,49 +6,14 @@ use irl_deep::adversarial::discriminator::Discriminator;
 use irl_deep::adversarial::gail::{GailConfig, GailReward, train_gail};
 use irl_deep::expert::expert_data;
 use irl_deep::rl::run_episodes;
-use irl_gym::{Action, make};
+use irl_gym::make;
 use ndarray::Array2;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-fn controller(o: &[f64]) -> usize {
-    usize::from(0.1 * o[0] + 0.5 * o[1] + 10.0 * o[2] + 2.0 * o[3] > 0.0)
-}
-
-fn scripted_demos(n: usize, seed: u64) -> Trajectories {
-    let mut env = make("CartPole-v1").unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (mut obs, mut acts, mut lengths, mut terminal, mut rews) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut o = vec![0.0; 4];
-    for _ in 0..n {
-        env.reset(&mut rng, &mut o);
-        obs.extend_from_slice(&o);
-        let mut t = 0;
-        loop {
-            let a = controller(&o);
-            let s = env.step(Action::Discrete(a as i64), &mut o).unwrap();
-            obs.extend_from_slice(&o);
-            acts.push(a);
-            rews.push(s.reward);
-            t += 1;
-            if s.terminated || s.truncated {
-                terminal.push(s.terminated);
-                break;
-            }
-        }
-        lengths.push(t);
-    }
-    let rows = obs.len() / 4;
-    Trajectories::new(
-        Observations::Vectors(Array2::from_shape_vec((rows, 4), obs).unwrap()),
-        Actions::Discrete(acts),
-        &lengths,
-        terminal,
-        Some(rews),
-    )
-    .unwrap()
-}
+#[path = "common/cartpole.rs"]
+mod cartpole;
+use cartpole::scripted_demos;
 
 /// ∇φ of −mean_L log σ(z) − mean_T log(1 − σ(z)) + ½λ‖φ‖² by central differences.
 #[test]

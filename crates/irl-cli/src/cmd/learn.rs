@@ -36,6 +36,8 @@ enum Algo {
     Bc(learn_imitation::BcArgs),
     /// DAgger (Ross et al. 2011): BC on the learner's own states, labelled by an expert policy.
     Dagger(learn_imitation::DaggerArgs),
+    /// SQIL (Reddy et al. 2020): SAC or soft Q-learning on demonstrations rewarded 1 and its own transitions rewarded 0.
+    Sqil(learn_imitation::SqilArgs),
 }
 
 /// `irl learn ALGO`: run the chosen learner.
@@ -52,5 +54,6 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<()> {
         Algo::Airl(a) => learn_imitation::run_airl(a, ui),
         Algo::Bc(a) => learn_imitation::run_bc(a, ui),
         Algo::Dagger(a) => learn_imitation::run_dagger(a, ui),
+        Algo::Sqil(a) => learn_imitation::run_sqil(a, ui),
     }
 }

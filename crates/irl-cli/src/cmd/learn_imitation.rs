@@ -1,5 +1,5 @@
-//! `irl learn gail|airl|bc|dagger --env ID --demos D.npz --seed S --out P.safetensors`: a
-//! policy from demonstrations on a simulator.
+//! `irl learn gail|airl|bc|dagger|sqil --env ID --demos D.npz --seed S --out P.safetensors`:
+//! a policy from demonstrations on a simulator.
 //!
 //! Each learner has its own flags (`irl learn gail --help` lists GAIL's), and all take
 //! `--config file.toml` / `--set key=value` over the keys of their settings struct
@@ -171,6 +171,21 @@ pub struct BcArgs {
     epochs: Option<usize>,
     #[command(flatten)]
     bc: BcFlags,
+    #[command(flatten)]
+    checkpoint: super::CheckpointArgs,
+}
+
+/// SQIL's flags.
+#[derive(clap::Args)]
+pub struct SqilArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Demonstrations (.npz, imitation's layout).
+    #[arg(long)]
+    demos: PathBuf,
+    /// Environment steps.
+    #[arg(long, default_value_t = 100_000)]
+    steps: u64,
     #[command(flatten)]
     checkpoint: super::CheckpointArgs,
 }
@@ -598,6 +613,96 @@ pub fn run_bc(args: BcArgs, ui: &Ui) -> Result<()> {
         ("config", toml::to_string(&cfg)?),
     ];
     finish(&fit.policy, &args.common, "bc", meta, line, start, None)
+}
+
+/// `irl learn sqil`: SAC (a box) or soft Q-learning (discrete actions) on balanced batches of
+/// demonstrations (reward 1) and the agent's own transitions (reward 0); the agent's settings
+/// are `irl train sac|soft-q`'s for the task. Writes the policy, prints the statistics line
+/// (with `--show-config`, the settings instead).
+pub fn run_sqil(args: SqilArgs, ui: &Ui) -> Result<()> {
+    use irl_deep::rl::dqn::DqnConfig;
+    use irl_deep::rl::sac::SacConfig;
+    use irl_deep::sqil::{SqilAgent, learn_sqil};
+    let c = &args.common;
+    let env = environment(&c.env)?;
+    if args.steps == 0 {
+        return Err(bad_input("--steps must be at least 1"));
+    }
+    let discrete = matches!(env.action_space(), irl_gym::Space::Discrete { .. });
+    let (agent, settings) = match SqilAgent::for_env(&c.env, discrete) {
+        SqilAgent::Sac(d) => {
+            let cfg: SacConfig = super::settings::merged(&d, c.config.as_ref(), &c.set, "sqil")?;
+            let s = toml::to_string(&cfg)?;
+            (SqilAgent::Sac(cfg), s)
+        }
+        SqilAgent::SoftQ(d) => {
+            let cfg: DqnConfig = super::settings::merged(&d, c.config.as_ref(), &c.set, "sqil")?;
+            let s = toml::to_string(&cfg)?;
+            (SqilAgent::SoftQ(cfg), s)
+        }
+    };
+    if c.show_config {
+        print!("{settings}");
+        return Ok(());
+    }
+    let ck = args.checkpoint.get()?;
+    let (expert, demo_return) = demos_of(&args.demos, env.as_ref())?;
+    let out = c.out.clone().expect("clap requires --out");
+    let start = Instant::now();
+    let bar = ui.bar(args.steps, "learn sqil");
+    let run = learn_sqil(
+        c.env.as_str().into(),
+        &expert,
+        &agent,
+        args.steps,
+        c.seed,
+        ck.as_ref().map(|ck| (ck, "sqil")),
+        &bar,
+    )?;
+    bar.finish();
+    let (header, episodes) = match &agent {
+        SqilAgent::Sac(cfg) => (
+            irl_deep::rl::sac::LOG_HEADER,
+            (cfg.evaluations > 0).then_some(cfg.eval_episodes),
+        ),
+        SqilAgent::SoftQ(cfg) => (
+            irl_deep::rl::dqn::LOG_HEADER,
+            (cfg.evaluations > 0).then_some(cfg.eval_episodes),
+        ),
+    };
+    if let Some(path) = &c.log {
+        let rows: Vec<String> = run.log.iter().map(|r| r.csv()).collect();
+        write_csv(path, header, &rows)?;
+    }
+    let (seed_s, steps_s) = (c.seed.to_string(), run.steps.to_string());
+    let meta = [
+        ("algo", "sqil"),
+        ("agent", agent.name()),
+        ("seed", seed_s.as_str()),
+        ("steps", steps_s.as_str()),
+        ("config", settings.as_str()),
+    ];
+    run.policy.save(&out, &c.env, &meta)?;
+    let mut line = serde_json::json!({
+        "algo": "sqil",
+        "agent": agent.name(),
+        "env": c.env,
+        "demo_trajectories": expert.n_traj,
+        "demo_transitions": expert.len(),
+        "demo_mean_return": finite(demo_return),
+        "demo_terminated": expert.n_terminated(),
+        "demo_termination_rule": expert.termination_rule,
+        "steps": run.steps,
+        "gradient_steps": run.gradient_steps,
+        "episodes": run.episode_returns.len(),
+        "train_mean_return_last100": mean_last(&run.episode_returns, 100),
+    });
+    let last = run.log.iter().rev().find_map(|r| r.eval);
+    super::eval_fields_of(&mut line, episodes, last, run.best, &out, &c.env, c.seed)?;
+    line["seconds"] = serde_json::json!((start.elapsed().as_secs_f64() * 100.0).round() / 100.0);
+    line["out"] = serde_json::json!(out.display().to_string());
+    println!("{line}");
+    Ok(())
 }
 
 /// `irl learn dagger`: train the policy, write it to `--out` and print the statistics line

@@ -39,7 +39,7 @@ use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Workspace};
 use crate::policy::{ActionSpace, Policy};
 use crate::rl::Simulator;
 use crate::rl::off_policy::{self, LoopSettings, OffPolicyLearner, Run, Stats};
-use crate::rl::replay::{self, Batch, ReplayBuffer};
+use crate::rl::replay::{self, Batch, Minibatches, ReplayBuffer};
 use crate::rl::rollout::RewardSource;
 use crate::rl::soft::{soft_policy, soft_value};
 use crate::rl::td::{polyak, td_target};
@@ -297,6 +297,7 @@ pub struct Dqn {
     ws_target: Workspace,
     batch: Batch,
     grad: Vec<f64>,
+    minibatches: Minibatches,
 }
 
 impl Dqn {
@@ -333,8 +334,15 @@ impl Dqn {
             ws_target: Workspace::default(),
             batch: Batch::default(),
             grad: Vec::new(),
+            minibatches: Minibatches::Agent,
             cfg: cfg.clone(),
         })
+    }
+
+    /// The same learner drawing its minibatches from `m` (SQIL's balanced batches).
+    pub fn with_minibatches(mut self, m: Minibatches) -> Self {
+        self.minibatches = m;
+        self
     }
 
     /// The Q network.
@@ -345,8 +353,14 @@ impl Dqn {
     /// One gradient step on a minibatch: (mean Huber loss, mean Q(s, a)).
     fn step(&mut self, buffer: &ReplayBuffer) -> Result<(f64, f64)> {
         let b = self.cfg.batch_size;
-        let slots = buffer.sample(b, &mut self.sampler)?;
-        buffer.gather(&slots, self.cfg.n_step, self.cfg.gamma, &mut self.batch);
+        self.minibatches.draw(
+            buffer,
+            b,
+            self.cfg.n_step,
+            self.cfg.gamma,
+            &mut self.sampler,
+            &mut self.batch,
+        )?;
         let bt = &self.batch;
         let k = self.n_actions;
         // The value of s′: soft, double-Q or max over the target network.

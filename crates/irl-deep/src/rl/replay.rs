@@ -547,6 +547,66 @@ impl ReplayBuffer {
     }
 }
 
+/// Where a learner's minibatches come from.
+#[derive(Clone, Debug, Default)]
+pub enum Minibatches {
+    /// Uniform over the agent's buffer (RL).
+    #[default]
+    Agent,
+    /// SQIL's balanced batches (Reddy et al. 2019): ⌈b/2⌉ from the agent's buffer, ⌊b/2⌋ from
+    /// this buffer of demonstrations, each with the rewards it stores (the agent's 0, the
+    /// demonstrations' 1).
+    Balanced(ReplayBuffer),
+}
+
+impl Minibatches {
+    /// `b` transitions into `out`: the agent's slots drawn first, then the demonstrations',
+    /// from `rng`, so the same stream gives the same batch.
+    pub fn draw<R: Rng + ?Sized>(
+        &self,
+        agent: &ReplayBuffer,
+        b: usize,
+        n: usize,
+        gamma: f64,
+        rng: &mut R,
+        out: &mut Batch,
+    ) -> Result<()> {
+        match self {
+            Minibatches::Agent => {
+                let slots = agent.sample(b, rng)?;
+                agent.gather(&slots, n, gamma, out);
+            }
+            Minibatches::Balanced(demos) => {
+                let half = b / 2;
+                let slots = agent.sample(b - half, rng)?;
+                let demo_slots = demos.sample(half, rng)?;
+                agent.gather(&slots, n, gamma, out);
+                let mut extra = Batch::default();
+                demos.gather(&demo_slots, n, gamma, &mut extra);
+                out.append(&extra);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Batch {
+    /// `other`'s rows after this batch's.
+    pub fn append(&mut self, other: &Batch) {
+        let cat = |a: &Array2<f64>, b: &Array2<f64>| {
+            ndarray::concatenate(ndarray::Axis(0), &[a.view(), b.view()])
+                .expect("batches of one buffer's widths")
+        };
+        self.obs = cat(&self.obs, &other.obs);
+        self.acts = cat(&self.acts, &other.acts);
+        self.next_obs = cat(&self.next_obs, &other.next_obs);
+        self.rewards.extend_from_slice(&other.rewards);
+        self.discounts.extend_from_slice(&other.discounts);
+        self.terminated.extend_from_slice(&other.terminated);
+        self.absorbing.extend_from_slice(&other.absorbing);
+    }
+}
+
 impl Default for Batch {
     fn default() -> Self {
         Batch {

@@ -44,7 +44,7 @@ use crate::nn::{Activation, Adam, AdamConfig, Init, Mlp, Precision, Workspace};
 use crate::policy::{ActionSpace, LOG_STD_MAX, LOG_STD_MIN, Policy};
 use crate::rl::Simulator;
 use crate::rl::off_policy::{self, LogRow, LoopSettings, OffPolicyLearner, Stats};
-use crate::rl::replay::{self, Batch, ReplayBuffer};
+use crate::rl::replay::{self, Batch, Minibatches, ReplayBuffer};
 use crate::rl::rollout::RewardSource;
 use crate::rl::soft::{Bounds, squashed_sample, target_entropy};
 use crate::rl::td::{polyak, td_target};
@@ -251,6 +251,7 @@ pub struct Sac {
     noise: ChaCha8Rng,
     gradient_steps: u64,
     ws: UpdateWorkspace,
+    minibatches: Minibatches,
 }
 
 /// Reused buffers of an update.
@@ -407,8 +408,15 @@ impl Sac {
             noise,
             gradient_steps: 0,
             ws: UpdateWorkspace::default(),
+            minibatches: Minibatches::Agent,
             cfg: cfg.clone(),
         })
+    }
+
+    /// The same learner drawing its minibatches from `m` (SQIL's balanced batches).
+    pub fn with_minibatches(mut self, m: Minibatches) -> Self {
+        self.minibatches = m;
+        self
     }
 
     /// The temperature α.
@@ -463,9 +471,15 @@ impl Sac {
     /// One gradient step on a minibatch of `buffer` (SB3's order, see the module docs).
     fn gradient_step(&mut self, buffer: &ReplayBuffer) -> Result<StepStats> {
         let (b, m) = (self.cfg.batch_size, self.act_dim);
-        let slots = buffer.sample(b, &mut self.sampler)?;
         let ws = &mut self.ws;
-        buffer.gather(&slots, self.cfg.n_step, self.cfg.gamma, &mut ws.batch);
+        self.minibatches.draw(
+            buffer,
+            b,
+            self.cfg.n_step,
+            self.cfg.gamma,
+            &mut self.sampler,
+            &mut ws.batch,
+        )?;
         let bf = b as f64;
 
         // Fresh actions at s and at s′ (the two forward passes side by side: each has its own
