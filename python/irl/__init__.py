@@ -295,10 +295,12 @@ def imitate(
     demo_terminal: Optional[str] = None,
     **settings: Any,
 ):
-    """Imitation, as `irl learn gail|airl|bc|dagger`.
+    """Imitation, as `irl learn gail|airl|bc|dagger|sqil`.
 
     gail / airl return `(policy, reward)`: the generator's policy and the learned reward (for
-    `train(..., reward=reward)`); bc / dagger return the policy. `env` as in `train` (a
+    `train(..., reward=reward)`); bc / dagger / sqil return the policy. sqil's settings are its
+    agent's (soft Q or SAC: `irl learn sqil --env ID --show-config`; its command line's
+    `--steps` default is 100 000). `env` as in `train` (a
     built-in id or a user's VectorEnv; dagger needs an id). `demos`: Trajectories, or
     imitation's trajectories. `generator` ("trpo" or "ppo") and `generator_settings` set the
     adversarial learners' policy optimiser; `expert` is dagger's teacher. The policy's

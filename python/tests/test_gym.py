@@ -253,6 +253,11 @@ def test_imitate_equals_the_cli_policy_files(tmp_path, cli):
     dagger = irl.imitate("dagger", "CartPole-v1", expert=expert, rounds=2, seed=2)
     dagger.save(tmp_path / "dg_py.safetensors")
     assert (tmp_path / "dg_py.safetensors").read_bytes() == (tmp_path / "dg.safetensors").read_bytes()
+    cli("learn", "sqil", *common, "--steps", 1500, "--set", "hidden=[16,16]", "--out", tmp_path / "sq.safetensors")
+    sqil = irl.imitate("sqil", "CartPole-v1", demos, steps=1500, seed=2, hidden=[16, 16])
+    sqil.save(tmp_path / "sq_py.safetensors")
+    assert (tmp_path / "sq_py.safetensors").read_bytes() == (tmp_path / "sq.safetensors").read_bytes()
+    assert sqil.info["agent"] == "soft-q" and sqil.info["gradient_steps"] > 0
     # Checkpointed in Python, resumed from its last checkpoint: the command line's bytes.
     gail = dict(steps=3072, seed=2, generator="ppo", disc_lr=0.002, checkpoint=tmp_path / "gk", checkpoint_every=1)
     irl.imitate("gail", "CartPole-v1", demos, **gail)

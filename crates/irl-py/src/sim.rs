@@ -1119,8 +1119,64 @@ fn imitate<'py>(
             info.set_item("seconds", start.elapsed().as_secs_f64())?;
             Ok((policy_of(fit.policy, &env_id, meta), None, info))
         }
+        "sqil" => {
+            use irl_deep::sqil::{SqilAgent, learn_sqil};
+            if steps == 0 {
+                return Err(bad("steps must be at least 1"));
+            }
+            let d = demos.ok_or_else(|| bad("sqil needs demos"))?;
+            let expert = expert_of(d)?;
+            // As the command line: the agent's defaults for the task, then the settings.
+            let discrete = matches!(act_space, Space::Discrete { .. });
+            let (agent, text) = match SqilAgent::for_env(&defaults, discrete) {
+                SqilAgent::Sac(base) => {
+                    let c: SacConfig = merge(&base, layers, "sqil").map_err(py_err)?;
+                    let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
+                    (SqilAgent::Sac(c), t)
+                }
+                SqilAgent::SoftQ(base) => {
+                    let c: DqnConfig = merge(&base, layers, "sqil").map_err(py_err)?;
+                    let t = toml::to_string(&c).map_err(|e| bad(e.to_string()))?;
+                    (SqilAgent::SoftQ(c), t)
+                }
+            };
+            let (env_id, user_env) = target.into_parts();
+            let run = detached(py, quiet, "learn sqil", |p| {
+                p.set_len(steps);
+                let ck = ck.map(|c| (c, "sqil"));
+                learn_sqil(
+                    simulator(&env_id, user_env),
+                    &expert,
+                    &agent,
+                    steps,
+                    seed,
+                    ck,
+                    p,
+                )
+            })
+            .map_err(|e| raised_or(py, &raised, &call, e))?;
+            let seconds = start.elapsed().as_secs_f64();
+            let info = off_info_of(
+                py,
+                run.steps,
+                &run.episode_returns,
+                &run.log,
+                run.best,
+                seconds,
+            )?;
+            info.set_item("gradient_steps", run.gradient_steps)?;
+            info.set_item("agent", agent.name())?;
+            let meta = vec![
+                ("algo".to_string(), "sqil".to_string()),
+                ("agent".to_string(), agent.name().to_string()),
+                ("seed".to_string(), seed.to_string()),
+                ("steps".to_string(), run.steps.to_string()),
+                ("config".to_string(), text),
+            ];
+            Ok((policy_of(run.policy, &env_id, meta), None, info))
+        }
         _ => Err(bad(format!(
-            "unknown imitation learner `{algo}`: expected gail, airl, bc or dagger"
+            "unknown imitation learner `{algo}`: expected gail, airl, bc, dagger or sqil"
         ))),
     }
 }
