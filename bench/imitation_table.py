@@ -388,7 +388,7 @@ def main():
     algos = [x for x in a.algos.split(",") if x]
     seeds = [int(s) for s in a.seeds.split(",") if s]
     for x in algos:
-        if x not in ("gail", "airl", "bc", "dagger", "const+1", "const-1"):
+        if x not in ("gail", "airl", "bc", "dagger", "sqil", "const+1", "const-1"):
             sys.exit(f"unknown algo {x!r}")
     summary = a.summary = json.loads((a.demos / "summary.json").read_text())
     rows = json.loads(a.out.read_text()) if a.out.exists() else []

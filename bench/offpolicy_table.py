@@ -32,7 +32,9 @@ sys.path.insert(0, str(ROOT / "tools"))
 
 # Budgets and references: rl-baselines3-zoo's published means (benchmark.md; one run each,
 # deterministic evaluation) for SAC; for DQN and soft Q the bars this project holds them to
-# (CartPole-v1 500, Acrobot-v1 at least -90, MountainCar-v0 at least -120) at the zoo's budgets.
+# (CartPole-v1 500, Acrobot-v1 at least -90, MountainCar-v0 at least -120) at the zoo's budgets;
+# for SAC on the pendulums and Reacher (no zoo entry) the bars "solved": InvertedPendulum-v5
+# 1000, InvertedDoublePendulum-v5 9000, Reacher-v5 Gymnasium's reward_threshold of -3.75.
 REFERENCE = {
     ("dqn", "CartPole-v1"): (50_000, 500.0, "bar"),
     ("dqn", "Acrobot-v1"): (100_000, -90.0, "bar"),
@@ -43,6 +45,10 @@ REFERENCE = {
     ("sac", "HalfCheetah-v5"): (1_000_000, 9535.5, "zoo"),
     ("sac", "Walker2d-v5"): (1_000_000, 3863.2, "zoo"),
     ("sac", "Ant-v5"): (1_000_000, 4615.8, "zoo"),
+    ("sac", "Humanoid-v5"): (2_000_000, 6232.0, "zoo"),
+    ("sac", "InvertedPendulum-v5"): (30_000, 1000.0, "bar"),
+    ("sac", "InvertedDoublePendulum-v5"): (100_000, 9000.0, "bar"),
+    ("sac", "Reacher-v5"): (200_000, -3.75, "bar"),
     ("td3", "Hopper-v5"): (1_000_000, 3606.4, "zoo"),
     ("td3", "HalfCheetah-v5"): (1_000_000, 9655.7, "zoo"),
     ("td3", "Walker2d-v5"): (1_000_000, 4717.8, "zoo"),

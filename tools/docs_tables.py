@@ -46,9 +46,9 @@ LEARNERS = {
 }
 # bench/imitation_table.py's algos → the learner page its rows belong to (the `const±1`
 # controls are `irl train ppo --reward constant:±1`; `X→ppo` is PPO on X's learned reward).
-IMITATION_LEARNER = {"bc": "bc", "dagger": "dagger", "gail": "gail", "airl": "airl",
+IMITATION_LEARNER = {"bc": "bc", "dagger": "dagger", "gail": "gail", "airl": "airl", "sqil": "sqil",
                      "gail→ppo": "gail", "airl→ppo": "airl", "const+1": "ppo", "const-1": "ppo"}
-ALGO_ORDER = ["bc", "dagger", "gail", "airl", "gail→ppo", "airl→ppo", "const+1", "const-1"]
+ALGO_ORDER = ["bc", "dagger", "gail", "airl", "sqil", "gail→ppo", "airl→ppo", "const+1", "const-1"]
 # bench/setting_ab.py's settings and their defaults in the learners' settings structs
 # (crates/irl-deep/src/adversarial/gail.rs, airl.rs).
 SETTING_DEFAULTS = {"live_shift": "true", "learner_decay": "1"}
