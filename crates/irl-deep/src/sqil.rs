@@ -18,10 +18,15 @@
 //! The agent is soft Q-learning for discrete actions and SAC for a box, each with all its
 //! settings (the task's defaults of `irl train soft-q|sac`), on the one off-policy loop
 //! ([`crate::rl::off_policy`]): its logging, evaluations and checkpoints. The environment's
-//! reward is never used to learn; it is only logged (the training curve's returns). A
-//! demonstration that terminated (a fall, a goal) ends without a bootstrap; one cut short or
-//! at the time limit bootstraps from its last observation. Box actions are stored in the
-//! squashed (−1, 1)ᵈ, the demonstrations' clipped to the box first.
+//! reward is never used to learn; it is only logged (the training curve's returns).
+//!
+//! Terminations lead to an absorbing state (Kostrikov et al. 2019) whose value comes from both
+//! sides' shares of terminations ([`crate::rl::replay::absorbing_value`]): without it a goal
+//! the demonstrator reaches (Acrobot, MountainCar) is worth one reward of 1 against up to
+//! 1/(1 − γ) for staying in its states, and the agent learns to put the goal off. Which
+//! demonstrations terminated is `expert::expert_data`'s rule; one cut short or at the time
+//! limit bootstraps from its last observation. Box actions are stored in the squashed
+//! (−1, 1)ᵈ, the demonstrations' clipped to the box first.
 
 use irl::{Error, Progress, Result};
 
@@ -187,8 +192,11 @@ pub fn learn_sqil(
                     progress,
                     |obs_dim, space| {
                         let buf = demo_buffer(demos, obs_dim, space)?;
-                        Ok(Sac::new(cfg, obs_dim, space, seed)?
-                            .with_minibatches(Minibatches::Balanced(buf)))
+                        let m = Minibatches::Balanced {
+                            demos: buf,
+                            absorbing: Some(0.0),
+                        };
+                        Ok(Sac::new(cfg, obs_dim, space, seed)?.with_minibatches(m))
                     },
                 )?
                 .1
@@ -207,8 +215,11 @@ pub fn learn_sqil(
                 |obs_dim, space| match space {
                     ActionSpace::Discrete(k) => {
                         let buf = demo_buffer(demos, obs_dim, space)?;
-                        Ok(Dqn::new(cfg, obs_dim, *k, seed)?
-                            .with_minibatches(Minibatches::Balanced(buf)))
+                        let m = Minibatches::Balanced {
+                            demos: buf,
+                            absorbing: Some(0.0),
+                        };
+                        Ok(Dqn::new(cfg, obs_dim, *k, seed)?.with_minibatches(m))
                     }
                     ActionSpace::Continuous { .. } => Err(Error::invalid(
                         "sqil: soft Q-learning needs discrete actions (a box takes the sac agent)",

@@ -76,7 +76,10 @@ fn balanced_batches_take_half_from_each() {
     }
     let env = make("CartPole-v1").unwrap();
     let demos = expert_data(&scripted_demos(2, 40, 4), env.as_ref()).unwrap();
-    let m = Minibatches::Balanced(demo_buffer(&demos, 4, &space).unwrap());
+    let m = Minibatches::Balanced {
+        demos: demo_buffer(&demos, 4, &space).unwrap(),
+        absorbing: None,
+    };
     let (mut a, mut b) = (Batch::default(), Batch::default());
     m.draw(
         &agent,
@@ -129,4 +132,68 @@ fn sqil_learns_cartpole() {
     eprintln!("SQIL (soft-q) CartPole-v1, 10k steps: evaluations {evals:?}");
     let last = evals.last().unwrap().0;
     assert!(last >= 400.0, "last evaluation {last}");
+}
+
+/// The absorbing state's value by hand: r̄ = d/(d + a) over both sides' shares of
+/// terminations, V = r̄/(1 − γ); a terminated row's target gains γ·V.
+#[test]
+fn the_absorbing_value_is_the_sides_share_over_one_minus_gamma() {
+    use irl_deep::rl::replay::absorbing_value;
+    let space = ActionSpace::Discrete(2);
+    let buffer = |n: usize, terminated: usize| {
+        let mut b = ReplayBuffer::new(n, 1, 4, &space).unwrap();
+        for i in 0..n {
+            let o = [i as f64; 4];
+            let t = Transition {
+                obs: &o,
+                action: ActionRef::Discrete(1),
+                reward: 0.0,
+                next_obs: &o,
+                terminated: i < terminated,
+                truncated: false,
+                absorbing: false,
+            };
+            b.push(0, &t).unwrap();
+        }
+        b
+    };
+    let g = 0.99;
+    let (demos, none) = (buffer(9, 1), buffer(9, 0));
+    assert_eq!(absorbing_value(&demos, &none, g, 0.0), 1.0 / (1.0 - g));
+    assert_eq!(absorbing_value(&none, &demos, g, 0.0), 0.0);
+    assert_eq!(absorbing_value(&none, &none, g, 0.0), 0.0);
+    // Shares 1/10 and 3/12: r̄ = 0.1 / 0.35.
+    let v = absorbing_value(&demos, &buffer(9, 3), g, 0.0);
+    assert!((v - (0.1 / 0.35) / (1.0 - g)).abs() < 1e-12, "{v}");
+    // In a balanced batch every terminated row gains γ·V; the others keep their reward.
+    let m = Minibatches::Balanced {
+        demos: buffer(9, 9),
+        absorbing: Some(0.0),
+    };
+    let agent = buffer(9, 0);
+    let mut out = Batch::default();
+    m.draw(&agent, 8, 1, g, &mut ChaCha8Rng::seed_from_u64(1), &mut out)
+        .unwrap();
+    let v = absorbing_value(&buffer(9, 9), &agent, g, 0.0);
+    for (i, &r) in out.rewards.iter().enumerate() {
+        let want = if out.terminated[i] { g * v } else { 0.0 };
+        assert!((r - want).abs() < 1e-12, "row {i}: {r} vs {want}");
+    }
+    assert_eq!(out.terminated.iter().filter(|&&t| t).count(), 4);
+    // The count follows the ring: overwritten terminations leave it.
+    let mut ring = ReplayBuffer::new(3, 1, 4, &space).unwrap();
+    for i in 0..5 {
+        let o = [0.0; 4];
+        let t = Transition {
+            obs: &o,
+            action: ActionRef::Discrete(0),
+            reward: 0.0,
+            next_obs: &o,
+            terminated: i < 2,
+            truncated: false,
+            absorbing: false,
+        };
+        ring.push(0, &t).unwrap();
+        assert_eq!(ring.terminated(), [1, 2, 2, 1, 0][i], "after push {i}");
+    }
 }

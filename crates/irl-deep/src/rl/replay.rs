@@ -117,6 +117,8 @@ struct Lane {
     flags: Vec<u8>,
     /// The row the next push writes: the oldest once the lane is full, else its length.
     head: usize,
+    /// Rows flagged terminated.
+    terminated: usize,
 }
 
 impl Lane {
@@ -226,6 +228,11 @@ impl ReplayBuffer {
         self.lanes.iter().map(Lane::len).sum()
     }
 
+    /// Transitions stored that terminated, over every lane.
+    pub fn terminated(&self) -> usize {
+        self.lanes.iter().map(|l| l.terminated).sum()
+    }
+
     /// Whether nothing is stored.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
@@ -289,12 +296,14 @@ impl ReplayBuffer {
             l.rewards.push(t.reward);
             l.flags.push(flags);
         } else {
+            l.terminated -= usize::from(l.flags[row] & TERMINATED != 0);
             l.obs[row * d..(row + 1) * d].copy_from_slice(t.obs);
             l.next_obs[row * d..(row + 1) * d].copy_from_slice(t.next_obs);
             l.acts[row * m..(row + 1) * m].copy_from_slice(act);
             l.rewards[row] = t.reward;
             l.flags[row] = flags;
         }
+        l.terminated += usize::from(t.terminated);
         l.head = (row + 1) % per_lane;
         Ok(lane * per_lane + row)
     }
@@ -476,6 +485,7 @@ impl ReplayBuffer {
             let l = &mut self.lanes[e];
             (l.obs, l.next_obs, l.acts, l.rewards) = (obs, next_obs, acts, rewards);
             l.flags = flags.iter().map(|&x| x as u8).collect();
+            l.terminated = l.flags.iter().filter(|&&f| f & TERMINATED != 0).count();
             l.head = head as usize;
             // Room for the rest of the lane, reserved now as `new` did (no growth by doubling).
             let refuse = |_| {
@@ -554,14 +564,45 @@ pub enum Minibatches {
     #[default]
     Agent,
     /// SQIL's balanced batches (Reddy et al. 2019): ⌈b/2⌉ from the agent's buffer, ⌊b/2⌋ from
-    /// this buffer of demonstrations, each with the rewards it stores (the agent's 0, the
-    /// demonstrations' 1).
-    Balanced(ReplayBuffer),
+    /// `demos`, each with the rewards it stores (the agent's 0, the demonstrations' 1).
+    Balanced {
+        /// The demonstrations.
+        demos: ReplayBuffer,
+        /// With absorbing states: a bonus per step in the absorbing state added to its reward
+        /// (SQIL gives none: no decision is made there, so no entropy is credited; see
+        /// [`absorbing_value`]).
+        absorbing: Option<f64>,
+    },
+}
+
+/// The value of the absorbing state a termination leads to under SQIL's balanced batches:
+/// each termination adds one absorbing self-transition (Kostrikov et al. 2019), rewarded 1 on
+/// the demonstrations' side and 0 on the agent's, and the minibatches sample both sides
+/// equally, so the fixed point of Q(s_a) = r̄ + γ V(s_a) has r̄ = d/(d + a) with d and a each
+/// side's share of absorbing transitions (0 when neither side terminated), and V(s_a) =
+/// (r̄ + bonus)/(1 − γ). A demonstrator that reaches a goal makes ending there worth as much
+/// as going on in its states (d ≫ a: V → 1/(1 − γ)); one that never falls makes a fall worth
+/// nothing (d = 0).
+pub fn absorbing_value(demos: &ReplayBuffer, agent: &ReplayBuffer, gamma: f64, bonus: f64) -> f64 {
+    let share = |b: &ReplayBuffer| {
+        let t = b.terminated() as f64;
+        if t == 0.0 {
+            0.0
+        } else {
+            t / (b.len() as f64 + t)
+        }
+    };
+    let (d, a) = (share(demos), share(agent));
+    let r = if d + a > 0.0 { d / (d + a) } else { 0.0 };
+    (r + bonus) / (1.0 - gamma)
 }
 
 impl Minibatches {
     /// `b` transitions into `out`: the agent's slots drawn first, then the demonstrations',
-    /// from `rng`, so the same stream gives the same batch.
+    /// from `rng`, so the same stream gives the same batch. With absorbing states a
+    /// terminated row's reward gains γᵏ · V(s_a) ([`absorbing_value`]; it still does not
+    /// bootstrap from its own next observation).
+    #[allow(clippy::too_many_arguments)]
     pub fn draw<R: Rng + ?Sized>(
         &self,
         agent: &ReplayBuffer,
@@ -576,7 +617,7 @@ impl Minibatches {
                 let slots = agent.sample(b, rng)?;
                 agent.gather(&slots, n, gamma, out);
             }
-            Minibatches::Balanced(demos) => {
+            Minibatches::Balanced { demos, absorbing } => {
                 let half = b / 2;
                 let slots = agent.sample(b - half, rng)?;
                 let demo_slots = demos.sample(half, rng)?;
@@ -584,6 +625,14 @@ impl Minibatches {
                 let mut extra = Batch::default();
                 demos.gather(&demo_slots, n, gamma, &mut extra);
                 out.append(&extra);
+                if let Some(bonus) = absorbing {
+                    let v = absorbing_value(demos, agent, gamma, *bonus);
+                    for i in 0..out.rewards.len() {
+                        if out.terminated[i] {
+                            out.rewards[i] += out.discounts[i] * v;
+                        }
+                    }
+                }
             }
         }
         Ok(())
