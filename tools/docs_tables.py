@@ -1233,6 +1233,18 @@ EXPECTED = [
              "bc,dagger,gail,airl,const+1,const-1 --seeds 0,1,2 --reoptimise --irl "
              "target/release/irl --out bench/results/classic_imitation.json",
          env="a venv with gymnasium, safetensors (and seals for the seals/ ids)"),
+    dict(file="sqil_classic.json", script="bench/imitation_table.py", learners=["sqil"],
+         title="SQIL on classic control",
+         what="`irl learn sqil` with its defaults on the committed classic-control "
+              "demonstrations (bench/demos/classic: 10 trajectories each of SB3 experts), "
+              "seeds 0–2, each saved policy run by Gymnasium for 50 deterministic episodes; "
+              "scaled returns (random 0, the demonstrator 1).",
+         cmd="python bench/imitation_table.py --demos bench/demos/classic --tasks "
+             "CartPole-v1,Acrobot-v1,MountainCar-v0,Pendulum-v1 --algos sqil --seeds 0,1,2 "
+             "--steps CartPole-v1=20000 --steps Acrobot-v1=20000 --steps MountainCar-v0=30000 "
+             "--steps Pendulum-v1=15000 --irl target/release/irl "
+             "--out bench/results/sqil_classic.json",
+         env="a venv with gymnasium, safetensors"),
     dict(file="imitation_peer.json", script="bench/imitation_peer.py", learners=["gail", "airl"],
          title="imitation's GAIL and AIRL on the seals tasks",
          what="imitation 1.0.1's GAIL and AIRL with its `train_adversarial` defaults on "
