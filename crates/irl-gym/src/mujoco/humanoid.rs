@@ -131,5 +131,17 @@ impl Dynamics for Humanoid {
     fn terminal_obs(obs: &[f64]) -> bool {
         !healthy(obs[0])
     }
-    sim_state!();
+    fn state(&self) -> Vec<f64> {
+        self.sim.state()
+    }
+    fn set_state(&mut self, state: &[f64]) {
+        self.sim.set_state(state);
+    }
+    /// With the bodies' xipos, which the next step's centre of mass reads.
+    fn snapshot(&self) -> Vec<f64> {
+        self.sim.snapshot_with_xipos()
+    }
+    fn restore(&mut self, snapshot: &[f64]) {
+        self.sim.restore_with_xipos(snapshot);
+    }
 }

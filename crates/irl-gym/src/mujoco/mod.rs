@@ -245,6 +245,29 @@ impl Sim {
         s
     }
 
+    /// [`Sim::snapshot`], then the bodies' centres of mass xipos: Humanoid reads them before
+    /// stepping (its centre of mass before the step), left from the last step's kinematics.
+    pub(crate) fn snapshot_with_xipos(&self) -> Vec<f64> {
+        let mut s = self.snapshot();
+        s.extend(self.data.xipos().iter().flatten());
+        s
+    }
+
+    /// Restore a [`Sim::snapshot_with_xipos`] (its length checked by the caller).
+    pub(crate) fn restore_with_xipos(&mut self, snapshot: &[f64]) {
+        let n = snapshot.len() - 3 * self.data.xipos().len();
+        self.restore(&snapshot[..n]);
+        for (x, s) in self
+            .data
+            .xipos_mut()
+            .iter_mut()
+            .flatten()
+            .zip(&snapshot[n..])
+        {
+            *x = *s;
+        }
+    }
+
     /// Restore a [`Sim::snapshot`] of this model (its length checked by the caller).
     pub(crate) fn restore(&mut self, snapshot: &[f64]) {
         let n = snapshot.len() - 3 * self.data.xpos().len();
