@@ -20,10 +20,11 @@
 //! ([`crate::rl::off_policy`]): its logging, evaluations and checkpoints. The environment's
 //! reward is never used to learn; it is only logged (the training curve's returns).
 //!
-//! Terminations lead to an absorbing state (Kostrikov et al. 2019) whose value comes from both
-//! sides' shares of terminations ([`crate::rl::replay::absorbing_value`]): without it a goal
-//! the demonstrator reaches (Acrobot, MountainCar) is worth one reward of 1 against up to
-//! 1/(1 − γ) for staying in its states, and the agent learns to put the goal off. Which
+//! Terminations lead to an absorbing state (Kostrikov et al. 2019) whose value comes from
+//! both sides' shares of terminations ([`crate::rl::replay::balanced_absorbing_value`]):
+//! without it a goal the demonstrator reaches (Acrobot, MountainCar) is worth one reward of
+//! 1 against up to 1/(1 − γ) for staying in its states, and the agent learns to put the goal
+//! off. Which
 //! demonstrations terminated is `expert::expert_data`'s rule; one cut short or at the time
 //! limit bootstraps from its last observation. Box actions are stored in the squashed
 //! (−1, 1)ᵈ, the demonstrations' clipped to the box first.
@@ -160,6 +161,14 @@ pub fn demo_buffer(
     Ok(buf)
 }
 
+/// SQIL's minibatches: the demonstrations' buffer, with absorbing states.
+fn balanced(demos: &ExpertData, obs_dim: usize, space: &ActionSpace) -> Result<Minibatches> {
+    Ok(Minibatches::Balanced {
+        demos: demo_buffer(demos, obs_dim, space)?,
+        absorbing: true,
+    })
+}
+
 /// Learn by SQIL from `demos` on `sim` for `steps` environment steps with `agent`'s
 /// settings; `checkpoint.1` names what else made the run (the demonstrations).
 pub fn learn_sqil(
@@ -191,11 +200,7 @@ pub fn learn_sqil(
                     checkpoint,
                     progress,
                     |obs_dim, space| {
-                        let buf = demo_buffer(demos, obs_dim, space)?;
-                        let m = Minibatches::Balanced {
-                            demos: buf,
-                            absorbing: Some(0.0),
-                        };
+                        let m = balanced(demos, obs_dim, space)?;
                         Ok(Sac::new(cfg, obs_dim, space, seed)?.with_minibatches(m))
                     },
                 )?
@@ -214,11 +219,7 @@ pub fn learn_sqil(
                 progress,
                 |obs_dim, space| match space {
                     ActionSpace::Discrete(k) => {
-                        let buf = demo_buffer(demos, obs_dim, space)?;
-                        let m = Minibatches::Balanced {
-                            demos: buf,
-                            absorbing: Some(0.0),
-                        };
+                        let m = balanced(demos, obs_dim, space)?;
                         Ok(Dqn::new(cfg, obs_dim, *k, seed)?.with_minibatches(m))
                     }
                     ActionSpace::Continuous { .. } => Err(Error::invalid(

@@ -78,7 +78,7 @@ fn balanced_batches_take_half_from_each() {
     let demos = expert_data(&scripted_demos(2, 40, 4), env.as_ref()).unwrap();
     let m = Minibatches::Balanced {
         demos: demo_buffer(&demos, 4, &space).unwrap(),
-        absorbing: None,
+        absorbing: false,
     };
     let (mut a, mut b) = (Batch::default(), Batch::default());
     m.draw(
@@ -138,7 +138,7 @@ fn sqil_learns_cartpole() {
 /// terminations, V = r̄/(1 − γ); a terminated row's target gains γ·V.
 #[test]
 fn the_absorbing_value_is_the_sides_share_over_one_minus_gamma() {
-    use irl_deep::rl::replay::absorbing_value;
+    use irl_deep::rl::replay::balanced_absorbing_value;
     let space = ActionSpace::Discrete(2);
     let buffer = |n: usize, terminated: usize| {
         let mut b = ReplayBuffer::new(n, 1, 4, &space).unwrap();
@@ -159,22 +159,22 @@ fn the_absorbing_value_is_the_sides_share_over_one_minus_gamma() {
     };
     let g = 0.99;
     let (demos, none) = (buffer(9, 1), buffer(9, 0));
-    assert_eq!(absorbing_value(&demos, &none, g, 0.0), 1.0 / (1.0 - g));
-    assert_eq!(absorbing_value(&none, &demos, g, 0.0), 0.0);
-    assert_eq!(absorbing_value(&none, &none, g, 0.0), 0.0);
+    assert_eq!(balanced_absorbing_value(&demos, &none, g), 1.0 / (1.0 - g));
+    assert_eq!(balanced_absorbing_value(&none, &demos, g), 0.0);
+    assert_eq!(balanced_absorbing_value(&none, &none, g), 0.0);
     // Shares 1/10 and 3/12: r̄ = 0.1 / 0.35.
-    let v = absorbing_value(&demos, &buffer(9, 3), g, 0.0);
+    let v = balanced_absorbing_value(&demos, &buffer(9, 3), g);
     assert!((v - (0.1 / 0.35) / (1.0 - g)).abs() < 1e-12, "{v}");
     // In a balanced batch every terminated row gains γ·V; the others keep their reward.
     let m = Minibatches::Balanced {
         demos: buffer(9, 9),
-        absorbing: Some(0.0),
+        absorbing: true,
     };
     let agent = buffer(9, 0);
     let mut out = Batch::default();
     m.draw(&agent, 8, 1, g, &mut ChaCha8Rng::seed_from_u64(1), &mut out)
         .unwrap();
-    let v = absorbing_value(&buffer(9, 9), &agent, g, 0.0);
+    let v = balanced_absorbing_value(&buffer(9, 9), &agent, g);
     for (i, &r) in out.rewards.iter().enumerate() {
         let want = if out.terminated[i] { g * v } else { 0.0 };
         assert!((r - want).abs() < 1e-12, "row {i}: {r} vs {want}");

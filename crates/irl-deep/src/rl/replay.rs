@@ -568,10 +568,8 @@ pub enum Minibatches {
     Balanced {
         /// The demonstrations.
         demos: ReplayBuffer,
-        /// With absorbing states: a bonus per step in the absorbing state added to its reward
-        /// (SQIL gives none: no decision is made there, so no entropy is credited; see
-        /// [`absorbing_value`]).
-        absorbing: Option<f64>,
+        /// Terminations lead to an absorbing state valued by [`balanced_absorbing_value`].
+        absorbing: bool,
     },
 }
 
@@ -580,10 +578,10 @@ pub enum Minibatches {
 /// the demonstrations' side and 0 on the agent's, and the minibatches sample both sides
 /// equally, so the fixed point of Q(s_a) = r̄ + γ V(s_a) has r̄ = d/(d + a) with d and a each
 /// side's share of absorbing transitions (0 when neither side terminated), and V(s_a) =
-/// (r̄ + bonus)/(1 − γ). A demonstrator that reaches a goal makes ending there worth as much
+/// r̄/(1 − γ), no entropy credited (no decision is made there). A demonstrator that reaches a goal makes ending there worth as much
 /// as going on in its states (d ≫ a: V → 1/(1 − γ)); one that never falls makes a fall worth
 /// nothing (d = 0).
-pub fn absorbing_value(demos: &ReplayBuffer, agent: &ReplayBuffer, gamma: f64, bonus: f64) -> f64 {
+pub fn balanced_absorbing_value(demos: &ReplayBuffer, agent: &ReplayBuffer, gamma: f64) -> f64 {
     let share = |b: &ReplayBuffer| {
         let t = b.terminated() as f64;
         if t == 0.0 {
@@ -594,13 +592,13 @@ pub fn absorbing_value(demos: &ReplayBuffer, agent: &ReplayBuffer, gamma: f64, b
     };
     let (d, a) = (share(demos), share(agent));
     let r = if d + a > 0.0 { d / (d + a) } else { 0.0 };
-    (r + bonus) / (1.0 - gamma)
+    crate::rl::gae::absorbing_value(r, gamma)
 }
 
 impl Minibatches {
     /// `b` transitions into `out`: the agent's slots drawn first, then the demonstrations',
     /// from `rng`, so the same stream gives the same batch. With absorbing states a
-    /// terminated row's reward gains γᵏ · V(s_a) ([`absorbing_value`]; it still does not
+    /// terminated row's reward gains γᵏ · V(s_a) ([`balanced_absorbing_value`]; it still does not
     /// bootstrap from its own next observation).
     #[allow(clippy::too_many_arguments)]
     pub fn draw<R: Rng + ?Sized>(
@@ -625,8 +623,8 @@ impl Minibatches {
                 let mut extra = Batch::default();
                 demos.gather(&demo_slots, n, gamma, &mut extra);
                 out.append(&extra);
-                if let Some(bonus) = absorbing {
-                    let v = absorbing_value(demos, agent, gamma, *bonus);
+                if *absorbing {
+                    let v = balanced_absorbing_value(demos, agent, gamma);
                     for i in 0..out.rewards.len() {
                         if out.terminated[i] {
                             out.rewards[i] += out.discounts[i] * v;
